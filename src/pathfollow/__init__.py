@@ -1,0 +1,16 @@
+"""pathfollow: a manipulator's end-effector follows a 3D path.
+
+Implements Mazur, Płaskonka, Kaczmarek, "Following 3D paths by a manipulator" (2015):
+the Serret-Frenet description with orthogonal projection (7), the kinematic controller (36),
+the dynamic controller (37), and the paper's RTR arm (section 5) - plus a consistent,
+non-singular form of the path kinematics (see docs/ and DESIGN.md).
+
+Layers, each importing only those before it: geometry, robots, control, simulation,
+then the edges (scenario, io, cli).
+"""
+
+import jax
+
+jax.config.update("jax_enable_x64", True)
+
+__version__ = "0.1.0"

@@ -1,0 +1,81 @@
+"""The curve protocol and the Serret-Frenet frame Q = [T N B] with curvature and torsion."""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+
+class Frame(eqx.Module):
+    """Serret-Frenet data of a curve at one parameter value (paper (3)-(6)).
+
+    `speed` is |dr/du|, so that ds/du = speed; it is 1 for curves given by arc length.
+    """
+
+    r: Float[Array, "3"]
+    T: Float[Array, "3"]
+    N: Float[Array, "3"]
+    B: Float[Array, "3"]
+    kappa: Float[Array, ""]
+    tau: Float[Array, ""]
+    speed: Float[Array, ""]
+
+    @property
+    def Q(self) -> Float[Array, "3 3"]:
+        """The rotation Q = [T N B] (columns)."""
+        return jnp.stack([self.T, self.N, self.B], axis=1)
+
+    @property
+    def W(self) -> Float[Array, "3 3"]:
+        """The Serret-Frenet matrix W(s) of (6): dQ/ds = Q W."""
+        k, t, z = self.kappa, self.tau, jnp.zeros_like(self.kappa)
+        return jnp.array([[z, -k, z], [k, z, -t], [z, t, z]])
+
+
+class Curve(eqx.Module):
+    """A regular curve r(u) in R^3. Subclasses give `position`; `frame` may be overridden by a
+    closed form. The default frame uses the reparametrisation-invariant formulas
+    T = r'/|r'|, kappa = |r' x r''|/|r'|^3, tau = (r' x r'').r'''/|r' x r''|^2,
+    B = r' x r''/|r' x r''|, N = B x T, with derivatives by automatic differentiation."""
+
+    @abc.abstractmethod
+    def position(self, u: Float[Array, ""]) -> Float[Array, "3"]:
+        """The point r(u)."""
+
+    def derivatives(self, u):
+        """r(u), r'(u), r''(u), r'''(u) by nested forward-mode differentiation."""
+        d1 = lambda v: jax.jvp(self.position, (v,), (jnp.ones_like(v),))[1]
+        d2 = lambda v: jax.jvp(d1, (v,), (jnp.ones_like(v),))[1]
+        d3 = lambda v: jax.jvp(d2, (v,), (jnp.ones_like(v),))[1]
+        return self.position(u), d1(u), d2(u), d3(u)
+
+    def frame(self, u: Float[Array, ""]) -> Frame:
+        return frenet_from_derivatives(*self.derivatives(jnp.asarray(u, dtype=float)))
+
+
+def _safe_norm(v):
+    sq = jnp.sum(v * v)
+    pos = sq > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
+
+
+def frenet_from_derivatives(r, d1, d2, d3) -> Frame:
+    """Frenet frame, curvature and torsion from r and its first three u-derivatives.
+
+    Where the curvature vanishes the frame does not exist: N and B are returned as zeros and
+    kappa = tau = 0 (callers stop before that, see `simulation.events`)."""
+    speed = _safe_norm(d1)
+    T = d1 / speed
+    c = jnp.cross(d1, d2)
+    cn = _safe_norm(c)
+    ok = cn > 0
+    cn_safe = jnp.where(ok, cn, 1.0)
+    B = jnp.where(ok, c / cn_safe, 0.0)
+    N = jnp.cross(B, T)
+    kappa = cn / speed**3
+    tau = jnp.where(ok, jnp.dot(c, d3) / cn_safe**2, 0.0)
+    return Frame(r=r, T=T, N=N, B=B, kappa=kappa, tau=tau, speed=speed)
