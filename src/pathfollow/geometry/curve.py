@@ -7,6 +7,7 @@ import abc
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 
@@ -56,6 +57,11 @@ class Curve(eqx.Module):
     def frame(self, u: Float[Array, ""]) -> Frame:
         return frenet_from_derivatives(*self.derivatives(jnp.asarray(u, dtype=float)))
 
+    def curvature_zeros(self, u_lo: float, u_hi: float, kappa_min: float, n_grid: int = 20001):
+        """Parameters u in [u_lo, u_hi] where kappa < kappa_min (lines, inflection points), found
+        as minima of |r' x r''|^2 / |r'|^6 on a grid refined by Newton. A numpy array."""
+        return _curvature_zeros(self, float(u_lo), float(u_hi), float(kappa_min), n_grid)
+
 
 def _safe_norm(v):
     sq = jnp.sum(v * v)
@@ -79,3 +85,38 @@ def frenet_from_derivatives(r, d1, d2, d3) -> Frame:
     kappa = cn / speed**3
     tau = jnp.where(ok, jnp.dot(c, d3) / cn_safe**2, 0.0)
     return Frame(r=r, T=T, N=N, B=B, kappa=kappa, tau=tau, speed=speed)
+
+
+def _kappa_squared(curve: Curve, u):
+    _, d1, d2, _ = curve.derivatives(u)
+    c = jnp.cross(d1, d2)
+    return jnp.dot(c, c) / jnp.dot(d1, d1) ** 3
+
+
+@eqx.filter_jit
+def _kappa_grid(curve, us):
+    return jax.vmap(lambda u: _kappa_squared(curve, u))(us)
+
+
+@eqx.filter_jit
+def _refine_minimum(curve, u, lo, hi):
+    def step(v, _):
+        g = lambda w: jax.grad(lambda x: _kappa_squared(curve, x))(w)
+        gv, h = jax.jvp(g, (v,), (jnp.ones_like(v),))
+        return jnp.clip(v - gv / jnp.where(h > 0, h, jnp.inf), lo, hi), None
+
+    u, _ = jax.lax.scan(step, u, None, length=30)
+    return u, _kappa_squared(curve, u)
+
+
+def _curvature_zeros(curve, u_lo, u_hi, kappa_min, n_grid):
+    us = jnp.linspace(u_lo, u_hi, n_grid)
+    k2 = np.asarray(_kappa_grid(curve, us))
+    h = (u_hi - u_lo) / (n_grid - 1)
+    inner = np.nonzero((k2[1:-1] <= k2[:-2]) & (k2[1:-1] <= k2[2:]))[0] + 1
+    zeros = []
+    for i in inner:
+        u, k2u = _refine_minimum(curve, us[i], us[i] - h, us[i] + h)
+        if np.sqrt(max(float(k2u), 0.0)) < kappa_min:
+            zeros.append(float(u))
+    return np.unique(np.round(np.asarray(zeros, dtype=float), 12))

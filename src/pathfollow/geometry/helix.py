@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import jax.numpy as jnp
+import numpy as np
 
 from .curve import Curve, Frame
 
@@ -38,3 +39,8 @@ class Helix(Curve):
             tau=b / c**2 + zero,
             speed=1.0 + zero,
         )
+
+    def curvature_zeros(self, u_lo, u_hi, kappa_min, n_grid=0):
+        """The helix has constant curvature a/c^2 > 0: no zeros (unless below kappa_min)."""
+        k = self.radius / (self.radius**2 + self.rise**2)
+        return np.array([u_lo]) if k < kappa_min else np.zeros(0)

@@ -59,7 +59,14 @@ def project(
     mins = jnp.concatenate([d2[:1] < d2[1:2], interior, d2[-1:] < d2[-2:-1]])
     spacing = (u_hi - u_lo) / (n_grid - 1)
     far = jnp.abs(us - u) > 3 * spacing
-    runner_up = jnp.sqrt(jnp.min(jnp.where(mins & far, d2, jnp.inf)))
+    others = jnp.where(mins & far, d2, jnp.inf)
+    # refine the runner-up by Newton too: its sampled distance overestimates the true one by
+    # O(spacing^2), far more than the 1e-6 margin below, so a point with two equally near feet
+    # would pass as unique or not depending on where the grid happens to fall
+    j = jnp.argmin(others)
+    u_2 = jnp.clip(_newton(curve, p, us[j], newton_iterations), u_lo, u_hi)
+    d_2 = jnp.minimum(jnp.linalg.norm(p - curve.position(u_2)), jnp.sqrt(others[j]))
+    runner_up = jnp.where(jnp.isfinite(others[j]), d_2, jnp.inf)
     kd = f.kappa * dist
     inside = (kd < tube) & (runner_up > dist * (1 + 1e-6))
     return Projection(

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 
 from ..control import normal_offsets
 from .closed_loop import ClosedLoop
@@ -14,6 +16,8 @@ REASONS = {
     "tube": "the end-effector left the tube where the orthogonal projection is unique "
     "(kappa*|q| reached {tube:g}; at kappa*q2 = 1 the path kinematics are singular)",
     "curvature": "the curvature vanished along the path (kappa below {kappa_min:g} 1/m): "
+    "the Serret-Frenet frame does not exist there",
+    "curvature_zero": "the foot point reached u = {u_zero:.10g}, where the curvature of the path vanishes: "
     "the Serret-Frenet frame does not exist there",
 }
 
@@ -29,17 +33,47 @@ class Limits(eqx.Module):
     kappa_min: float = 1e-6
     q2_switch: float = 1e-3
 
-    def describe(self, key: str) -> str:
+    def describe(self, key: str, u_zero: float | None = None) -> str:
         return REASONS[key].format(
-            singular_margin=self.singular_margin, tube=self.tube, kappa_min=self.kappa_min
+            singular_margin=self.singular_margin, tube=self.tube, kappa_min=self.kappa_min, u_zero=u_zero
         )
 
 
-STOP_KEYS = ("singular", "tube", "curvature")
+#: One name per stop condition, in the order of `stop_conditions`.
+STOP_KEYS = ("singular", "tube", "curvature", "curvature_zero", "curvature_zero")
+#: Half-width (in u) of the band around a zero of the curvature where a run stops.
+ZERO_BAND = 1e-6
+_NONE = 1e300
 
 
-def stop_conditions(loop: ClosedLoop, limits: Limits):
-    """Functions (t, y, args) -> real, positive while the run may go on, in STOP_KEYS order."""
+def curvature_barriers(loop: ClosedLoop, y0, ts, limits: Limits, margin: float = 1.0):
+    """The nearest zeros of the curvature below and above the start's u (+-1e300 if none), over
+    the u-range the foot point can reach: s_d over the horizon, widened by the start's offset
+    and `margin` metres. A kappa = 0 point is a touch, not a crossing, so the condition
+    kappa - kappa_min can be stepped over; crossing u = u_zero cannot."""
+    from ..geometry import parameter_at_arc_length
+
+    kin = loop.controller.kinematic
+    _, _, s0, u0 = loop.split(jnp.asarray(y0))
+    s_d = np.asarray(jax.vmap(lambda t: kin.reference.xi_d(t)[0])(jnp.asarray(ts)))
+    offset = float(np.linalg.norm(np.asarray(kin.arm.fk(loop.split(jnp.asarray(y0))[0]) - kin.curve.frame(u0).r)))
+    s_lo = min(float(s_d.min()), float(s0)) - margin - offset
+    s_hi = max(float(s_d.max()), float(s0)) + margin + offset
+    u_lo = float(parameter_at_arc_length(kin.curve, float(u0), s_lo - float(s0)))
+    u_hi = float(parameter_at_arc_length(kin.curve, float(u0), s_hi - float(s0)))
+    zeros = kin.curve.curvature_zeros(min(u_lo, u_hi), max(u_lo, u_hi), limits.kappa_min)
+    below = zeros[zeros < float(u0)]
+    above = zeros[zeros > float(u0)]
+    return (
+        jnp.asarray(below.max() if below.size else -_NONE),
+        jnp.asarray(above.min() if above.size else _NONE),
+    )
+
+
+def stop_conditions(loop: ClosedLoop, limits: Limits, barriers):
+    """Functions (t, y, args) -> real, positive while the run may go on, in STOP_KEYS order.
+    `barriers` = (u_below, u_above) from `curvature_barriers`."""
+    u_below, u_above = barriers
 
     def geometry(y):
         theta, _, _, u = loop.split(y)
@@ -57,7 +91,13 @@ def stop_conditions(loop: ClosedLoop, limits: Limits):
     def curvature(t, y, args, **kw):
         return geometry(y)[0].kappa - limits.kappa_min
 
-    return [singular, tube, curvature]
+    def below(t, y, args, **kw):
+        return loop.split(y)[3] - (u_below + ZERO_BAND)
+
+    def above(t, y, args, **kw):
+        return (u_above - ZERO_BAND) - loop.split(y)[3]
+
+    return [singular, tube, curvature, below, above]
 
 
 def switch_condition(loop: ClosedLoop, limits: Limits):

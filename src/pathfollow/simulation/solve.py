@@ -13,13 +13,13 @@ import numpy as np
 import optimistix as optx
 
 from .closed_loop import ClosedLoop
-from .events import STOP_KEYS, Limits, stop_conditions, switch_condition
+from .events import STOP_KEYS, Limits, curvature_barriers, stop_conditions, switch_condition
 from .result import Result
 
 
 @eqx.filter_jit
-def _solve(loop, y0, t0, t1, ts, rtol, atol, limits, with_switch, max_steps, progress):
-    conds = stop_conditions(loop, limits)
+def _solve(loop, y0, t0, t1, ts, rtol, atol, limits, barriers, with_switch, max_steps, progress):
+    conds = stop_conditions(loop, limits, barriers)
     if with_switch:
         conds = conds + [switch_condition(loop, limits)]
     event = diffrax.Event(conds, root_finder=optx.Newton(rtol=1e-12, atol=1e-12))
@@ -41,6 +41,11 @@ def _solve(loop, y0, t0, t1, ts, rtol, atol, limits, with_switch, max_steps, pro
     )
     observed = jax.vmap(loop.observe)(sol.ts[0], sol.ys[0])
     return sol.ts, sol.ys, observed, sol.event_mask, sol.result, sol.stats
+
+
+@eqx.filter_jit
+def _observe(loop, t, y):
+    return loop.observe(t, y)
 
 
 def _progress(show: bool | None):
@@ -78,9 +83,10 @@ def simulate(
     t0, t_switch, event, status = 0.0, None, None, "done"
     stats = {"num_steps": 0, "num_accepted_steps": 0, "num_rejected_steps": 0}
     current = loop
+    barriers = curvature_barriers(loop, y0, ts, limits)
     while True:
         sol_ts, sol_ys, observed, mask, res, st = _solve(
-            current, y0, jnp.asarray(t0), jnp.asarray(float(t_end)), ts, rtol, atol, limits, paper, max_steps, meter
+            current, y0, jnp.asarray(t0), jnp.asarray(float(t_end)), ts, rtol, atol, limits, barriers, paper, max_steps, meter
         )
         for k in stats:
             stats[k] += int(st[k])
@@ -91,7 +97,12 @@ def simulate(
         fired = [bool(m) for m in (mask or [])] if res == diffrax.RESULTS.event_occurred else []
         if res != diffrax.RESULTS.successful and res != diffrax.RESULTS.event_occurred:
             status, event = "stopped", "solver"
-            reason = f"the ODE solver failed: {diffrax.RESULTS[res] if hasattr(diffrax.RESULTS, '__getitem__') else res}"
+            reason = (
+                f"the ODE solver took more than max_steps = {max_steps} steps (a discontinuity or stiffness?)"
+                if res == diffrax.RESULTS.max_steps_reached
+                else f"the ODE solver failed ({res._value if hasattr(res, '_value') else res}); "
+                "non-finite values - check the expressions and limits"
+            )
             break
         if paper and len(fired) == len(STOP_KEYS) + 1 and fired[-1] and not any(fired[:-1]):
             t0 = phases[-1][3]
@@ -103,8 +114,10 @@ def simulate(
             paper = False
             continue
         if any(fired[: len(STOP_KEYS)]):
-            event = STOP_KEYS[fired.index(True)]
-            status, reason = "stopped", limits.describe(event)
+            i = fired.index(True)
+            event = STOP_KEYS[i]
+            u_zero = float(barriers[i - 3]) if event == "curvature_zero" else None
+            status, reason = "stopped", limits.describe(event, u_zero)
         else:
             reason = None
         break
@@ -114,7 +127,7 @@ def simulate(
     obs = {k: np.concatenate([ph[2][k] for ph in phases]) for k in phases[0][2]}
     if status == "stopped" and (len(t) == 0 or t[-1] < t_final):
         # also keep the state at the stop
-        last = jax.jit(loop.observe)(t_final, jnp.asarray(phases[-1][4]))
+        last = _observe(current, jnp.asarray(t_final), jnp.asarray(phases[-1][4]))
         t = np.append(t, t_final)
         y = np.vstack([y, phases[-1][4]])
         obs = {k: np.concatenate([obs[k], np.asarray(last[k])[None]]) for k in obs}

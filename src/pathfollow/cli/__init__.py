@@ -1,0 +1,1 @@
+"""The `pathfollow` command line."""

@@ -1,0 +1,169 @@
+"""`pathfollow run SCENARIO --out DIR [--set key=value ...]` and friends.
+
+Exit codes (DESIGN.md section 3): 0 done; 2 bad input (one `error:` line on stderr naming the
+file and key, nothing written); 3 stopped by an event (results written, reason in summary.json);
+1 internal failure."""
+
+from __future__ import annotations
+
+import os
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+app = typer.Typer(
+    name="pathfollow",
+    help=(
+        "A manipulator's end-effector follows a 3D path (Mazur, Plaskonka, Kaczmarek 2015): "
+        "Serret-Frenet frame with orthogonal projection, kinematic controller (36), dynamic "
+        "controller (37), the paper's RTR arm.\n\n"
+        "Start with:  pathfollow run paper-linear --out out/paper-linear"
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+out_console = Console()
+err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 3
+
+
+def _fail(message: str, code: int = EXIT_BAD_INPUT):
+    # one line, no markup interpretation, no wrapping
+    err_console.print(f"error: {message}", markup=False)
+    raise typer.Exit(code)
+
+
+@app.command()
+def run(
+    scenario: Annotated[
+        str,
+        typer.Argument(
+            help="A scenario file (TOML) or a bundled name: paper-linear, paper-quadratic "
+            "(see `pathfollow scenarios`).",
+            show_default=False,
+        ),
+    ],
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Directory for trajectory.csv, summary.json and scenario.toml "
+                     "(created if missing; other files in it are left alone).", show_default=False),
+    ],
+    set_: Annotated[
+        list[str],
+        typer.Option(
+            "--set",
+            help="Override a key, section.key=value in TOML syntax, e.g. --set controller.kp=0.1 "
+            "--set 'controller.kd=[30,40,50]' --set reference.s_d='0.1*t'. Setting path.type or "
+            "reference.s_d clears the keys of the old kind.",
+            show_default=False,
+        ),
+    ] = [],
+    progress: Annotated[
+        bool | None,
+        typer.Option("--progress/--no-progress", help="Progress bar of the solve (default: when stderr is a terminal).",
+                     show_default=False),
+    ] = None,
+):
+    """Simulate one scenario and write its trajectory (one row per output time, SI units),
+    summary (status, errors, switch time, solver statistics) and the resolved scenario.
+
+    Examples:
+
+      pathfollow run paper-linear --out out/paper-linear
+
+      pathfollow run paper-quadratic --out out/q --set controller.kp=0.1 --set simulation.t_end=100
+    """
+    try:
+        _run(scenario, out, set_, progress)
+    except typer.Exit:
+        raise
+    except Exception as err:  # an internal failure, not bad input
+        if os.environ.get("PATHFOLLOW_DEBUG"):
+            raise
+        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
+              EXIT_INTERNAL)
+
+
+def _run(source: str, out: Path, overrides: list[str], progress: bool | None):
+    from ..io import summarize, write_run
+    from ..scenario import ScenarioError, build, load_scenario, to_toml
+    from ..simulation import simulate
+
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out}: exists and is not a directory")
+    try:
+        scenario, label = load_scenario(source, overrides)
+        built = build(scenario, label)
+    except ScenarioError as err:
+        _fail(str(err))
+    start = time.perf_counter()
+    result = simulate(built.loop, built.y0, progress=progress, **built.simulate_kwargs())
+    wall = time.perf_counter() - start
+    name = scenario.name or Path(source).stem
+    summary = summarize(result, scenario_name=name, y0=built.y0, wall_s=wall)
+    write_run(out, result, summary, to_toml(scenario))
+    _report(summary, out)
+    if result.status != "done":
+        err_console.print(f"stopped at t = {result.t_final:.6g} s: {result.reason}", markup=False)
+        raise typer.Exit(EXIT_STOPPED)
+
+
+def _report(summary: dict, out: Path):
+    table = Table(title=f"{summary['scenario']}: {summary['status']} at t = {summary['t_final']:.6g} s")
+    table.add_column("error")
+    table.add_column("final", justify="right")
+    table.add_column("peak |e|", justify="right")
+    table.add_column("t(|e| < 1e-3) [s]", justify="right")
+    for k, sym in (("e_s", "e_s [m]"), ("e_2", "e_2 [m]"), ("e_3", "e_3 [m]")):
+        t_tol = summary["time_to_1e-3"][k]
+        table.add_row(sym, f"{summary['final'][k]:.3e}", f"{summary['peak'][k]:.3e}",
+                      "never" if t_tol is None else f"{t_tol:.1f}")
+    out_console.print(table)
+    torques = ", ".join(f"{k} {v:.4g}" for k, v in summary["peak_torque"].items())
+    sw = summary["t_switch"]
+    out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
+    out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s; wrote {out}/"
+                      "{trajectory.csv, summary.json, scenario.toml}", markup=False)
+
+
+@app.command()
+def scenarios(
+    name: Annotated[str | None, typer.Argument(help="Print this bundled scenario's file.")] = None,
+):
+    """List the bundled scenarios, or print one (a starting point for your own file)."""
+    from ..scenario import BUNDLED, bundled_names
+
+    if name is None:
+        for n in bundled_names():
+            out_console.print(n)
+        return
+    if name not in bundled_names():
+        _fail(f"{name}: no such bundled scenario; bundled: {', '.join(bundled_names())}")
+    sys.stdout.write((BUNDLED / f"{name}.toml").read_text(encoding="utf-8"))
+
+
+def version_callback(value: bool):
+    if value:
+        from .. import __version__
+
+        out_console.print(f"pathfollow {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[bool, typer.Option("--version", callback=version_callback, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+):
+    """pathfollow."""
+
+
+if __name__ == "__main__":
+    app()
