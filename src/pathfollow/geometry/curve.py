@@ -43,6 +43,9 @@ class Curve(eqx.Module):
     T = r'/|r'|, kappa = |r' x r''|/|r'|^3, tau = (r' x r'').r'''/|r' x r''|^2,
     B = r' x r''/|r' x r''|, N = B x T, with derivatives by automatic differentiation."""
 
+    #: True where u is the arc length s (|r'(u)| = 1), as for `Helix`.
+    arc_length_parametrised = False
+
     @abc.abstractmethod
     def position(self, u: Float[Array, ""]) -> Float[Array, "3"]:
         """The point r(u)."""

@@ -13,6 +13,8 @@ class Helix(Curve):
     (the rise per radian of turn). The paper's path (42) is radius = rise = 1, giving
     kappa = a/c^2 = 1/2 and tau = b/c^2 = 1/2. The parameter u is the arc length s."""
 
+    arc_length_parametrised = True
+
     radius: float = 1.0
     rise: float = 1.0
 
@@ -43,4 +45,4 @@ class Helix(Curve):
     def curvature_zeros(self, u_lo, u_hi, kappa_min, n_grid=0):
         """The helix has constant curvature a/c^2 > 0: no zeros (unless below kappa_min)."""
         k = self.radius / (self.radius**2 + self.rise**2)
-        return np.array([u_lo]) if k < kappa_min else np.zeros(0)
+        return np.array([u_lo]) if float(k) < kappa_min else np.zeros(0)

@@ -65,7 +65,8 @@ def project(
     # would pass as unique or not depending on where the grid happens to fall
     j = jnp.argmin(others)
     u_2 = jnp.clip(_newton(curve, p, us[j], newton_iterations), u_lo, u_hi)
-    d_2 = jnp.minimum(jnp.linalg.norm(p - curve.position(u_2)), jnp.sqrt(others[j]))
+    d_2 = jnp.sqrt(others[j])
+    d_2 = jnp.where(jnp.abs(u_2 - u) > 3 * spacing, jnp.minimum(jnp.linalg.norm(p - curve.position(u_2)), d_2), d_2)
     runner_up = jnp.where(jnp.isfinite(others[j]), d_2, jnp.inf)
     kd = f.kappa * dist
     inside = (kd < tube) & (runner_up > dist * (1 + 1e-6))

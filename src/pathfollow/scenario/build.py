@@ -31,9 +31,15 @@ class Built:
         return dict(t_end=sim.t_end, output_dt=sim.output_dt, rtol=sim.rtol, atol=sim.atol, limits=self.limits)
 
 
+def _num(x) -> jnp.ndarray:
+    """Numbers enter the modules as arrays, so that scenarios differing only in numbers share
+    one compiled solve (Python floats would be compile-time constants)."""
+    return jnp.asarray(float(x))
+
+
 def make_curve(path) -> Curve:
     if path.type == "helix":
-        return Helix(radius=path.radius, rise=path.rise)
+        return Helix(radius=_num(path.radius), rise=_num(path.rise))
     return ParametricCurve(
         x=parse_expression(path.x, "u"), y=parse_expression(path.y, "u"), z=parse_expression(path.z, "u")
     )
@@ -41,18 +47,18 @@ def make_curve(path) -> Curve:
 
 def make_reference(ref) -> Reference:
     if ref.s_d == "linear":
-        s_d = Linear(rate=ref.rate)
+        s_d = Linear(rate=_num(ref.rate))
     elif ref.s_d == "quadratic":
-        s_d = Quadratic(c0=ref.c0, c1=ref.c1, c2=ref.c2)
+        s_d = Quadratic(c0=_num(ref.c0), c1=_num(ref.c1), c2=_num(ref.c2))
     else:
         s_d = Expression(function=parse_expression(ref.s_d, "t"), text=ref.s_d)
-    return Reference(s_d=s_d, q2d=ref.q2d, q3d=ref.q3d)
+    return Reference(s_d=s_d, q2d=_num(ref.q2d), q3d=_num(ref.q3d))
 
 
 def build(scenario: Scenario, label: str) -> Built:
     """Raises ScenarioError (naming `label` and the key) for starts that cannot be simulated."""
     rb = scenario.robot
-    arm = RTR(variant=rb.variant, l2=rb.l2, l3=rb.l3, m2=rb.m2, m3=rb.m3, g=rb.g)
+    arm = RTR(variant=rb.variant, l2=_num(rb.l2), l3=_num(rb.l3), m2=_num(rb.m2), m3=_num(rb.m3), g=_num(rb.g))
     curve = make_curve(scenario.path)
     reference = make_reference(scenario.reference)
     sim = scenario.simulation
@@ -62,7 +68,10 @@ def build(scenario: Scenario, label: str) -> Built:
             raise ScenarioError(label, "[reference] s_d", f"s_d or its rate is not finite at t = {t:g} s")
     ctl = scenario.controller
     limits = Limits(
-        singular_margin=sim.singular_margin, tube=sim.tube, kappa_min=sim.kappa_min, q2_switch=ctl.q2_switch
+        singular_margin=_num(sim.singular_margin),
+        tube=_num(sim.tube),
+        kappa_min=_num(sim.kappa_min),
+        q2_switch=_num(ctl.q2_switch),
     )
     kinematic = KinematicController(
         arm=arm, curve=curve, reference=reference, kp=jnp.asarray(ctl.kp), formulation=ctl.formulation

@@ -31,6 +31,13 @@ class Section(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
 
 
+def _as_expression(value):
+    """A number where an expression is expected is that constant expression."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return repr(float(value))
+    return value
+
+
 def _gain(value):
     """A gain: one number for all three axes, or a list of three."""
     if isinstance(value, bool):
@@ -67,6 +74,11 @@ class Path(Section):
     z: str | None = None
     u0: float | None = None
 
+    @field_validator("x", "y", "z", mode="before")
+    @classmethod
+    def _number_is_expression(cls, v):
+        return _as_expression(v)
+
     @model_validator(mode="after")
     def _by_type(self):
         helix_keys, param_keys = ("radius", "rise"), ("x", "y", "z", "u0")
@@ -94,6 +106,10 @@ class Reference(Section):
     c2: float | None = None
     q2d: float = 0.0
     q3d: float = 0.0
+
+    _number_is_expression = field_validator("s_d", mode="before")(
+        classmethod(lambda cls, v: _as_expression(v))
+    )
 
     @model_validator(mode="after")
     def _by_kind(self):

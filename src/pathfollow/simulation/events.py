@@ -35,7 +35,10 @@ class Limits(eqx.Module):
 
     def describe(self, key: str, u_zero: float | None = None) -> str:
         return REASONS[key].format(
-            singular_margin=self.singular_margin, tube=self.tube, kappa_min=self.kappa_min, u_zero=u_zero
+            singular_margin=float(self.singular_margin),
+            tube=float(self.tube),
+            kappa_min=float(self.kappa_min),
+            u_zero=u_zero,
         )
 
 
@@ -61,7 +64,7 @@ def curvature_barriers(loop: ClosedLoop, y0, ts, limits: Limits, margin: float =
     s_hi = max(float(s_d.max()), float(s0)) + margin + offset
     u_lo = float(parameter_at_arc_length(kin.curve, float(u0), s_lo - float(s0)))
     u_hi = float(parameter_at_arc_length(kin.curve, float(u0), s_hi - float(s0)))
-    zeros = kin.curve.curvature_zeros(min(u_lo, u_hi), max(u_lo, u_hi), limits.kappa_min)
+    zeros = kin.curve.curvature_zeros(min(u_lo, u_hi), max(u_lo, u_hi), float(limits.kappa_min))
     below = zeros[zeros < float(u0)]
     above = zeros[zeros > float(u0)]
     return (
