@@ -86,10 +86,11 @@ def apply_overrides(data: dict, overrides: list[str], label: str) -> dict:
 
 
 def _key(loc, sections=("robot", "path", "reference", "controller", "initial", "simulation")) -> str:
-    names = [str(x) for x in loc]
+    names = [str(x) for x in loc if not isinstance(x, int)]
+    index = "".join(f"[{x}]" for x in loc if isinstance(x, int))
     if names and names[0] in sections:
-        return f"[{names[0]}]" + (" " + ".".join(names[1:]) if len(names) > 1 else "")
-    return ".".join(names) or "(top level)"
+        return f"[{names[0]}]" + (" " + ".".join(names[1:]) if len(names) > 1 else "") + index
+    return (".".join(names) or "(top level)") + index
 
 
 def _message(err: dict) -> tuple[str, str]:

@@ -1,0 +1,198 @@
+"""Scenario files: the whitelist parser, validation with one-line errors naming file and key,
+defaults, --set overrides and the resolved-scenario round trip."""
+
+import math
+
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from pathfollow.scenario import (
+    ExpressionError,
+    Scenario,
+    ScenarioError,
+    build,
+    load_scenario,
+    parse_expression,
+    to_toml,
+)
+
+
+@pytest.mark.parametrize(
+    "text, x, expected",
+    [
+        ("0.1*t - 0.0001*t**2", 100.0, 0.1 * 100 - 0.0001 * 100**2),
+        ("sin(t) + cos(2*t) - tan(t/3)", 0.7, math.sin(0.7) + math.cos(1.4) - math.tan(0.7 / 3)),
+        ("exp(-t) * log(1 + t) / sqrt(abs(-t))", 2.5, math.exp(-2.5) * math.log(3.5) / math.sqrt(2.5)),
+        ("-t + +2 - pi", 1.0, -1 + 2 - math.pi),
+        ("2**-1", 0.0, 0.5),
+    ],
+)
+def test_expressions_compute_what_they_say(text, x, expected):
+    assert float(parse_expression(text, "t")(jnp.asarray(x))) == pytest.approx(expected, rel=1e-14)
+
+
+@pytest.mark.parametrize(
+    "text",
+    [
+        "__import__('os').system('true')",
+        "t.real",
+        "foo(t)",
+        "sin(t, t)",
+        "sin(x=t)",
+        "u",  # the wrong variable
+        "t if t else 1",
+        "[t]",
+        "t < 1",
+        "lambda: 1",
+        "'a'",
+        "True",
+        "1j",
+        "t +",
+        "",
+        "open",
+        "(lambda: 0)()",
+        "t[0]",
+        "t // 2",
+    ],
+)
+def test_expressions_outside_the_whitelist_are_refused(text):
+    with pytest.raises(ExpressionError, match="allowed|expected an expression"):
+        parse_expression(text, "t")
+
+
+def test_defaults_are_the_papers_values():
+    s = Scenario()
+    assert (s.robot.l2, s.robot.l3, s.robot.m2, s.robot.m3, s.robot.g) == (0.9, 1.0, 20.0, 20.0, 9.81)
+    assert s.robot.variant == "physical" and s.controller.formulation == "consistent"
+    assert s.path.type == "helix" and (s.path.radius, s.path.rise) == (1.0, 1.0)
+    assert s.controller.kd == [50.0] * 3 and s.controller.kp == [0.05] * 3
+    assert s.initial.offset == [0.1, 0.1]
+
+
+def test_bundled_scenarios_are_the_paper():
+    lin, _ = load_scenario("paper-linear")
+    quad, _ = load_scenario("paper-quadratic")
+    assert lin.reference.s_d == "linear" and lin.reference.rate == 0.1
+    assert (quad.reference.c0, quad.reference.c1, quad.reference.c2) == (0.0, 0.1, -0.0001)
+    for s in (lin, quad):
+        assert s.simulation.t_end == 300 and s.controller.kp == [0.05] * 3 and s.controller.kd == [50.0] * 3
+
+
+def test_resolved_scenario_round_trips(tmp_path):
+    s, _ = load_scenario("paper-quadratic", ["controller.kp=[0.1, 0.2, 0.3]", "reference.q2d=0.01"])
+    f = tmp_path / "resolved.toml"
+    f.write_text(to_toml(s))
+    again, _ = load_scenario(str(f))
+    assert again == s
+
+
+def test_set_overrides_and_kind_switch():
+    s, label = load_scenario("paper-linear", ["reference.s_d=0.05*t + 0.01*sin(t)", "controller.kd=30"])
+    assert s.reference.s_d == "0.05*t + 0.01*sin(t)" and s.reference.rate is None
+    assert s.controller.kd == [30.0] * 3 and "--set" in label
+    s, _ = load_scenario("paper-linear", ["path.type=parametric", "path.x=cos(u)", "path.y=sin(u)", "path.z=0.2*u"])
+    assert s.path.radius is None and s.path.u0 == 0.0
+    s, _ = load_scenario("paper-linear", ["initial.theta=[0.1, -0.9, 1.5]"])
+    assert s.initial.offset is None
+
+
+def write(tmp_path, text, name="bad.toml"):
+    f = tmp_path / name
+    f.write_text(text)
+    return str(f)
+
+
+BAD = [
+    # (scenario text, key that must be named, words of the message)
+    ("[controller]\nkd = 0\n", "[controller] kd", "> 0"),
+    ("[controller]\nkd = -5\n", "[controller] kd", "> 0"),
+    ("[controller]\nkp = [1, 2]\n", "[controller] kp", "3 numbers"),
+    ("[controller]\nkp = nan\n", "[controller] kp", "finite"),
+    ("[simulation]\nt_end = inf\n", "[simulation] t_end", "finite"),
+    ("[robot]\nl2 = nan\n", "[robot] l2", "finite"),
+    ("[controller]\nkpp = 1\n", "[controller] kpp", "unknown key; valid here: formulation, kp, kd"),
+    ("[controler]\nkp = 1\n", "controler", "unknown section"),
+    ("[robot]\nmodel = \"scara\"\n", "[robot] model", "rtr"),
+    ("[robot]\nvariant = \"printed\"\n", "[robot] variant", "physical"),
+    ("[controller]\nformulation = \"fast\"\n", "[controller] formulation", "consistent"),
+    ("[reference]\ns_d = \"__import__('os').getcwd()\"\n", "[reference] s_d", "not allowed"),
+    ("[reference]\ns_d = \"t.real\"\n", "[reference] s_d", "not allowed"),
+    ("[reference]\ns_d = \"gamma(t)\"\n", "[reference] s_d", "not allowed"),
+    ("[path]\ntype = \"parametric\"\nx = \"cos(u)\"\ny = \"sin(u)\"\n", "[path] z", "x, y and z"),
+    ("[path]\ntype = \"parametric\"\nx = \"cos(u)\"\ny = \"sin(u)\"\nz = \"os.system(u)\"\n", "[path] z", "not allowed"),
+    ("[path]\nradius = 1\nx = \"u\"\n", "[path] x", "not used with helix"),
+    ("[reference]\ns_d = \"quadratic\"\nrate = 1\n", "[reference] rate", "not used"),
+    ("[initial]\noffset = [0.1, 0.1]\ntheta = [0, 0, 1]\n", "[initial] offset, theta", "one of"),
+    ("[initial]\nelbow = \"sideways\"\n", "[initial] elbow", "up"),
+    ("[simulation]\noutput_dt = 500\n", "[simulation] output_dt", "t_end"),
+    ("[simulation]\ntube = 1.5\n", "[simulation] tube", "less than 1"),
+    ("[initial]\ns0 = \"zero\"\n", "[initial] s0", "number"),
+    ("[controller]\nkd = true\n", "[controller] kd", "number"),
+    ("kp = 1\n", "kp", "unknown"),
+    ("[controller\nkp = 1\n", None, "TOML syntax error"),
+]
+
+
+@pytest.mark.parametrize("text, key, words", BAD)
+def test_bad_input_names_file_and_key(tmp_path, text, key, words):
+    f = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        s, label = load_scenario(f)
+        build(s, label)
+    msg = str(info.value)
+    assert "\n" not in msg
+    assert msg.startswith(f + ": "), msg
+    if key:
+        assert f": {key}:" in msg or f": {key}[" in msg, msg
+    assert words in msg, msg
+
+
+BAD_STARTS = [
+    # not regular: r'(0) = 0
+    ("[path]\ntype = \"parametric\"\nx = \"u**2\"\ny = \"u**3\"\nz = \"u**2\"\n", "[path]", "not regular"),
+    # a line: kappa = 0 at the start
+    ("[path]\ntype = \"parametric\"\nx = \"1 + 0*u\"\ny = \"u\"\nz = \"0.5*u\"\n", "[path]", "curvature"),
+    # out of reach (l2 + l3 = 1.9 m)
+    ("[path]\nradius = 5.0\n", "[initial] offset", "reach"),
+    # outside the tube kappa |q| < 0.9
+    ("[initial]\noffset = [2.0, 0.0]\n", "[initial] offset", "tube"),
+    ("[reference]\ns_d = \"log(t)\"\n", "[reference] s_d", "not finite"),
+    ("[initial]\ntheta = [0.0, 0.0, 0.0]\n", "[initial] theta", ""),
+]
+
+
+@pytest.mark.parametrize("text, key, words", BAD_STARTS)
+def test_impossible_starts_are_bad_input(tmp_path, text, key, words):
+    f = write(tmp_path, text)
+    s, label = load_scenario(f)
+    with pytest.raises(ScenarioError) as info:
+        build(s, label)
+    msg = str(info.value)
+    assert msg.startswith(f + ": " + key), msg
+    assert words in msg and "\n" not in msg, msg
+
+
+def test_missing_file_and_unknown_name():
+    with pytest.raises(ScenarioError, match="no such scenario file"):
+        load_scenario("does/not/exist.toml")
+    with pytest.raises(ScenarioError, match="bundled: paper-linear, paper-quadratic"):
+        load_scenario("paper-linaer")
+
+
+def test_bad_set_syntax():
+    with pytest.raises(ScenarioError, match="section.key=value"):
+        load_scenario("paper-linear", ["controller.kp"])
+    with pytest.raises(ScenarioError, match=r"\[controller\] kd"):
+        load_scenario("paper-linear", ["controller.kd=-1"])
+
+
+def test_a_start_from_joint_angles_projects_onto_the_path():
+    s, label = load_scenario("paper-linear", ["initial.theta=[0.5, 0.0, 1.4]", "initial.s0=0.7"])
+    built = build(s, label)
+    theta, s0, u0 = built.y0[:3], built.y0[6], built.y0[7]
+    kin = built.loop.controller.kinematic
+    frame = kin.curve.frame(u0)
+    p = np.asarray(kin.arm.fk(jnp.asarray(theta)))
+    assert abs(float(frame.T @ (p - frame.r))) < 1e-12  # (7)
+    assert s0 == pytest.approx(u0) and 0 < s0 < 2
