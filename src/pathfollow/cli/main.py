@@ -28,7 +28,7 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-out_console = Console()
+out_console = Console(soft_wrap=True)
 err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
 EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 3
@@ -71,8 +71,16 @@ def run(
                      show_default=False),
     ] = None,
 ):
-    """Simulate one scenario and write its trajectory (one row per output time, SI units),
-    summary (status, errors, switch time, solver statistics) and the resolved scenario.
+    """Simulate one scenario: writes trajectory.csv, summary.json and scenario.toml.
+
+    trajectory.csv has one row per output time (SI units): t, joints theta1..3 and their rates,
+    arc length s and its desired value s_d, errors e_s = s - s_d, e_2, e_3, the end-effector
+    x, y, z and torques u1..u3, then more columns (q2, q3, Lyapunov V, det P, ...).
+    summary.json has status, reason, final and peak errors, switch time, solver statistics.
+    scenario.toml is the scenario with every default filled in.
+
+    Exit status: 0 done, 2 bad input (nothing written), 3 stopped by an event (results
+    written, reason in summary.json), 1 internal failure.
 
     Examples:
 
@@ -129,7 +137,7 @@ def _report(summary: dict, out: Path):
     torques = ", ".join(f"{k} {v:.4g}" for k, v in summary["peak_torque"].items())
     sw = summary["t_switch"]
     out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
-    out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s; wrote {out}/"
+    out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); wrote {out}/"
                       "{trajectory.csv, summary.json, scenario.toml}", markup=False)
 
 

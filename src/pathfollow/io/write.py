@@ -28,11 +28,12 @@ def _atomic_write(path: Path, write) -> None:
 
 
 def write_trajectory_csv(f, result: Result) -> None:
-    """One row per output time; contract columns first; full double precision (%.17g)."""
+    """One row per output time; contract columns first; every number in the shortest form that
+    reads back as the same double (Python's repr), so no digit is lost or invented."""
     names = list(result.columns)
-    data = np.column_stack([result.columns[k] for k in names])
+    data = np.column_stack([result.columns[k] for k in names]).astype(float)
     f.write(",".join(names) + "\n")
-    np.savetxt(f, data, delimiter=",", fmt="%.17g")
+    f.writelines(",".join(map(repr, row)) + "\n" for row in data.tolist())
 
 
 def write_run(out: Path, result: Result, summary: dict, scenario_toml: str) -> list[Path]:
