@@ -168,3 +168,9 @@ def test_stops_where_the_curvature_vanishes():
     assert r.status == "stopped" and r.event == "curvature_zero"
     assert abs(r["u_path"][-1]) < 1e-5 and np.all(r["u_path"] < 0)
     assert "curvature" in r.reason
+
+
+def test_a_solver_that_runs_out_of_steps_stops_with_a_reason():
+    _, r = run("simulation.max_steps=50", "simulation.output_dt=0.5")
+    assert r.status == "stopped" and r.event == "solver" and "max_steps = 50" in r.reason
+    assert r.stats["num_steps"] == 50 and 0 < r.t_final < 300 and r.t[-1] == r.t_final

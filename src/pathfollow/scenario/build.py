@@ -28,7 +28,10 @@ class Built:
 
     def simulate_kwargs(self) -> dict:
         sim = self.scenario.simulation
-        return dict(t_end=sim.t_end, output_dt=sim.output_dt, rtol=sim.rtol, atol=sim.atol, limits=self.limits)
+        return dict(
+            t_end=sim.t_end, output_dt=sim.output_dt, rtol=sim.rtol, atol=sim.atol, limits=self.limits,
+            max_steps=sim.max_steps,
+        )
 
 
 def _num(x) -> jnp.ndarray:

@@ -174,6 +174,7 @@ class Simulation(Section):
     singular_margin: Annotated[float, Field(ge=0, lt=1)] = 1e-2
     tube: Annotated[float, Field(gt=0, lt=1)] = 0.9
     kappa_min: Annotated[float, Field(ge=0)] = 1e-6
+    max_steps: Annotated[int, Field(gt=0, le=100_000_000)] = 100_000
 
     @model_validator(mode="after")
     def _steps(self):

@@ -54,6 +54,58 @@ def _progress(show: bool | None):
     return diffrax.TqdmProgressMeter(refresh_steps=50) if show else diffrax.NoProgressMeter()
 
 
+@dataclasses.dataclass
+class _Phase:
+    """One diffeqsolve: the kept output rows, where it ended and why."""
+
+    t: np.ndarray
+    y: np.ndarray
+    observed: dict
+    t_final: float
+    y_final: np.ndarray
+    ended_by: str | None  # None (reached t_end), a STOP_KEYS index as "stop:i", "switch" or "solver:<why>"
+    stats: dict
+
+
+def _run_phase(loop, y0, t0, t_end, ts, rtol, atol, limits, barriers, with_switch, max_steps, meter, first):
+    sol_ts, sol_ys, observed, mask, res, st = _solve(
+        loop, jnp.asarray(y0), jnp.asarray(t0), jnp.asarray(float(t_end)), ts, rtol, atol, limits, barriers,
+        with_switch, max_steps, meter,
+    )
+    ts_np = np.asarray(ts)
+    # rows of this phase: solved (finite) and, after a switch, strictly later than its start
+    keep = np.isfinite(np.asarray(sol_ts[0])) & ((ts_np >= t0) if first else (ts_np > t0))
+    ended_by = None
+    if res == diffrax.RESULTS.event_occurred:
+        fired = [bool(m) for m in mask]
+        ended_by = "switch" if fired[len(STOP_KEYS):] == [True] and not any(fired[: len(STOP_KEYS)]) else f"stop:{fired.index(True)}"
+    elif res == diffrax.RESULTS.max_steps_reached:
+        ended_by = f"solver:the ODE solver took more than max_steps = {max_steps} steps (a discontinuity or stiffness?)"
+    elif res != diffrax.RESULTS.successful:
+        ended_by = "solver:the ODE solver failed (non-finite values?) - check the expressions and the limits"
+    return _Phase(
+        t=np.asarray(sol_ts[0])[keep],
+        y=np.asarray(sol_ys[0])[keep],
+        observed={k: np.asarray(v)[keep] for k, v in observed.items()},
+        t_final=float(sol_ts[1][0]),
+        y_final=np.asarray(sol_ys[1][0]),
+        ended_by=ended_by,
+        stats={k: int(st[k]) for k in ("num_steps", "num_accepted_steps", "num_rejected_steps")},
+    )
+
+
+def output_times(t_end: float, output_dt: float) -> np.ndarray:
+    """0, dt, 2 dt, ... and t_end itself."""
+    n_out = int(np.floor(t_end / output_dt + 1e-9)) + 1
+    ts = np.arange(n_out) * output_dt
+    return np.append(ts, t_end) if ts[-1] < t_end - 1e-12 else ts
+
+
+def with_formulation(loop: ClosedLoop, formulation: str) -> ClosedLoop:
+    kinematic = dataclasses.replace(loop.controller.kinematic, formulation=formulation)
+    return eqx.tree_at(lambda l: l.controller.kinematic, loop, kinematic)
+
+
 def simulate(
     loop: ClosedLoop,
     y0,
@@ -63,80 +115,50 @@ def simulate(
     rtol: float = 1e-10,
     atol: float = 1e-10,
     limits: Limits = Limits(),
-    max_steps: int = 1_000_000,
+    max_steps: int = 100_000,
     progress: bool | None = False,
 ) -> Result:
     """Integrate the closed loop from y0 at t = 0 to t_end, sampled every output_dt.
 
     In formulation "paper" the paper's law runs until |q2| < limits.q2_switch, then the
     consistent law takes over (same theta'_ref wherever both exist) and `Result.t_switch`
-    records when. A stop event ends the run early with status "stopped" and its reason."""
-    n_out = int(np.floor(t_end / output_dt + 1e-9)) + 1
-    ts = np.arange(n_out) * output_dt
-    if ts[-1] < t_end - 1e-12:
-        ts = np.append(ts, t_end)
-    ts = jnp.asarray(ts)
+    records when. A stop event ends the run early with status "stopped" and its reason; the
+    state at the stop is the last row."""
+    ts = jnp.asarray(output_times(t_end, output_dt))
     y0 = jnp.asarray(y0, dtype=float)
-    meter = _progress(progress)
-    paper = loop.controller.kinematic.formulation == "paper"
-    phases = []
-    t0, t_switch, event, status = 0.0, None, None, "done"
-    stats = {"num_steps": 0, "num_accepted_steps": 0, "num_rejected_steps": 0}
-    current = loop
     barriers = curvature_barriers(loop, y0, ts, limits)
-    while True:
-        sol_ts, sol_ys, observed, mask, res, st = _solve(
-            current, y0, jnp.asarray(t0), jnp.asarray(float(t_end)), ts, rtol, atol, limits, barriers, paper, max_steps, meter
-        )
-        for k in stats:
-            stats[k] += int(st[k])
-        keep = np.isfinite(np.asarray(sol_ts[0])) & (np.asarray(ts) >= t0)
-        if phases:
-            keep &= np.asarray(ts) > t0  # the switch instant belongs to the first phase's end
-        phases.append((np.asarray(sol_ts[0])[keep], np.asarray(sol_ys[0])[keep], {k: np.asarray(v)[keep] for k, v in observed.items()}, float(sol_ts[1][0]), np.asarray(sol_ys[1][0])))
-        fired = [bool(m) for m in (mask or [])] if res == diffrax.RESULTS.event_occurred else []
-        if res != diffrax.RESULTS.successful and res != diffrax.RESULTS.event_occurred:
-            status, event = "stopped", "solver"
-            reason = (
-                f"the ODE solver took more than max_steps = {max_steps} steps (a discontinuity or stiffness?)"
-                if res == diffrax.RESULTS.max_steps_reached
-                else f"the ODE solver failed ({res._value if hasattr(res, '_value') else res}); "
-                "non-finite values - check the expressions and limits"
-            )
-            break
-        if paper and len(fired) == len(STOP_KEYS) + 1 and fired[-1] and not any(fired[:-1]):
-            t0 = phases[-1][3]
-            t_switch = t0
-            y0 = jnp.asarray(phases[-1][4])
-            current = dataclasses.replace(
-                loop, controller=eqx.tree_at(lambda c: c.kinematic, loop.controller, dataclasses.replace(loop.controller.kinematic, formulation="consistent"))
-            )
-            paper = False
-            continue
-        if any(fired[: len(STOP_KEYS)]):
-            i = fired.index(True)
-            event = STOP_KEYS[i]
-            u_zero = float(barriers[i - 3]) if event == "curvature_zero" else None
-            status, reason = "stopped", limits.describe(event, u_zero)
-        else:
-            reason = None
-        break
-    t_final = phases[-1][3]
-    t = np.concatenate([ph[0] for ph in phases])
-    y = np.concatenate([ph[1] for ph in phases])
-    obs = {k: np.concatenate([ph[2][k] for ph in phases]) for k in phases[0][2]}
-    if status == "stopped" and (len(t) == 0 or t[-1] < t_final):
-        # also keep the state at the stop
-        last = _observe(current, jnp.asarray(t_final), jnp.asarray(phases[-1][4]))
-        t = np.append(t, t_final)
-        y = np.vstack([y, phases[-1][4]])
-        obs = {k: np.concatenate([obs[k], np.asarray(last[k])[None]]) for k in obs}
+    common = (t_end, ts, rtol, atol, limits, barriers)
+    paper = loop.controller.kinematic.formulation == "paper"
+    meter = _progress(progress)
+    phases = [_run_phase(loop, y0, 0.0, *common, paper, max_steps, meter, True)]
+    t_switch, current = None, loop
+    if phases[0].ended_by == "switch":
+        t_switch, current = phases[0].t_final, with_formulation(loop, "consistent")
+        phases.append(_run_phase(current, phases[0].y_final, t_switch, *common, False, max_steps, meter, False))
+    last = phases[-1]
+    status, event, reason = "done", None, None
+    if last.ended_by is not None and last.ended_by.startswith("stop:"):
+        i = int(last.ended_by[5:])
+        event = STOP_KEYS[i]
+        u_zero = float(barriers[i - 3]) if event == "curvature_zero" else None
+        status, reason = "stopped", limits.describe(event, u_zero)
+    elif last.ended_by is not None:
+        status, event, reason = "stopped", "solver", last.ended_by[len("solver:"):]
+    t = np.concatenate([ph.t for ph in phases])
+    y = np.concatenate([ph.y for ph in phases])
+    obs = {k: np.concatenate([ph.observed[k] for ph in phases]) for k in phases[0].observed}
+    if status == "stopped" and (len(t) == 0 or t[-1] < last.t_final):
+        final = _observe(current, jnp.asarray(last.t_final), jnp.asarray(last.y_final))
+        t = np.append(t, last.t_final)
+        y = np.vstack([y, last.y_final])
+        obs = {k: np.concatenate([obs[k], np.asarray(final[k])[None]]) for k in obs}
+    stats = {k: sum(ph.stats[k] for ph in phases) for k in phases[0].stats}
     return Result(
         columns=_columns(loop, t, y, obs),
         status=status,
         reason=reason,
         event=event,
-        t_final=t_final,
+        t_final=last.t_final,
         t_switch=t_switch,
         stats=stats,
     )
