@@ -45,8 +45,8 @@ def run(
     scenario: Annotated[
         str,
         typer.Argument(
-            help="A scenario file (TOML) or a bundled name: paper-linear, paper-quadratic "
-            "(see `pathfollow scenarios`).",
+            help="A scenario file (TOML) or a bundled name: paper-linear, paper-quadratic, overshoot, "
+            "erratum (see `pathfollow scenarios`).",
             show_default=False,
         ),
     ],
@@ -139,6 +139,42 @@ def _report(summary: dict, out: Path):
     out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
     out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); wrote {out}/"
                       "{trajectory.csv, summary.json, scenario.toml}", markup=False)
+
+
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option("--out", help="Directory for fig05..fig12 (.png, .svg, .csv), report.md "
+                                      "and the resolved scenarios.", show_default=False)],
+    beyond: Annotated[bool, typer.Option("--beyond/--paper-only", help="Also draw the two figures past the paper: "
+                                         "fig_singularity (crossing the path) and fig_erratum (the printed (41)).")] = True,
+):
+    """Regenerate the paper's Figures 5-12 (section 5) and a report of every number behind them.
+
+    Six cases - s_d linear (43) and quadratic (44), K_p = 0.02, 0.05, 0.1 - in one batched solve;
+    each figure is written as PNG and SVG with its data as CSV; report.md tabulates e_2, e_3, e_s
+    at t = 50, 100, 300 s, time to |e| < 1e-3, min q2 and q3, peak torques, and checks the paper's
+    claims on the data.
+
+    Example:
+
+      pathfollow reproduce --out out/paper
+    """
+    from .reproduce import reproduce as run_reproduce
+
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out}: exists and is not a directory")
+    try:
+        start = time.perf_counter()
+        figures = run_reproduce(out, err_console, beyond=beyond)
+    except typer.Exit:
+        raise
+    except Exception as err:
+        if os.environ.get("PATHFOLLOW_DEBUG"):
+            raise
+        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
+              EXIT_INTERNAL)
+    out_console.print(f"wrote {len(figures)} figures (.png, .svg, .csv) and report.md to {out}/ "
+                      f"in {time.perf_counter() - start:.1f} s", markup=False)
 
 
 @app.command()

@@ -1,6 +1,7 @@
-"""Writing results: trajectory.csv, summary.json and the resolved scenario, atomically."""
+"""Writing results: trajectories, summaries, reports - atomically."""
 
-from .summary import summarize
-from .write import write_run
+from .report import write_report
+from .summary import summarize, time_to_tolerance
+from .write import staged, write_csv, write_json, write_run
 
-__all__ = ["summarize", "write_run"]
+__all__ = ["staged", "summarize", "time_to_tolerance", "write_csv", "write_json", "write_report", "write_run"]

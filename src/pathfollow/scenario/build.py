@@ -8,7 +8,7 @@ import dataclasses
 import jax.numpy as jnp
 import numpy as np
 
-from ..control import DynamicController, Expression, KinematicController, Linear, Quadratic, Reference
+from ..control import DynamicController, Expression, KinematicController, Quadratic, Reference
 from ..geometry import Curve, Helix, ParametricCurve
 from ..robots import RTR
 from ..simulation import ClosedLoop, InitialStateError, Limits, initial_state
@@ -30,7 +30,7 @@ class Built:
         sim = self.scenario.simulation
         return dict(
             t_end=sim.t_end, output_dt=sim.output_dt, rtol=sim.rtol, atol=sim.atol, limits=self.limits,
-            max_steps=sim.max_steps,
+            max_steps=sim.max_steps, near_path=self.scenario.controller.near_path,
         )
 
 
@@ -50,7 +50,8 @@ def make_curve(path) -> Curve:
 
 def make_reference(ref) -> Reference:
     if ref.s_d == "linear":
-        s_d = Linear(rate=_num(ref.rate))
+        # as a quadratic with c2 = 0, so that linear and quadratic cases batch together
+        s_d = Quadratic(c0=_num(0.0), c1=_num(ref.rate), c2=_num(0.0))
     elif ref.s_d == "quadratic":
         s_d = Quadratic(c0=_num(ref.c0), c1=_num(ref.c1), c2=_num(ref.c2))
     else:
@@ -79,7 +80,8 @@ def build(scenario: Scenario, label: str) -> Built:
     kinematic = KinematicController(
         arm=arm, curve=curve, reference=reference, kp=jnp.asarray(ctl.kp), formulation=ctl.formulation
     )
-    loop = ClosedLoop(plant=arm, controller=DynamicController(kinematic=kinematic, model=arm, kd=jnp.asarray(ctl.kd)))
+    model = arm if ctl.model_variant in (None, rb.variant) else dataclasses.replace(arm, variant=ctl.model_variant)
+    loop = ClosedLoop(plant=arm, controller=DynamicController(kinematic=kinematic, model=model, kd=jnp.asarray(ctl.kd)))
     ini = scenario.initial
     u0 = scenario.path.u0 if scenario.path.type == "parametric" else 0.0
     try:

@@ -129,12 +129,17 @@ class Reference(Section):
 
 class Controller(Section):
     """[controller]: formulation "consistent" (default) or "paper"; K_p, K_d (number or 3-list);
-    q2_switch: |q2| below which the paper's law hands over to the consistent one."""
+    q2_switch: |q2| below which the paper's law is singular enough to hand over to the consistent
+    one (near_path = "switch", default) or to stop the run (near_path = "stop"); model_variant:
+    the RTR variant the dynamic controller (37) uses as its model of M, C, D (default: the
+    robot's own variant - a matched model)."""
 
     formulation: Literal["consistent", "paper"] = "consistent"
     kp: Triple = [0.05, 0.05, 0.05]
     kd: Triple = [50.0, 50.0, 50.0]
     q2_switch: Positive = 1e-3
+    near_path: Literal["switch", "stop"] = "switch"
+    model_variant: Literal["physical", "paper"] | None = None
 
     _gains = field_validator("kp", "kd", mode="before")(classmethod(lambda cls, v: _gain(v)))
 

@@ -4,6 +4,6 @@ from .closed_loop import ClosedLoop
 from .events import Limits
 from .initial import InitialStateError, initial_state
 from .result import Result
-from .solve import simulate
+from .solve import simulate, simulate_batch, stack
 
-__all__ = ["ClosedLoop", "InitialStateError", "Limits", "Result", "initial_state", "simulate"]
+__all__ = ["ClosedLoop", "InitialStateError", "Limits", "Result", "initial_state", "simulate", "simulate_batch", "stack"]

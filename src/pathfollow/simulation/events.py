@@ -17,6 +17,8 @@ REASONS = {
     "(kappa*|q| reached {tube:g}; at kappa*q2 = 1 the path kinematics are singular)",
     "curvature": "the curvature vanished along the path (kappa below {kappa_min:g} 1/m): "
     "the Serret-Frenet frame does not exist there",
+    "paper_singular": "|q2| fell below q2_switch: the paper's form (29)-(32) is singular on the path "
+    "(det P = -1/(kappa q2)), and near_path = \"stop\"",
     "curvature_zero": "the foot point reached u = {u_zero:.10g}, where the curvature of the path vanishes: "
     "the Serret-Frenet frame does not exist there",
 }
@@ -104,12 +106,20 @@ def stop_conditions(loop: ClosedLoop, limits: Limits, barriers):
 
 
 def switch_condition(loop: ClosedLoop, limits: Limits):
-    """Positive while |q2| > q2_switch."""
+    """Two functions, positive while q2 > q2_switch and q2 > -q2_switch respectively. The band
+    |q2| < q2_switch is entered through one of its edges, a crossing that a step cannot hide
+    (|q2| - q2_switch could be positive at both ends of a step that jumps over the band)."""
 
-    def switch(t, y, args, **kw):
+    def q2(y):
         theta, _, _, u = loop.split(y)
         kin = loop.controller.kinematic
         frame = kin.curve.frame(u)
-        return jnp.abs(normal_offsets(frame, kin.arm.fk(theta))[1]) - limits.q2_switch
+        return normal_offsets(frame, kin.arm.fk(theta))[1]
 
-    return switch
+    def upper(t, y, args, **kw):
+        return q2(y) - limits.q2_switch
+
+    def lower(t, y, args, **kw):
+        return q2(y) + limits.q2_switch
+
+    return [upper, lower]

@@ -17,11 +17,10 @@ from .events import STOP_KEYS, Limits, curvature_barriers, stop_conditions, swit
 from .result import Result
 
 
-@eqx.filter_jit
-def _solve(loop, y0, t0, t1, ts, rtol, atol, limits, barriers, with_switch, max_steps, progress):
+def _solve_impl(loop, y0, t0, t1, ts, rtol, atol, limits, barriers, with_switch, max_steps, progress):
     conds = stop_conditions(loop, limits, barriers)
     if with_switch:
-        conds = conds + [switch_condition(loop, limits)]
+        conds = conds + switch_condition(loop, limits)
     event = diffrax.Event(conds, root_finder=optx.Newton(rtol=1e-12, atol=1e-12))
     saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=jnp.maximum(ts, t0)), diffrax.SubSaveAt(t1=True)])
     sol = diffrax.diffeqsolve(
@@ -41,6 +40,14 @@ def _solve(loop, y0, t0, t1, ts, rtol, atol, limits, barriers, with_switch, max_
     )
     observed = jax.vmap(loop.observe)(sol.ts[0], sol.ys[0])
     return sol.ts, sol.ys, observed, sol.event_mask, sol.result, sol.stats
+
+
+_solve = eqx.filter_jit(_solve_impl)
+# many closed loops of one structure in one compiled solve: batched over the loop, y0, limits
+# and barriers; time grid, tolerances and the rest are shared
+_solve_batch = eqx.filter_jit(
+    eqx.filter_vmap(_solve_impl, in_axes=(0, 0, None, None, None, None, None, 0, 0, None, None, None))
+)
 
 
 @eqx.filter_jit
@@ -68,17 +75,24 @@ class _Phase:
 
 
 def _run_phase(loop, y0, t0, t_end, ts, rtol, atol, limits, barriers, with_switch, max_steps, meter, first):
-    sol_ts, sol_ys, observed, mask, res, st = _solve(
+    raw = _solve(
         loop, jnp.asarray(y0), jnp.asarray(t0), jnp.asarray(float(t_end)), ts, rtol, atol, limits, barriers,
         with_switch, max_steps, meter,
     )
+    return _phase(raw, ts, t0, max_steps, first)
+
+
+def _phase(raw, ts, t0, max_steps, first) -> _Phase:
+    """Keep the rows of one solve and say how it ended."""
+    sol_ts, sol_ys, observed, mask, res, st = raw
     ts_np = np.asarray(ts)
     # rows of this phase: solved (finite) and, after a switch, strictly later than its start
     keep = np.isfinite(np.asarray(sol_ts[0])) & ((ts_np >= t0) if first else (ts_np > t0))
     ended_by = None
     if res == diffrax.RESULTS.event_occurred:
         fired = [bool(m) for m in mask]
-        ended_by = "switch" if fired[len(STOP_KEYS):] == [True] and not any(fired[: len(STOP_KEYS)]) else f"stop:{fired.index(True)}"
+        stop = fired[: len(STOP_KEYS)]
+        ended_by = f"stop:{stop.index(True)}" if any(stop) else "switch"
     elif res == diffrax.RESULTS.max_steps_reached:
         ended_by = f"solver:the ODE solver took more than max_steps = {max_steps} steps (a discontinuity or stiffness?)"
     elif res != diffrax.RESULTS.successful:
@@ -117,13 +131,17 @@ def simulate(
     limits: Limits = Limits(),
     max_steps: int = 100_000,
     progress: bool | None = False,
+    near_path: str = "switch",
 ) -> Result:
     """Integrate the closed loop from y0 at t = 0 to t_end, sampled every output_dt.
 
     In formulation "paper" the paper's law runs until |q2| < limits.q2_switch, then the
     consistent law takes over (same theta'_ref wherever both exist) and `Result.t_switch`
-    records when. A stop event ends the run early with status "stopped" and its reason; the
-    state at the stop is the last row."""
+    records when - or, with near_path = "stop", the run stops there (the paper's form is
+    singular at q2 = 0). A stop event ends the run early with status "stopped" and its reason;
+    the state at the stop is the last row."""
+    if near_path not in ("switch", "stop"):
+        raise ValueError(f"near_path must be 'switch' or 'stop', got {near_path!r}")
     ts = jnp.asarray(output_times(t_end, output_dt))
     y0 = jnp.asarray(y0, dtype=float)
     barriers = curvature_barriers(loop, y0, ts, limits)
@@ -132,12 +150,19 @@ def simulate(
     meter = _progress(progress)
     phases = [_run_phase(loop, y0, 0.0, *common, paper, max_steps, meter, True)]
     t_switch, current = None, loop
-    if phases[0].ended_by == "switch":
+    if phases[0].ended_by == "switch" and near_path == "switch":
         t_switch, current = phases[0].t_final, with_formulation(loop, "consistent")
         phases.append(_run_phase(current, phases[0].y_final, t_switch, *common, False, max_steps, meter, False))
+    return _result(current, phases, barriers, limits, t_switch)
+
+
+def _result(loop, phases, barriers, limits, t_switch) -> Result:
     last = phases[-1]
     status, event, reason = "done", None, None
-    if last.ended_by is not None and last.ended_by.startswith("stop:"):
+    if last.ended_by == "switch":  # near_path = "stop"
+        status, event = "stopped", "paper_singular"
+        reason = limits.describe(event)
+    elif last.ended_by is not None and last.ended_by.startswith("stop:"):
         i = int(last.ended_by[5:])
         event = STOP_KEYS[i]
         u_zero = float(barriers[i - 3]) if event == "curvature_zero" else None
@@ -148,7 +173,7 @@ def simulate(
     y = np.concatenate([ph.y for ph in phases])
     obs = {k: np.concatenate([ph.observed[k] for ph in phases]) for k in phases[0].observed}
     if status == "stopped" and (len(t) == 0 or t[-1] < last.t_final):
-        final = _observe(current, jnp.asarray(last.t_final), jnp.asarray(last.y_final))
+        final = _observe(loop, jnp.asarray(last.t_final), jnp.asarray(last.y_final))
         t = np.append(t, last.t_final)
         y = np.vstack([y, last.y_final])
         obs = {k: np.concatenate([obs[k], np.asarray(final[k])[None]]) for k in obs}
@@ -162,6 +187,42 @@ def simulate(
         t_switch=t_switch,
         stats=stats,
     )
+
+
+def stack(trees):
+    """Stack modules of one structure (same static fields) along a new leading axis."""
+    return jax.tree.map(lambda *xs: jnp.stack([jnp.asarray(x) for x in xs]), *trees)
+
+
+def simulate_batch(
+    loops: list[ClosedLoop],
+    y0s,
+    t_end: float,
+    output_dt: float,
+    *,
+    rtol: float = 1e-10,
+    atol: float = 1e-10,
+    limits: list[Limits] | Limits = Limits(),
+    max_steps: int = 100_000,
+) -> list[Result]:
+    """Many closed loops of one structure (they differ in numbers only: gains, s_d coefficients,
+    masses, offsets, ...) in one compiled, vmapped solve on a shared time grid.
+    Formulation "paper" is not batched (its switch makes runs of different phases)."""
+    if any(l.controller.kinematic.formulation != "consistent" for l in loops):
+        raise ValueError("simulate_batch runs formulation 'consistent' only; use simulate for 'paper'")
+    limits = list(limits) if isinstance(limits, list | tuple) else [limits] * len(loops)
+    ts = jnp.asarray(output_times(t_end, output_dt))
+    y0s = [jnp.asarray(y, dtype=float) for y in y0s]
+    barriers = [curvature_barriers(l, y, ts, lim) for l, y, lim in zip(loops, y0s, limits)]
+    raw = _solve_batch(
+        stack(loops), jnp.stack(y0s), jnp.asarray(0.0), jnp.asarray(float(t_end)), ts, rtol, atol,
+        stack(limits), stack(barriers), False, max_steps, diffrax.NoProgressMeter(),
+    )
+    results = []
+    for i, (loop, lim, bar) in enumerate(zip(loops, limits, barriers)):
+        one = jax.tree.map(lambda x: x[i] if getattr(x, "ndim", 0) > 0 else x, raw)
+        results.append(_result(loop, [_phase(one, ts, 0.0, max_steps, True)], bar, lim, None))
+    return results
 
 
 def _columns(loop: ClosedLoop, t, y, obs) -> dict[str, np.ndarray]:
