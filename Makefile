@@ -1,5 +1,5 @@
 # make install: .venv with the package and its test extras (fast when already done)
-# make demo:    install if needed, then run the paper's linear case
+# make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
 # make test:    install if needed, then the whole test suite
 PYTHON ?= python3
 VENV := .venv
@@ -18,7 +18,7 @@ $(STAMP): pyproject.toml constraints.txt
 	@touch $(STAMP)
 
 demo: install
-	$(BIN)/pathfollow run paper-linear --out out/paper-linear
+	$(BIN)/pathfollow reproduce --out out/paper
 
 test: install
 	$(BIN)/python -m pytest

@@ -146,7 +146,8 @@ def reproduce(
     out: Annotated[Path, typer.Option("--out", help="Directory for fig05..fig12 (.png, .svg, .csv), report.md "
                                       "and the resolved scenarios.", show_default=False)],
     beyond: Annotated[bool, typer.Option("--beyond/--paper-only", help="Also draw the two figures past the paper: "
-                                         "fig_singularity (crossing the path) and fig_erratum (the printed (41)).")] = True,
+                                         "fig_singularity (crossing the path) and fig_erratum (the printed (41)); "
+                                         "about a minute more.")] = False,
 ):
     """Regenerate the paper's Figures 5-12 (section 5) and a report of every number behind them.
 
@@ -158,6 +159,8 @@ def reproduce(
     Example:
 
       pathfollow reproduce --out out/paper
+
+      pathfollow reproduce --out out/paper --beyond
     """
     from .reproduce import reproduce as run_reproduce
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+from matplotlib.ticker import MaxNLocator
 
 from .style import PANEL_COLOURS, PATH_COLOUR, RC, figure
 
@@ -28,17 +29,21 @@ def trajectory_figure(cases, path_xyz, number: int, parametrisation: str):
         fig = figure(figsize=(13, 4.6))
         for i, (kp, c) in enumerate(cases):
             ax = fig.add_subplot(1, 3, i + 1, projection="3d")
-            ax.plot(*np.asarray(path_xyz).T, "--", color=PATH_COLOUR, lw=1.2, label="path $r(s)$, helix (42)")
-            ax.plot(c["x"], c["y"], c["z"], color=PANEL_COLOURS[i], lw=1.4, label="end-effector $p(t)$")
+            ax.plot(*np.asarray(path_xyz).T, color=PATH_COLOUR, lw=3.0, alpha=0.45, label="path $r(s_d(t))$, helix (42)")
+            ax.plot(c["x"], c["y"], c["z"], color=PANEL_COLOURS[i], lw=1.1, label="end-effector $p(t)$")
             ax.scatter([c["x"][0]], [c["y"][0]], [c["z"][0]], color="k", s=14, label="start")
             ax.set_xlabel("$x$ [m]")
             ax.set_ylabel("$y$ [m]")
-            ax.set_zlabel("$z$ [m]")
+            ax.set_zlabel("$z$ [m]", labelpad=4)
+            ax.set_box_aspect((1, 1, 1.2), zoom=0.86)
+            for axis in (ax.xaxis, ax.yaxis):
+                axis.set_major_locator(MaxNLocator(5))
+            ax.tick_params(labelsize=8)
             ax.set_title(_panel_title(i, "trajectory", kp))
             if i == 0:
                 ax.legend(loc="upper left", fontsize=8)
         fig.suptitle(f"Figure {number}: Trajectory of manipulator for {parametrisation} time parametrization")
-        fig.tight_layout()
+        fig.subplots_adjust(left=0.0, right=0.96, bottom=0.02, top=0.88, wspace=0.12)
     return fig
 
 
