@@ -17,6 +17,11 @@ def _at(result, key, t):
     return result[key][i] if abs(result.t[i] - t) < 1e-9 else float("nan")
 
 
+def _cell(text: str) -> str:
+    """Text for a Markdown table cell (a literal | would end the cell)."""
+    return text.replace("|", "\\|")
+
+
 def _fmt(x) -> str:
     return "—" if x is None else f"{x:.3e}"
 
@@ -64,7 +69,9 @@ def claims(cases) -> list[tuple[str, bool, str]]:
                               for (kp, _), t in zip(group, times))))
         regular = all(np.all(np.isfinite(r["det_P"])) and np.all(r["q2"][np.abs(r["q2"]) > floor] > 0) for _, r in group)
         dets = ", ".join(f"|det P| ≤ {np.max(np.abs(r['det_P'])):.3g}" for _, r in group)
-        out.append((f"{name}: P stays regular (q₂ > 0, det P = −1/(κ q₂) finite)", bool(regular), dets))
+        out.append((f"{name}: P stays regular (q₂ > 0, det P = −1/(κ q₂) finite)", bool(regular),
+                    dets + " - finite, but growing as 1/(κ q₂) while the arm nears the path: why the paper must "
+                    "switch there"))
     return out
 
 
@@ -85,7 +92,8 @@ def write_report(path, *, cases, scenarios_text: dict, initial: dict, wall_s: fl
         "- Desired motion: s_d = t/10 (43) for Figures 5–8; s_d = 0.1t − 0.0001t² (44) for Figures 9–12; q₂d = q₃d = 0.",
         "- Gains: K_d = diag(50); K_p = diag(0.02), diag(0.05), diag(0.1) for panels a, b, c.",
         "- Law (36) in the consistent form ξ̇ = P̄ṗ, which gives the same θ̇_ref as the paper's P, R wherever q₂ ≠ 0 "
-        "(here always: min q₂ > 0 in every case, see the claims); law (37) with θ̈_ref by forward-mode differentiation.",
+        "(here q₂ > 0 until it is below the solver's noise floor, see the claims); law (37) with θ̈_ref by "
+        "forward-mode differentiation.",
         "- Solver: diffrax Dopri8, rtol = atol = 1e−10, output every 0.1 s, 0–300 s.",
         "",
         "## Initial state (the paper gives none)",
@@ -104,7 +112,7 @@ def write_report(path, *, cases, scenarios_text: dict, initial: dict, wall_s: fl
         "|---|---|---|",
     ]
     for claim, ok, evidence in claims(cases):
-        lines.append(f"| {claim} | {'yes' if ok else '**no**'} | {evidence} |")
+        lines.append(f"| {_cell(claim)} | {'yes' if ok else '**no**'} | {_cell(evidence)} |")
     figs = {"linear": (5, 8), "quadratic": (9, 12)}
     for name, group in cases.items():
         a, b = figs[name]
