@@ -18,8 +18,7 @@ def _progress(console):
 
 
 def reproduce(out: Path, console, beyond: bool = False) -> list[Path]:
-    from ..io import staged, summary as summary_mod, write_csv, write_report
-    from ..plots import error_figure, save, trajectory_figure
+    from ..io import staged, versions, write_report
     from ..scenario import build, to_toml
     from ..scenario.paper import FIGURES, paper_cases
     from ..simulation import simulate_batch
@@ -38,43 +37,46 @@ def reproduce(out: Path, console, beyond: bool = False) -> list[Path]:
         task = progress.add_task("drawing Figures 5-12", total=len(FIGURES) * 4)
         grouped = {}
         for figs in FIGURES:
-            group = [(kp, r) for (f, kp, _, _), r in zip(cases, results) if f is figs]
+            mine = [i for i, (f, *_) in enumerate(cases) if f is figs]
+            group = [(cases[i][1], results[i]) for i in mine]
             grouped[figs.parametrisation] = group
-            b = next(bb for (f, _, _, _), bb in zip(cases, built) if f is figs)
-            t = group[0][1].t
-            s_d = group[0][1]["s_d"]
-            path = np.asarray(jax.vmap(b.loop.controller.kinematic.curve.position)(jnp.asarray(s_d)))
-            data = {"t": t, "s_d": s_d, "path_x": path[:, 0], "path_y": path[:, 1], "path_z": path[:, 2]}
-            for kp, r in group:
-                for k in ("x", "y", "z"):
-                    data[f"{k}_kp{kp:g}"] = r[k]
-            write_csv(stage / f"fig{figs.trajectory:02d}.csv", data)
-            save(trajectory_figure([(kp, r.columns) for kp, r in group], path, figs.trajectory, figs.parametrisation),
-                 stage, f"fig{figs.trajectory:02d}")
-            progress.advance(task)
-            for key in ("e_2", "e_3", "e_s"):
-                number = getattr(figs, key)
-                write_csv(stage / f"fig{number:02d}.csv", {"t": t, **{f"{key}_kp{kp:g}": r[key] for kp, r in group}})
-                save(error_figure([(kp, r.columns) for kp, r in group], key, number, figs.parametrisation),
-                     stage, f"fig{number:02d}")
-                progress.advance(task)
-            (stage / f"scenario-{figs.parametrisation}.toml").write_text(to_toml(b.scenario), encoding="utf-8")
+            _draw_paper_figures(stage, figs, group, built[mine[0]])
+            progress.advance(task, 4)
+            (stage / f"scenario-{figs.parametrisation}.toml").write_text(to_toml(built[mine[0]].scenario), encoding="utf-8")
         b0 = built[0]
         theta0 = b0.y0[:3]
         p0 = np.asarray(b0.loop.plant.fk(jnp.asarray(theta0)))
         write_report(
             stage / "report.md",
             cases=grouped,
-            scenarios_text={},
             initial={"theta": theta0, "p": p0},
             wall_s=time.perf_counter() - start,
-            versions=summary_mod._versions(),
+            versions=versions(),
         )
         if beyond:
             task = progress.add_task("the two figures past the paper: singularity and erratum", total=None)
             beyond_figures(stage)
             progress.update(task, completed=1, total=1)
     return sorted(Path(out).glob("fig*.png"))
+
+
+def _draw_paper_figures(stage: Path, figs, group, built) -> None:
+    """Trajectory and error figures of one parametrisation, with their CSV data."""
+    from ..io import write_csv
+    from ..plots import error_figure, save, trajectory_figure
+
+    t, s_d = group[0][1].t, group[0][1]["s_d"]
+    path = np.asarray(jax.vmap(built.loop.controller.kinematic.curve.position)(jnp.asarray(s_d)))
+    data = {"t": t, "s_d": s_d, "path_x": path[:, 0], "path_y": path[:, 1], "path_z": path[:, 2]}
+    for kp, r in group:
+        data.update({f"{k}_kp{kp:g}": r[k] for k in ("x", "y", "z")})
+    panels = [(kp, r.columns) for kp, r in group]
+    write_csv(stage / f"fig{figs.trajectory:02d}.csv", data)
+    save(trajectory_figure(panels, path, figs.trajectory, figs.parametrisation), stage, f"fig{figs.trajectory:02d}")
+    for key in ("e_2", "e_3", "e_s"):
+        number = getattr(figs, key)
+        write_csv(stage / f"fig{number:02d}.csv", {"t": t, **{f"{key}_kp{kp:g}": r[key] for kp, r in group}})
+        save(error_figure(panels, key, number, figs.parametrisation), stage, f"fig{number:02d}")
 
 
 def beyond_figures(stage: Path) -> dict:

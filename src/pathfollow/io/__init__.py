@@ -1,7 +1,7 @@
 """Writing results: trajectories, summaries, reports - atomically."""
 
 from .report import write_report
-from .summary import summarize, time_to_tolerance
+from .summary import summarize, time_to_tolerance, versions
 from .write import staged, write_csv, write_json, write_run
 
-__all__ = ["staged", "summarize", "time_to_tolerance", "write_csv", "write_json", "write_report", "write_run"]
+__all__ = ["staged", "summarize", "time_to_tolerance", "versions", "write_csv", "write_json", "write_report", "write_run"]

@@ -75,7 +75,7 @@ def claims(cases) -> list[tuple[str, bool, str]]:
     return out
 
 
-def write_report(path, *, cases, scenarios_text: dict, initial: dict, wall_s: float, versions: dict) -> None:
+def write_report(path, *, cases, initial: dict, wall_s: float, versions: dict) -> None:
     """cases: {parametrisation: [(kp, Result), ...]}."""
     lines = [
         "# Reproduction of Mazur, Płaskonka, Kaczmarek (2015), section 5",

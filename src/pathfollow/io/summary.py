@@ -12,7 +12,8 @@ from ..simulation import Result
 ERRORS = ("e_s", "e_2", "e_3")
 
 
-def _versions() -> dict:
+def versions() -> dict:
+    """Versions of pathfollow, Python and the numerical stack."""
     import diffrax
     import equinox
     import jax
@@ -61,7 +62,7 @@ def summarize(result: Result, *, scenario_name: str, y0, wall_s: float | None = 
             "u": float(y0[2 * n + 1]),
         },
         "solver": dict(r.stats, solver="Dopri8 (diffrax), PID step-size control"),
-        "versions": _versions(),
+        "versions": versions(),
     }
     if wall_s is not None:
         summary["wall_s"] = wall_s
