@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "pathfollow"
-ORDER = ["geometry", "robots", "control", "simulation", "scenario", "io", "cli"]
+ORDER = ["geometry", "robots", "control", "simulation", "scenario", "sweep", "io", "plots", "cli"]
 
 
 def imported_layers(path: Path) -> set[str]:

@@ -181,6 +181,58 @@ def reproduce(
 
 
 @app.command()
+def sweep(
+    scenario: Annotated[str, typer.Argument(help="The base scenario: a file or a bundled name.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Directory for metrics.parquet (one row per case), "
+                                      "sweep.json and scenario.toml.", show_default=False)],
+    grid: Annotated[list[str], typer.Option("--grid", help="KEY=VALUES: a list 0.02,0.05,0.1 or a range lo:hi:n "
+                                            "(n points, ends included). Several --grid form the product. Keys: "
+                                            "controller.kp, controller.kd (or kp[0] ...), reference.rate/c0/c1/c2/q2d/q3d, "
+                                            "robot.l2/l3/m2/m3/g, path.radius/rise, initial.s0, initial.offset[0|1], "
+                                            "initial.dtheta[i], simulation.rtol/atol/tube/singular_margin/kappa_min.",
+                                            show_default=False)] = [],
+    samples: Annotated[int | None, typer.Option("--samples", help="Draw N random cases from the grids' ranges "
+                                                "(uniform) and lists (uniform choice) instead of their product.",
+                                                show_default=False)] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of --samples.")] = 0,
+    set_: Annotated[list[str], typer.Option("--set", help="Override a key of the base scenario, as for run.",
+                                            show_default=False)] = [],
+    save_trajectories: Annotated[bool, typer.Option("--save-trajectories", help="Also write trajectories.parquet "
+                                                    "(case, t, e_s, e_2, e_3, x, y, z, u1..u3).")] = False,
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Address of a dask.distributed scheduler "
+                                                  "(e.g. tcp://10.0.0.5:8786): the chunks run there.",
+                                                  show_default=False)] = None,
+    chunk_size: Annotated[int, typer.Option("--chunk-size", help="Cases per compiled, vmapped solve; memory "
+                                            "grows with it.")] = 256,
+    tol: Annotated[float, typer.Option("--tol", help="Tolerance of the time-to-|e|<tol metric [m].")] = 1e-3,
+):
+    """Simulate many cases that differ in numbers, in chunks of one compiled, vmapped solve.
+
+    Writes metrics.parquet: one row per case with its parameters, status, event, reason, final
+    and peak errors (final_e_s, peak_e_2, ...), time to |e| < tol (t_tol_e_s, ...), peak torques
+    (peak_u1..3) and solver steps. Cases whose start is impossible are rows with status "invalid".
+
+    Examples:
+
+      pathfollow sweep paper-linear --grid controller.kp=0.02:0.1:64 --grid controller.kd=20,50 --out out/sweep
+
+      pathfollow sweep paper-quadratic --grid initial.offset[0]=0.02:0.3:2 --grid robot.m3=10:40:2 --samples 1000 --out out/mc
+    """
+    from .sweep import sweep_command
+
+    try:
+        sweep_command(scenario, out, grid, samples, seed, set_, save_trajectories, scheduler, chunk_size, tol,
+                      out_console, err_console, _fail)
+    except typer.Exit:
+        raise
+    except Exception as err:
+        if os.environ.get("PATHFOLLOW_DEBUG"):
+            raise
+        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
+              EXIT_INTERNAL)
+
+
+@app.command()
 def scenarios(
     name: Annotated[str | None, typer.Argument(help="Print this bundled scenario's file.")] = None,
 ):
@@ -210,6 +262,9 @@ def main(
                                           help="Print the version and exit.")] = False,
 ):
     """pathfollow."""
+    from .cache import enable_compilation_cache
+
+    enable_compilation_cache()
 
 
 if __name__ == "__main__":

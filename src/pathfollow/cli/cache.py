@@ -1,0 +1,25 @@
+"""The persistent JAX compilation cache, on by default for the command line: compiled solves are
+kept in the user's cache directory, so a second call does not compile again.
+PATHFOLLOW_CACHE_DIR=DIR puts it elsewhere; PATHFOLLOW_NO_CACHE=1 turns it off."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+
+def enable_compilation_cache() -> Path | None:
+    if os.environ.get("PATHFOLLOW_NO_CACHE"):
+        return None
+    import jax
+    import platformdirs
+
+    path = Path(os.environ.get("PATHFOLLOW_CACHE_DIR") or Path(platformdirs.user_cache_dir("pathfollow")) / "jax")
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None  # an unwritable cache is no reason to fail; we compile instead
+    jax.config.update("jax_compilation_cache_dir", str(path))
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    return path
