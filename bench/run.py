@@ -10,7 +10,8 @@ Measures, in one run, on paper-linear (Mazur, Plaskonka, Kaczmarek 2015, section
   - a cold `pathfollow run paper-linear` in a new process (empty, warm, and no compilation cache);
   - batched sweeps (pathfollow.sweep.run_sweep) of 256, 1024, 4096 cases, cost per case;
   - (not with --quick) peak memory of a 100 000-case metrics-only sweep, in a subprocess.
-Prints a table and writes bench/RESULTS.md. --quick: 256 and 1024 cases only, no memory run.
+Prints a table and writes bench/RESULTS.md (and the raw figures to bench/results.json).
+--quick: 256 and 1024 cases only, no memory run, no output-grid diagnostic.
 """
 
 from __future__ import annotations
@@ -20,6 +21,7 @@ import ctypes
 import json
 import os
 import platform
+import re
 import statistics
 import subprocess
 import sys
@@ -137,16 +139,20 @@ def native_cost(lib, params, y0, n=2_000_000, repeats=5) -> float:
     return min(lib.bench_rhs(n, y0.ctypes.data_as(DP), params.ctypes.data_as(DP)) for _ in range(repeats))
 
 
-def jax_batched_rhs_cost(built, n=256, repeats=50) -> float:
-    """Seconds per state of the jitted, vmapped JAX vector field on n states (a diagnostic)."""
+def jax_batched_rhs_cost(built, n=256, repeats=20, blocks=5) -> float:
+    """Seconds per state of the jitted, vmapped JAX vector field on n states, best of `blocks`
+    (a diagnostic)."""
     f = jax.jit(jax.vmap(lambda t, y: built.loop(t, y)))
     ys = jnp.asarray(built.y0 + np.random.default_rng(1).normal(size=(n, 8)) * 0.05)
     ts = jnp.linspace(0.0, 300.0, n)
     f(ts, ys).block_until_ready()
-    start = time.perf_counter()
-    for _ in range(repeats):
-        f(ts, ys).block_until_ready()
-    return (time.perf_counter() - start) / repeats / n
+    best = np.inf
+    for _ in range(blocks):
+        start = time.perf_counter()
+        for _ in range(repeats):
+            f(ts, ys).block_until_ready()
+        best = min(best, (time.perf_counter() - start) / repeats / n)
+    return best
 
 
 # ---------------------------------------------------------------- single runs
@@ -184,25 +190,36 @@ def agreement(result, sol) -> dict:
 def cold_cli() -> list[dict]:
     """Wall time of `pathfollow run paper-linear` in a new process: with an empty compilation
     cache (a fresh PATHFOLLOW_CACHE_DIR), again with that cache now filled, and with the cache
-    turned off (PATHFOLLOW_NO_CACHE=1), if this version of the CLI has these switches."""
-    src = (ROOT / "src/pathfollow/cli/cache.py")
+    turned off (PATHFOLLOW_NO_CACHE=1), if this version of the CLI has these switches. Then, as
+    diagnostics: the imports alone, and the cache pair again with EQX_ON_ERROR=nan (equinox's
+    runtime checks without host callbacks, which JAX will not store in its persistent cache)."""
+    src = ROOT / "src/pathfollow/cli/cache.py"
     has_cache = src.exists() and "PATHFOLLOW_CACHE_DIR" in src.read_text()
     exe = str(ROOT / ".venv/bin/pathfollow")
     runs = []
     with tempfile.TemporaryDirectory() as tmp:
-        cache = Path(tmp) / "cache"
-        plan = [("empty cache", {"PATHFOLLOW_CACHE_DIR": str(cache)}),
-                ("warm cache", {"PATHFOLLOW_CACHE_DIR": str(cache)}),
-                ("cache off", {"PATHFOLLOW_NO_CACHE": "1"})] if has_cache else [("no cache in this version", {})] * 2
-        for i, (label, extra) in enumerate(plan):
-            env = {k: v for k, v in os.environ.items() if not k.startswith("PATHFOLLOW_")} | extra
+        a, b = Path(tmp) / "cache", Path(tmp) / "cache_nan"
+        plan = [("empty cache", {"PATHFOLLOW_CACHE_DIR": str(a)}, a, True),
+                ("warm cache", {"PATHFOLLOW_CACHE_DIR": str(a)}, a, True),
+                ("cache off", {"PATHFOLLOW_NO_CACHE": "1"}, None, True)] if has_cache else [
+                ("no cache in this version", {}, None, True)] * 2
+        plan.append(("imports only (diagnostic)", {}, None, False))
+        if has_cache:
+            plan += [("EQX_ON_ERROR=nan, empty cache (diagnostic)", {"PATHFOLLOW_CACHE_DIR": str(b), "EQX_ON_ERROR": "nan"}, b, True),
+                     ("EQX_ON_ERROR=nan, warm cache (diagnostic)", {"PATHFOLLOW_CACHE_DIR": str(b), "EQX_ON_ERROR": "nan"}, b, True)]
+        for i, (label, extra, cache, full) in enumerate(plan):
+            env = {k: v for k, v in os.environ.items() if not k.startswith(("PATHFOLLOW_", "EQX_"))} | extra
+            cmd = [exe, "run", "paper-linear", "--out", f"{tmp}/out{i}"] if full else [
+                sys.executable, "-c", "import pathfollow.cli.main, pathfollow.io, pathfollow.scenario, pathfollow.simulation"]
             start = time.perf_counter()
-            proc = subprocess.run([exe, "run", "paper-linear", "--out", f"{tmp}/out{i}"], env=env,
-                                  capture_output=True, text=True)
+            proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
             wall = time.perf_counter() - start
             assert proc.returncode == 0, proc.stderr
-            files = sum(1 for p in cache.rglob("*") if p.is_file()) if cache.exists() else 0
-            runs.append(dict(label=label, wall_s=wall, cache_files=files))
+            solve = re.search(r"([0-9.]+) s \(compilation included\)", proc.stdout)
+            entries = [p.name for p in cache.iterdir()] if cache is not None and cache.exists() else []
+            runs.append(dict(label=label, wall_s=wall, simulate_s=float(solve.group(1)) if solve else None,
+                             cache_entries=len(entries), solve_cached=any("solve" in e for e in entries),
+                             diagnostic="diagnostic" in label))
     return runs
 
 
@@ -257,8 +274,14 @@ def sweep_memory(n: int) -> dict:
 def main():
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="256 and 1024 cases only, no memory run")
+    ap.add_argument("--rerender", action="store_true", help="rewrite RESULTS.md from results.json, measure nothing")
     args = ap.parse_args()
-    started = time.perf_counter()
+    if args.rerender:
+        text = report(json.loads((BENCH / "results.json").read_text(encoding="utf-8")))
+        (BENCH / "RESULTS.md").write_text(text, encoding="utf-8")
+        print(text)
+        return
+    started, load_before = time.perf_counter(), os.getloadavg()[0]
     say = lambda *a: print(*a, file=sys.stderr, flush=True)  # noqa: E731
 
     built = build(*load_scenario("paper-linear"))
@@ -315,7 +338,8 @@ def main():
         warm_all=warm, compile_s=first - warm_s, scipy_s=scipy_s, scipy_all=sp_times, scipy_nfev=int(sp_sol["nfev"]),
         agree=agree, y0_diff=y0_diff, check=check, c_call=c_call, jax_call=jax_call, floor_single=floor_single,
         cli=cli, batches=batches, sweep_compile=sweep_compile, diag=diag, memory=memory,
-        bench_wall=time.perf_counter() - started,
+        bench_wall=time.perf_counter() - started, load=(load_before, os.getloadavg()[0]),
+        when=time.strftime("%Y-%m-%d %H:%M"),
     )
     text = report(figures)
     print(text)
@@ -345,9 +369,12 @@ def report(f: dict) -> str:
         "# pathfollow benchmark: paper-linear",
         "",
         f"Written by `.venv/bin/python bench/run.py{' --quick' if f['quick'] else ''}` "
-        f"({time.strftime('%Y-%m-%d %H:%M')}, {f['bench_wall']:.0f} s); every number below is from that run.",
+        f"({f['when']}, {f['bench_wall']:.0f} s); every number below is from that run "
+        "(its raw figures: `bench/results.json`).",
         "",
-        f"**Machine**: {m['cpu']}, {m['cores']} cores, {m['ram_gib']} GiB RAM, {m['os']}. CPU only (JAX on CPU).",
+        f"**Machine**: {m['cpu']}, {m['cores']} cores, {m['ram_gib']} GiB RAM, {m['os']}. CPU only (JAX on CPU). "
+        f"1-minute load average {f['load'][0]:.2f} at the start, {f['load'][1]:.2f} at the end (a shared machine: "
+        "repeated runs of this script differed by up to 2× in the microbenchmarks and ~30% in the solves).",
         "",
         "**Versions**: " + ", ".join(f"{k} {val}" for k, val in v.items()) + f"; C flags `gcc {' '.join(C_FLAGS)}`.",
         "",
@@ -381,7 +408,9 @@ def report(f: dict) -> str:
         f"| sweep compilation (first 256-case sweep − warm one) | {f['sweep_compile']:.2f} s | | |",
     ]
     for c in f["cli"]:
-        lines.append(f"| `pathfollow run paper-linear`, new process, {c['label']} | {c['wall_s']:.2f} s wall | | |")
+        inside = f"; `simulate` {c['simulate_s']:.2f} s of it" if c["simulate_s"] is not None else ""
+        cached = f"; cache: {c['cache_entries']} entries, solve {'stored' if c['solve_cached'] else 'not stored'}" if "cache" in c["label"] and "off" not in c["label"] else ""
+        lines.append(f"| `pathfollow run paper-linear`, new process, {c['label']} | {c['wall_s']:.2f} s wall{inside}{cached} | | |")
     for b in f["batches"]:
         lines.append(f"| batch {b['n']} cases ({b['how']}), per case | {_ms(b['per_case_s'])} "
                      f"(total {b['wall_s']:.1f} s, CPU/wall {b['cpu_s'] / b['wall_s']:.2f}) "
@@ -398,7 +427,7 @@ def report(f: dict) -> str:
         lines.append(f"| metrics-only sweep of {mem['n']:,} cases, peak RSS | {mem['peak_mb']:.0f} MiB{extra} "
                      f"| after imports {mem['after_import_mb']:.0f} MiB | wall {mem['wall_s']:.0f} s |")
 
-    cold = {c["label"]: c["wall_s"] for c in f["cli"]}
+    cold = {c["label"]: c["wall_s"] for c in f["cli"] if not c["diagnostic"]}
     worst_batch = max(b["ratio"] for b in f["batches"])
     lines += ["", "## Targets", ""]
     lines.append(f"- Batched cost per case within 2× of the native floor (same RHS count): {_met(worst_batch <= 2)} — "
@@ -431,7 +460,7 @@ def notes(f: dict) -> list[str]:
         f"batch-long arrays, where C keeps one state in registers. Those evaluations alone are {100 * jax_rhs_share:.0f}% "
         f"of the {b['n']}-case per-case cost; the rest is the solver's own work per step (error norm, step-size "
         f"control, event functions, dense output) and evaluating `observe` at every output time for the metrics. "
-        f"The sweep runs on one core (CPU/wall {b['cpu_s'] / b['wall_s']:.2f}), like the C floor.")
+        f"The sweep runs on essentially one core (CPU/wall {b['cpu_s'] / b['wall_s']:.2f}), like the C floor.")
     if f["diag"]:
         share = 1 - f["diag"]["per_case_s"] / f["batches"][1]["per_case_s"]
         out.append(f"- Output every 10 s instead of every 0.1 s cuts the per-case cost by {100 * share:.0f}%: "
@@ -441,15 +470,44 @@ def notes(f: dict) -> list[str]:
         f"(Python + small NumPy arrays); the C floor for our {rhs_single:.0f} evaluations is {_ms(f['floor_single'])}, "
         f"so even the floor is only {f['scipy_s'] / f['floor_single']:.0f}× faster than SciPy. 100× would need the "
         f"warm single run within {f['scipy_s'] / 100 / f['floor_single']:.1f}× of native; it is "
-        f"{f['warm_s'] / f['floor_single']:.0f}× (unbatched XLA: per-op overhead on scalars and 3-vectors, "
-        f"plus the Python-side setup of each `simulate` call and building the Result).")
+        f"{f['warm_s'] / f['floor_single']:.0f}× (one state at a time, XLA's per-operation cost on scalars and "
+        f"3-vectors is likely what dominates; plus the Python-side setup of each `simulate` call and building "
+        f"the Result).")
     if f["compile_s"] >= 3:
         out.append(f"- **Compilation** ({f['compile_s']:.1f} s) is XLA compiling the whole Dopri8 solve with events, "
-                   "the jvp for θ̈_ref (37) and `observe` on 2 cores; it is paid once per process and structure.")
-    for c in f["cli"]:
-        if c["wall_s"] >= 5:
-            out.append(f"- **CLI, {c['label']}** ({c['wall_s']:.1f} s): Python + JAX import, building the scenario, "
-                       "compiling (unless the persistent cache has it), the solve, writing 3001 rows.")
+                   f"the jvp for θ̈_ref (37) and `observe` on {f['machine']['cores']} cores; it is paid once per process and structure.")
+    cli = {c["label"]: c for c in f["cli"]}
+    slow = [c for c in f["cli"] if not c["diagnostic"] and c["wall_s"] >= 5]
+    if slow:
+        imp = cli.get("imports only (diagnostic)")
+        parts = [f"- **Cold CLI.** A new process pays the imports ({imp['wall_s']:.1f} s for Python, JAX, diffrax, "
+                 "equinox and pathfollow alone)" if imp else "- **Cold CLI.** A new process pays the imports",
+                 ", tracing the solve, compiling it unless the persistent cache has it, building the scenario and "
+                 "writing 3001 rows; `simulate` (tracing + compiling + solving) is "
+                 + ", ".join(f"{c['simulate_s']:.1f} s of the {c['wall_s']:.1f} s ({c['label']})" for c in slow if c["simulate_s"]) + "."]
+        warm, nan_warm = cli.get("warm cache"), cli.get("EQX_ON_ERROR=nan, warm cache (diagnostic)")
+        if warm and not warm["solve_cached"]:
+            parts.append(" **The persistent cache never stores the solve**: JAX declines to write an entry for an executable "
+                         "with host callbacks (its debug log says so for `jit__solve_impl`, seen while writing this benchmark), and equinox's runtime error "
+                         "checks are host callbacks under the default EQX_ON_ERROR=raise; so the \"warm cache\" run compiles "
+                         "again.")
+            if nan_warm and nan_warm["solve_cached"]:
+                parts.append(f" With EQX_ON_ERROR=nan the solve is stored and the next run takes {nan_warm['wall_s']:.1f} s "
+                             f"(`simulate` {nan_warm['simulate_s']:.1f} s: tracing is not cached).")
+        rest = [c["wall_s"] - c["simulate_s"] - imp["wall_s"] for c in f["cli"] if imp and c["simulate_s"]]
+        if rest:
+            parts.append(f" Outside the imports and `simulate`, {min(rest):.1f}–{max(rest):.1f} s go to loading and building "
+                         "the scenario (with small compilations for the initial state's projection), the summary and "
+                         "writing the files (not broken down here).")
+        out.append("".join(parts))
+    mem = f["memory"]
+    if mem and mem["series"]:
+        first_done, first_peak = mem["series"][0]
+        out.append(f"- **Memory** peaks in the first chunk ({first_peak:.0f} MiB after {first_done:.0f} cases, "
+                   f"{mem['after_import_mb']:.0f} MiB after the imports), so it is set by compiling and by one {first_done:.0f}-case "
+                   f"chunk (3001 observed output points per case), not by the number of cases; after that it grows by "
+                   f"{mem['slope_mb_per_1000']:.2f} MiB per 1000 cases (the rows of metrics). chunk_size is the lever "
+                   "(not measured here).")
     return out
 
 

@@ -20,6 +20,6 @@ def enable_compilation_cache() -> Path | None:
     except OSError:
         return None  # an unwritable cache is no reason to fail; we compile instead
     jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.2)
+    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
     jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
     return path

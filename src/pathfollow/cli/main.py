@@ -7,7 +7,14 @@ file and key, nothing written); 3 stopped by an event (results written, reason i
 from __future__ import annotations
 
 import os
-import sys
+
+# Equinox's runtime checks default to host callbacks, and JAX does not store executables with host
+# callbacks in the persistent compilation cache; as NaN the checks keep the solve cacheable (a
+# failed check then surfaces as a solver stop, never as silently wrong numbers: the solve reports
+# non-finite values). Must be set before equinox is imported.
+os.environ.setdefault("EQX_ON_ERROR", "nan")
+
+import sys  # noqa: E402
 import time
 from pathlib import Path
 from typing import Annotated

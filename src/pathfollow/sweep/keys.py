@@ -81,6 +81,6 @@ def override_for(key: str, value: float, scenario) -> str:
         name, i = key[:-1].split("[")
         section, field = name.split(".")
         current = list(getattr(getattr(scenario, section), field))
-        current[int(i)] = value
+        current[int(i)] = float(value)
         return f"{name}={current!r}"
-    return f"{key}={value!r}"
+    return f"{key}={float(value)!r}"

@@ -187,7 +187,8 @@ def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: fl
 
     `source` is a scenario file or bundled name, or a prepared `Sweep`; `grid` maps keys to
     value arrays (their product is swept) or is a list of `GridSpec`. `on_chunk(done, total,
-    metrics, trajectories, ts)` is called after each chunk (progress, streaming output)."""
+    first, numbers, metrics, trajectories, ts)` is called after each chunk (progress, streaming
+    output): cases first..first+len-1 are done, `numbers` are their swept values."""
     if isinstance(source, Sweep):
         sweep = source
     else:
