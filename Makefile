@@ -1,12 +1,13 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
 # make test:    install if needed, then the whole test suite
+# make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test clean
+.PHONY: install demo test bench clean
 
 install: $(STAMP)
 
@@ -25,3 +26,6 @@ test: install
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
+
+bench: install
+	$(BIN)/python bench/run.py
