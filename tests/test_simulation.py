@@ -3,7 +3,6 @@ increases and its rate is -e'^T K_d e' (40); e_xi decays as exp(-K_p t); the int
 projected s; the paper's form switches where it should and agrees with the consistent one;
 events stop the run with a reason."""
 
-import dataclasses
 
 import equinox as eqx
 import jax

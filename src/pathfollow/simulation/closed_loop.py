@@ -6,7 +6,7 @@ from __future__ import annotations
 import equinox as eqx
 import jax.numpy as jnp
 
-from ..control import DynamicController, consistent_matrix, normal_offsets, paper_matrix
+from ..control import DynamicController, consistent_matrix, paper_matrix
 from ..robots import Arm
 
 
