@@ -94,7 +94,7 @@ def write_report(path, *, cases, initial: dict, wall_s: float, versions: dict) -
         "- Law (36) in the consistent form ξ̇ = P̄ṗ, which gives the same θ̇_ref as the paper's P, R wherever q₂ ≠ 0 "
         "(here q₂ > 0 until it is below the solver's noise floor, see the claims); law (37) with θ̈_ref by "
         "forward-mode differentiation.",
-        "- Solver: diffrax Dopri8, rtol = atol = 1e−10, output every 0.1 s, 0–300 s.",
+        "- Solver: diffrax Dopri8 with PI step-size control, rtol = atol = 1e−10, output every 0.1 s, 0–300 s.",
         "",
         "## Initial state (the paper gives none)",
         "",

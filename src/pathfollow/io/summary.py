@@ -61,7 +61,7 @@ def summarize(result: Result, *, scenario_name: str, y0, wall_s: float | None = 
             "s": float(y0[2 * n]),
             "u": float(y0[2 * n + 1]),
         },
-        "solver": dict(r.stats, solver="Dopri8 (diffrax), PID step-size control"),
+        "solver": dict(r.stats, solver="Dopri8 (diffrax), PI step-size control (pcoeff = icoeff = 0.3)"),
         "versions": versions(),
     }
     if wall_s is not None:
