@@ -380,7 +380,7 @@ def report(f: dict) -> str:
         "",
         "**Case**: helix (42), s_d = t/10 (43), K_p = 0.05, K_d = 50, laws (36) consistent form and (37), "
         "RTR physical variant, 0 to 300 s, output every 0.1 s, rtol = atol = 1e-10. Ours: diffrax Dopri8, "
-        "adaptive (PID), events on. SciPy: `solve_ivp(method=\"DOP853\")`, same tolerances, same output grid. "
+        "adaptive (PI step control, pcoeff = icoeff = 0.3), events on. SciPy: `solve_ivp(method=\"DOP853\")`, same tolerances, same output grid. "
         f"RHS evaluations of ours counted as {RHS_PER_STEP} × num_steps + {RHS_AT_START} (diffrax's Dopri8 has "
         f"{DOPRI8_STAGES} stages, first-same-as-last; 2 + 1 evaluations at the start).",
         "",
