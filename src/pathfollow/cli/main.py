@@ -14,7 +14,8 @@ import os
 # non-finite values). Must be set before equinox is imported.
 os.environ.setdefault("EQX_ON_ERROR", "nan")
 
-import sys  # noqa: E402
+import contextlib  # noqa: E402
+import sys
 import time
 from pathlib import Path
 from typing import Annotated
@@ -45,6 +46,21 @@ def _fail(message: str, code: int = EXIT_BAD_INPUT):
     # one line, no markup interpretation, no wrapping
     err_console.print(f"error: {message}", markup=False)
     raise typer.Exit(code)
+
+
+@contextlib.contextmanager
+def _internal_failures():
+    """Anything but a deliberate exit is an internal failure: one line, exit 1
+    (PATHFOLLOW_DEBUG=1 shows the traceback instead)."""
+    try:
+        yield
+    except typer.Exit:
+        raise
+    except Exception as err:
+        if os.environ.get("PATHFOLLOW_DEBUG"):
+            raise
+        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
+              EXIT_INTERNAL)
 
 
 @app.command()
@@ -95,15 +111,8 @@ def run(
 
       pathfollow run paper-quadratic --out out/q --set controller.kp=0.1 --set simulation.t_end=100
     """
-    try:
+    with _internal_failures():
         _run(scenario, out, set_, progress)
-    except typer.Exit:
-        raise
-    except Exception as err:  # an internal failure, not bad input
-        if os.environ.get("PATHFOLLOW_DEBUG"):
-            raise
-        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
-              EXIT_INTERNAL)
 
 
 def _run(source: str, out: Path, overrides: list[str], progress: bool | None):
@@ -173,16 +182,9 @@ def reproduce(
 
     if out.exists() and not out.is_dir():
         _fail(f"--out {out}: exists and is not a directory")
-    try:
-        start = time.perf_counter()
+    start = time.perf_counter()
+    with _internal_failures():
         figures = run_reproduce(out, err_console, beyond=beyond)
-    except typer.Exit:
-        raise
-    except Exception as err:
-        if os.environ.get("PATHFOLLOW_DEBUG"):
-            raise
-        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
-              EXIT_INTERNAL)
     out_console.print(f"wrote {len(figures)} figures (.png, .svg, .csv) and report.md to {out}/ "
                       f"in {time.perf_counter() - start:.1f} s", markup=False)
 
@@ -227,16 +229,9 @@ def sweep(
     """
     from .sweep import sweep_command
 
-    try:
+    with _internal_failures():
         sweep_command(scenario, out, grid, samples, seed, set_, save_trajectories, scheduler, chunk_size, tol,
                       out_console, err_console, _fail)
-    except typer.Exit:
-        raise
-    except Exception as err:
-        if os.environ.get("PATHFOLLOW_DEBUG"):
-            raise
-        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
-              EXIT_INTERNAL)
 
 
 @app.command()
