@@ -30,9 +30,9 @@ class DynamicController(eqx.Module):
         q = normal_offsets(frame, k.arm.fk(theta))
         return path_rates(frame, q, k.arm.jacobian(theta) @ dtheta)
 
-    def reference(self, t, theta, dtheta, s, u):
-        """(theta'_ref, theta''_ref) at the current state."""
-        ds, du = self.path_rates(theta, dtheta, u)
+    def reference(self, t, theta, dtheta, s, u, rates=None):
+        """(theta'_ref, theta''_ref) at the current state; `rates` = (s', u') if already known."""
+        ds, du = self.path_rates(theta, dtheta, u) if rates is None else rates
         t = jnp.asarray(t, dtype=float)
         return jax.jvp(
             self.kinematic.theta_dot_ref,
@@ -41,7 +41,10 @@ class DynamicController(eqx.Module):
         )
 
     def torque(self, t, theta, dtheta, s, u):
-        ref, dref = self.reference(t, theta, dtheta, s, u)
+        return self.law(theta, dtheta, *self.reference(t, theta, dtheta, s, u))
+
+    def law(self, theta, dtheta, ref, dref):
+        """(37) for given theta'_ref and theta''_ref."""
         m = self.model
         return (
             m.mass_matrix(theta) @ dref

@@ -27,9 +27,10 @@ class ClosedLoop(eqx.Module):
 
     def __call__(self, t, y, args=None):
         theta, dtheta, s, u = self.split(y)
-        torque = self.controller.torque(t, theta, dtheta, s, u)
-        ddtheta = self.plant.forward_dynamics(theta, dtheta, torque)
         ds, du = self.controller.path_rates(theta, dtheta, u)
+        ref, dref = self.controller.reference(t, theta, dtheta, s, u, rates=(ds, du))
+        torque = self.controller.law(theta, dtheta, ref, dref)
+        ddtheta = self.plant.forward_dynamics(theta, dtheta, torque)
         return jnp.concatenate([dtheta, ddtheta, jnp.stack([ds, du])])
 
     def observe(self, t, y) -> dict:
@@ -37,9 +38,9 @@ class ClosedLoop(eqx.Module):
         theta, dtheta, s, u = self.split(y)
         kin = self.controller.kinematic
         frame, p, q, e, _ = kin.path_state(t, theta, s, u)
-        ref, dref = self.controller.reference(t, theta, dtheta, s, u)
-        torque = self.controller.torque(t, theta, dtheta, s, u)
-        ds, _ = self.controller.path_rates(theta, dtheta, u)
+        ds, du = self.controller.path_rates(theta, dtheta, u)
+        ref, dref = self.controller.reference(t, theta, dtheta, s, u, rates=(ds, du))
+        torque = self.controller.law(theta, dtheta, ref, dref)
         de = dtheta - ref
         M = self.plant.mass_matrix(theta)
         return dict(

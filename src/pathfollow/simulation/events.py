@@ -51,22 +51,27 @@ ZERO_BAND = 1e-6
 _NONE = 1e300
 
 
+def curvature_zeros_between(curve, u0: float, s_lo: float, s_hi: float, kappa_min: float) -> np.ndarray:
+    """Zeros of the curvature between arc lengths s_lo and s_hi measured from u0."""
+    from ..geometry import parameter_at_arc_length
+
+    u_lo = float(parameter_at_arc_length(curve, u0, s_lo))
+    u_hi = float(parameter_at_arc_length(curve, u0, s_hi))
+    return curve.curvature_zeros(min(u_lo, u_hi), max(u_lo, u_hi), kappa_min)
+
+
 def curvature_barriers(loop: ClosedLoop, y0, ts, limits: Limits, margin: float = 1.0):
     """The nearest zeros of the curvature below and above the start's u (+-1e300 if none), over
     the u-range the foot point can reach: s_d over the horizon, widened by the start's offset
     and `margin` metres. A kappa = 0 point is a touch, not a crossing, so the condition
     kappa - kappa_min can be stepped over; crossing u = u_zero cannot."""
-    from ..geometry import parameter_at_arc_length
-
     kin = loop.controller.kinematic
-    _, _, s0, u0 = loop.split(jnp.asarray(y0))
+    theta, _, s0, u0 = loop.split(jnp.asarray(y0))
     s_d = np.asarray(jax.vmap(lambda t: kin.reference.xi_d(t)[0])(jnp.asarray(ts)))
-    offset = float(np.linalg.norm(np.asarray(kin.arm.fk(loop.split(jnp.asarray(y0))[0]) - kin.curve.frame(u0).r)))
+    offset = float(np.linalg.norm(np.asarray(kin.arm.fk(theta) - kin.curve.frame(u0).r)))
     s_lo = min(float(s_d.min()), float(s0)) - margin - offset
     s_hi = max(float(s_d.max()), float(s0)) + margin + offset
-    u_lo = float(parameter_at_arc_length(kin.curve, float(u0), s_lo - float(s0)))
-    u_hi = float(parameter_at_arc_length(kin.curve, float(u0), s_hi - float(s0)))
-    zeros = kin.curve.curvature_zeros(min(u_lo, u_hi), max(u_lo, u_hi), float(limits.kappa_min))
+    zeros = curvature_zeros_between(kin.curve, float(u0), s_lo - float(s0), s_hi - float(s0), float(limits.kappa_min))
     below = zeros[zeros < float(u0)]
     above = zeros[zeros > float(u0)]
     return (

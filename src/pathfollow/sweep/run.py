@@ -15,11 +15,12 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ..geometry import parameter_at_arc_length, project
+from ..geometry import project
 from ..geometry.arclength import _du_ds, _integrate
 from ..scenario import ScenarioError, build, load_scenario, to_toml
 from ..scenario.schema import Scenario
 from ..simulation import ClosedLoop, Limits
+from ..simulation.events import curvature_zeros_between
 from ..simulation.metrics import INVALID, run_metrics, status_of
 from ..simulation.solve import output_times
 from .grid import GridError, GridSpec, cases_from_specs
@@ -56,10 +57,8 @@ def make_template(scenario: Scenario, label: str) -> Template:
     # zeros of the curvature within reach of any case: s_d of the base over the horizon, +-10 m
     ts = jnp.asarray(output_times(sim.t_end, max(sim.output_dt, sim.t_end / 1000)))
     span = 10.0 + float(np.max(np.abs(np.asarray(jax.vmap(lambda t: kin.reference.xi_d(t)[0])(ts)))))
-    lo = float(parameter_at_arc_length(kin.curve, u0, -span))
-    hi = float(parameter_at_arc_length(kin.curve, u0, span))
     zeros = np.full(_PAD, np.nan)
-    z = kin.curve.curvature_zeros(min(lo, hi), max(lo, hi), float(b.limits.kappa_min))[:_PAD]
+    z = curvature_zeros_between(kin.curve, u0, -span, span, float(b.limits.kappa_min))[:_PAD]
     zeros[: len(z)] = z
     f = lambda x: jnp.asarray(float(x))  # noqa: E731
     return Template(
