@@ -1,13 +1,15 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
-# make test:    install if needed, then the whole test suite
+# make test:    install if needed, then the whole test suite (under 6 minutes on 2 cores)
+# make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
+# make lint:    ruff over src, tests, bench and examples
 # make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test bench clean
+.PHONY: install demo test test-fast lint bench clean
 
 install: $(STAMP)
 
@@ -23,6 +25,12 @@ demo: install
 
 test: install
 	$(BIN)/python -m pytest
+
+test-fast: install
+	$(BIN)/python -m pytest -m "not slow"
+
+lint: install
+	$(BIN)/ruff check src tests bench examples
 
 clean:
 	rm -rf $(VENV) out .pytest_cache

@@ -35,11 +35,13 @@ BENCH = Path(__file__).resolve().parent
 ROOT = BENCH.parent
 sys.path.insert(0, str(BENCH))
 
-import scipy_closed_loop as by_hand  # noqa: E402
-
-import pathfollow  # noqa: E402,F401  (64-bit floats)
 import jax  # noqa: E402
 import jax.numpy as jnp  # noqa: E402
+import scipy_closed_loop as by_hand  # noqa: E402
+from jax.flatten_util import ravel_pytree  # noqa: E402
+
+import pathfollow  # noqa: E402,F401  (64-bit floats)
+from pathfollow.io import trajectory_columns  # noqa: E402
 from pathfollow.scenario import build, load_scenario  # noqa: E402
 from pathfollow.simulation import simulate  # noqa: E402
 
@@ -54,6 +56,28 @@ N_FULL = 100_000  # the memory target's sweep
 
 def rhs_count(num_steps) -> float:
     return RHS_PER_STEP * np.asarray(num_steps, dtype=float) + RHS_AT_START
+
+
+# ---------------------------------------------------------------- flat state vectors
+
+# The C and NumPy closed loops work on the flat state y = (theta1..3, dtheta1..3, s, u); ours on a
+# `simulation.LoopState`. `ravel_pytree` flattens a LoopState in exactly that order.
+
+
+def flat_y0(built) -> np.ndarray:
+    """The built scenario's checked start as the flat y = (theta, theta', s, u)."""
+    return np.asarray(ravel_pytree(built.state0)[0])
+
+
+def flat_vector_field(built):
+    """The JAX vector field `ClosedLoop.__call__` as a function of (t, flat y) -> flat dy/dt."""
+    _, unravel = ravel_pytree(jax.tree.map(jnp.asarray, built.state0))
+    return lambda t, y: ravel_pytree(built.loop(t, unravel(y)))[0]
+
+
+def flat_state_at(result, i) -> np.ndarray:
+    """The run's state at output row i as the flat y."""
+    return np.asarray(ravel_pytree(jax.tree.map(lambda x: np.asarray(x)[i], result.states))[0])
 
 
 # ---------------------------------------------------------------- machine and versions
@@ -115,12 +139,11 @@ SPREAD = np.array([0.1] * 3 + [0.3] * 3 + [0.2] * 2)  # perturbation of theta, t
 
 def check_vector_fields(lib, params, built, result) -> dict:
     """max |f_other - f_jax| / max |f_jax| over 10 states: 5 along our run, 5 perturbed off it."""
-    f_jax = jax.jit(lambda t, y: built.loop(t, y))
-    cols = ["theta1", "theta2", "theta3", "dtheta1", "dtheta2", "dtheta3", "s", "u_path"]
+    f_jax = jax.jit(flat_vector_field(built))
     rng = np.random.default_rng(0)
     states = []
     for i in np.linspace(0, len(result.t) - 1, 5).astype(int):
-        y = np.array([result[c][i] for c in cols])
+        y = flat_state_at(result, i)
         states += [(result.t[i], y), (result.t[i] + 7.0, y + rng.normal(size=8) * SPREAD)]
     worst = {"native": 0.0, "scipy": 0.0}
     kp, kd = params[0:3], params[3:6]
@@ -142,8 +165,8 @@ def native_cost(lib, params, y0, n=2_000_000, repeats=5) -> float:
 def jax_batched_rhs_cost(built, n=256, repeats=20, blocks=5) -> float:
     """Seconds per state of the jitted, vmapped JAX vector field on n states, best of `blocks`
     (a diagnostic)."""
-    f = jax.jit(jax.vmap(lambda t, y: built.loop(t, y)))
-    ys = jnp.asarray(built.y0 + np.random.default_rng(1).normal(size=(n, 8)) * 0.05)
+    f = jax.jit(jax.vmap(flat_vector_field(built)))
+    ys = jnp.asarray(flat_y0(built) + np.random.default_rng(1).normal(size=(n, 8)) * 0.05)
     ts = jnp.linspace(0.0, 300.0, n)
     f(ts, ys).block_until_ready()
     best = np.inf
@@ -164,7 +187,7 @@ def ours_single(built, warm_repeats=5):
     times, result = [], None
     for _ in range(1 + warm_repeats):
         start = time.perf_counter()
-        result = simulate(built.loop, built.y0, **kw)
+        result = simulate(built.loop, built.state0, **kw)
         times.append(time.perf_counter() - start)
     assert result.status == "done", result.reason
     return times[0], times[1:], result
@@ -181,7 +204,8 @@ def scipy_single(repeats=2):
 
 def agreement(result, sol) -> dict:
     assert np.allclose(result.t, sol["t"], rtol=0, atol=1e-9), "output grids differ"
-    return {k: float(np.max(np.abs(result[k] - sol[k]))) for k in ("e_s", "e_2", "e_3")}
+    cols = trajectory_columns(result)
+    return {k: float(np.max(np.abs(cols[k] - sol[k]))) for k in ("e_s", "e_2", "e_3")}
 
 
 # ---------------------------------------------------------------- the command line, cold
@@ -193,7 +217,7 @@ def cold_cli() -> list[dict]:
     turned off (PATHFOLLOW_NO_CACHE=1), if this version of the CLI has these switches. Then, as
     diagnostics: the imports alone, and the cache pair again with EQX_ON_ERROR=nan (equinox's
     runtime checks without host callbacks, which JAX will not store in its persistent cache)."""
-    src = ROOT / "src/pathfollow/cli/cache.py"
+    src = ROOT / "src/pathfollow/cli/_cache.py"
     has_cache = src.exists() and "PATHFOLLOW_CACHE_DIR" in src.read_text()
     exe = str(ROOT / ".venv/bin/pathfollow")
     runs = []
@@ -210,7 +234,7 @@ def cold_cli() -> list[dict]:
         for i, (label, extra, cache, full) in enumerate(plan):
             env = {k: v for k, v in os.environ.items() if not k.startswith(("PATHFOLLOW_", "EQX_"))} | extra
             cmd = [exe, "run", "paper-linear", "--out", f"{tmp}/out{i}"] if full else [
-                sys.executable, "-c", "import pathfollow.cli.main, pathfollow.io, pathfollow.scenario, pathfollow.simulation"]
+                sys.executable, "-c", "import pathfollow.cli, pathfollow.io, pathfollow.scenario, pathfollow.simulation"]
             start = time.perf_counter()
             proc = subprocess.run(cmd, env=env, capture_output=True, text=True)
             wall = time.perf_counter() - start
@@ -226,7 +250,7 @@ def cold_cli() -> list[dict]:
 # ---------------------------------------------------------------- batches
 
 
-def batch(n: int, overrides=()) -> dict:
+def batch(n: int, overrides=(), chunk_size: int = 256) -> dict:
     """Wall and CPU time of a metrics-only sweep over n values of controller.kp."""
     grid = {"controller.kp": np.linspace(0.02, 0.1, n)}
     try:
@@ -234,7 +258,7 @@ def batch(n: int, overrides=()) -> dict:
     except ImportError:
         return _batch_fallback(n)
     start, cpu = time.perf_counter(), time.process_time()
-    table = run_sweep("paper-linear", grid, list(overrides), chunk_size=256)
+    table = run_sweep("paper-linear", grid, list(overrides), chunk_size=chunk_size)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     assert np.all(table["status"] == "done"), set(table["status"])
     steps = np.asarray(table["num_steps"], dtype=float)
@@ -244,12 +268,14 @@ def batch(n: int, overrides=()) -> dict:
 def _batch_fallback(n: int) -> dict:
     """Without pathfollow.sweep: simulate_batch on loops that differ in K_p, output every 10 s."""
     import equinox as eqx
+
     from pathfollow.simulation import simulate_batch
 
     b = build(*load_scenario("paper-linear"))
     loops = [eqx.tree_at(lambda l: l.controller.kinematic.kp, b.loop, jnp.full(3, kp)) for kp in np.linspace(0.02, 0.1, n)]
     start, cpu = time.perf_counter(), time.process_time()
-    results = simulate_batch(loops, [b.y0] * n, 300.0, 10.0)
+    results = simulate_batch(loops, [b.state0] * n, 300.0, 10.0, solver=b.solver,
+                             stepsize_controller=b.stepsize_controller)
     wall, cpu = time.perf_counter() - start, time.process_time() - cpu
     steps = np.array([r.stats["num_steps"] for r in results], dtype=float)
     return dict(n=n, how="simulate_batch (output_dt 10)", wall_s=wall, cpu_s=cpu, mean_steps=steps.mean(), max_steps=steps.max())
@@ -293,14 +319,14 @@ def main():
     sp_times, sp_sol = scipy_single()
     scipy_s = min(sp_times)
     agree = agreement(result, sp_sol)
-    y0_diff = float(np.max(np.abs(built.y0 - by_hand.initial_state())))
+    y0_diff = float(np.max(np.abs(flat_y0(built) - by_hand.initial_state())))
 
     with tempfile.TemporaryDirectory() as tmp:
         say("native floor ...")
         lib = native_library(Path(tmp))
         params = native_params(built)
         check = check_vector_fields(lib, params, built, result)
-        c_call = native_cost(lib, params, built.y0)
+        c_call = native_cost(lib, params, flat_y0(built))
     jax_call = jax_batched_rhs_cost(built)
     floor_single = c_call * rhs_count(steps)
 
@@ -459,7 +485,7 @@ def notes(f: dict) -> list[str]:
         f"runs the vector field as many small operations (3×3 LU solves, sin/cos, the jvp for θ̈_ref) on "
         f"batch-long arrays, where C keeps one state in registers. Those evaluations alone are {100 * jax_rhs_share:.0f}% "
         f"of the {b['n']}-case per-case cost; the rest is the solver's own work per step (error norm, step-size "
-        f"control, event functions, dense output) and evaluating `observe` at every output time for the metrics. "
+        f"control, event functions, dense output) and evaluating `ClosedLoop.signals` at every output time for the metrics. "
         f"The sweep runs on essentially one core (CPU/wall {b['cpu_s'] / b['wall_s']:.2f}), like the C floor.")
     if f["diag"]:
         share = 1 - f["diag"]["per_case_s"] / f["batches"][1]["per_case_s"]
@@ -475,7 +501,7 @@ def notes(f: dict) -> list[str]:
         f"the Result).")
     if f["compile_s"] >= 3:
         out.append(f"- **Compilation** ({f['compile_s']:.1f} s) is XLA compiling the whole Dopri8 solve with events, "
-                   f"the jvp for θ̈_ref (37) and `observe` on {f['machine']['cores']} cores; it is paid once per process and structure.")
+                   f"the jvp for θ̈_ref (37) and `ClosedLoop.signals` on {f['machine']['cores']} cores; it is paid once per process and structure.")
     cli = {c["label"]: c for c in f["cli"]}
     slow = [c for c in f["cli"] if not c["diagnostic"] and c["wall_s"] >= 5]
     if slow:

@@ -1,6 +1,6 @@
 """An independent reference implementation of the closed loop, for tests only.
 
-Plain NumPy + SymPy + SciPy, written from DESIGN.md and the paper (Mazur, Plaskonka, Kaczmarek
+Plain NumPy + SymPy + SciPy, written from the paper (Mazur, Plaskonka, Kaczmarek
 2015), and deliberately importing nothing from `pathfollow`:
 
 - the path is three SymPy expressions in u; r', r'', r''' are derived symbolically and

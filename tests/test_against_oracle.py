@@ -18,8 +18,6 @@ import pytest
 import sympy as sp
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
-import oracle as orc  # noqa: E402
-
 import pathfollow  # noqa: E402,F401  (turns on 64-bit floats)
 from pathfollow.control import (  # noqa: E402
     DynamicController,
@@ -29,9 +27,13 @@ from pathfollow.control import (  # noqa: E402
     Quadratic,
     Reference,
 )
-from pathfollow.geometry import Helix, ParametricCurve  # noqa: E402
+from pathfollow.geometry import FrenetFrame, Helix, ParametricCurve  # noqa: E402
+from pathfollow.plants import RigidBodyPlant  # noqa: E402
 from pathfollow.robots import RTR  # noqa: E402
-from pathfollow.simulation import ClosedLoop, initial_state, simulate  # noqa: E402
+from pathfollow.simulation import ClosedLoop, default_stepsize_controller, initial_state, simulate  # noqa: E402
+
+import oracle as orc  # noqa: E402
+from support import Columns  # noqa: E402
 
 TOL = 1e-6  # e_s, e_2, e_3 [m], and theta, theta'
 TORQUE_TOL = 1e-6  # N m, absolute: the two sides agree to ~1e-8 N m
@@ -44,6 +46,8 @@ ELLIPSE_SYMPY = (sp.Float(1.2) * sp.cos(U), sp.Float(0.8) * sp.sin(U), sp.Float(
 ELLIPSE_JAX = ParametricCurve(
     x=lambda u: 1.2 * jnp.cos(u), y=lambda u: 0.8 * jnp.sin(u), z=lambda u: 0.3 * u
 )
+
+pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 WOBBLE_SYMPY = sp.Float(0.05) * TT + sp.Float(0.02) * sp.sin(sp.Float(0.1) * TT)
 WOBBLE_JAX = Expression(function=lambda t: 0.05 * t + 0.02 * jnp.sin(0.1 * t), text="0.05*t + 0.02*sin(0.1*t)")
 
@@ -82,15 +86,17 @@ CASES = {
 def run_ours(c):
     arm = RTR(variant=c["variant"])
     kin = KinematicController(
-        arm=arm, curve=c["curve"],
+        frame=FrenetFrame(c["curve"]),
         reference=Reference(c["s_d"], q2d=c.get("q2d", 0.0), q3d=c.get("q3d", 0.0)),
         kp=jnp.broadcast_to(jnp.asarray(c["kp"], dtype=float), (3,)),
         formulation=c["formulation"],
     )
     ctrl = DynamicController(kinematic=kin, model=arm, kd=jnp.broadcast_to(jnp.asarray(c["kd"], dtype=float), (3,)))
-    loop = ClosedLoop(plant=arm, controller=ctrl)
-    y0 = initial_state(c["curve"], arm, offset=c["offset"])
-    return y0, simulate(loop, y0, c["t_end"], c["dt"], rtol=1e-11, atol=1e-11)
+    loop = ClosedLoop(plant=RigidBodyPlant(arm), controller=ctrl)
+    state0 = initial_state(loop, offset=c["offset"])
+    y0 = np.concatenate([state0.plant.theta, state0.plant.dtheta, [state0.s, state0.u]])
+    result = simulate(loop, state0, c["t_end"], c["dt"], stepsize_controller=default_stepsize_controller(1e-11, 1e-11))
+    return y0, Columns(result)
 
 
 def grid(c):

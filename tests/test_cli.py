@@ -1,4 +1,4 @@
-"""The command line contract (DESIGN.md section 3): files written, exit codes, one-line errors,
+"""The command line contract (docs/design.md): files written, exit codes, one-line errors,
 nothing written on bad input, other files in --out left alone."""
 
 import json
@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from pathfollow.cli.main import app
+from pathfollow.cli import app
+from pathfollow.io import contract_columns
 from pathfollow.scenario import load_scenario
-from pathfollow.simulation.result import CONTRACT_COLUMNS
+
+pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 
 runner = CliRunner()
 SHORT = ["--set", "simulation.t_end=20", "--set", "simulation.output_dt=0.5"]
@@ -26,7 +28,7 @@ def test_run_writes_the_trajectory_contract(tmp_path):
     assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "scenario.toml", "summary.json", "trajectory.csv"]
     assert (out / "keep.txt").read_text() == "mine"
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
-    assert header[: len(CONTRACT_COLUMNS)] == list(CONTRACT_COLUMNS)
+    assert header[: len(contract_columns(3))] == contract_columns(3)
     data = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     np.testing.assert_allclose(data["t"], np.arange(41) * 0.5)
     np.testing.assert_allclose(data["e_s"], data["s"] - data["s_d"], atol=1e-15)
@@ -96,10 +98,10 @@ def test_scenarios_lists_and_prints_bundled():
 def test_a_real_process_gives_one_error_line_and_no_traceback(tmp_path):
     """Outside the test runner: the installed entry point, real stderr and exit status."""
     proc = subprocess.run(
-        [sys.executable, "-m", "pathfollow.cli.main", "run", str(tmp_path / "x.toml"), "--out", str(tmp_path / "o")],
+        [sys.executable, "-m", "pathfollow.cli", "run", str(tmp_path / "x.toml"), "--out", str(tmp_path / "o")],
         capture_output=True, text=True, timeout=120,
     )
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: ") and "Traceback" not in proc.stderr
-    help_ = subprocess.run([sys.executable, "-m", "pathfollow.cli.main", "run", "--help"], capture_output=True, text=True, timeout=120)
+    help_ = subprocess.run([sys.executable, "-m", "pathfollow.cli", "run", "--help"], capture_output=True, text=True, timeout=120)
     assert help_.returncode == 0 and "--set" in help_.stdout and "paper-linear" in help_.stdout

@@ -12,20 +12,11 @@ import numpy as np
 import pytest
 
 import pathfollow  # noqa: F401  (turns on 64-bit floats)
-from pathfollow.control import (
-    DynamicController,
-    Expression,
-    KinematicController,
-    Linear,
-    Quadratic,
-    Reference,
-    consistent_matrix,
-    normal_offsets,
-    paper_matrix,
-    path_rates,
-)
-from pathfollow.geometry import Helix, ParametricCurve, project
+from pathfollow.control import DynamicController, Expression, KinematicController, Linear, Quadratic, Reference
+from pathfollow.geometry import FrenetFrame, Helix, ParametricCurve, paper_matrix, project
+from pathfollow.plants import JointState, RigidBodyPlant
 from pathfollow.robots import RTR
+from pathfollow.simulation import ClosedLoop, LoopState
 
 RNG = np.random.default_rng(36)
 
@@ -60,16 +51,22 @@ CURVES = {"helix": Helix(), "elliptic": ELLIPTIC}
 REFERENCE = Reference(Quadratic(0.0, 0.1, -1e-4), q2d=0.01, q3d=-0.02)
 
 
-def controller(curve_name, formulation="consistent", arm=None):
-    arm = RTR() if arm is None else arm
-    return KinematicController(
-        arm=arm, curve=CURVES[curve_name], reference=REFERENCE, kp=KP, formulation=formulation
-    )
+ARM = RTR()  # the controllers' model of the arm's kinematics
+
+
+def controller(curve_name, formulation="consistent"):
+    return KinematicController(frame=FrenetFrame(CURVES[curve_name]), reference=REFERENCE, kp=KP,
+                               formulation=formulation)
 
 
 @eqx.filter_jit
 def _frame(curve, u):
-    return curve.frame(u)
+    return curve.frenet(u)
+
+
+@eqx.filter_jit
+def _point(curve, u):
+    return FrenetFrame(curve).point(u)
 
 
 def start_near_path(curve_name, u, q2, q3, elbow="up"):
@@ -88,7 +85,7 @@ def random_offset(min_abs_q2=1e-3):
 
 @eqx.filter_jit
 def _theta_dot_ref(kin, t, theta, s, u):
-    return kin.theta_dot_ref(t, theta, s, u)
+    return kin.theta_dot_ref(ARM, t, theta, s, u)
 
 
 @eqx.filter_jit
@@ -122,8 +119,8 @@ def test_paper_and_consistent_forms_give_the_same_theta_dot_ref(curve_name):
 
 
 @jax.jit
-def _path_matrices(frame, q):
-    return paper_matrix(frame, q), consistent_matrix(frame, q)
+def _path_matrices(point, q):
+    return paper_matrix(point, q), FrenetFrame(Helix()).coordinate_matrix(point, q)
 
 
 @pytest.mark.parametrize("curve_name", ["helix", "elliptic"])
@@ -131,9 +128,9 @@ def test_determinants_of_path_matrices(curve_name):
     curve = CURVES[curve_name]
     for _ in range(5):
         u = RNG.uniform(0.0, 6.0)
-        f = _frame(curve, jnp.asarray(u))
+        f = _point(curve, jnp.asarray(u))
         q = np.array([0.0, *random_offset(1e-3)])
-        kappa = float(f.kappa)
+        kappa = float(f.k1)
         P, Pbar = (np.asarray(a) for a in _path_matrices(f, jnp.asarray(q)))
         np.testing.assert_allclose(np.linalg.det(P), -1.0 / (kappa * q[1]), rtol=1e-10)
         np.testing.assert_allclose(np.linalg.det(Pbar), 1.0 / (1.0 - kappa * q[1]), rtol=1e-12)
@@ -172,12 +169,13 @@ def test_consistent_rates_match_derivative_of_projection(curve_name):
         dtheta0 = RNG.normal(size=3)
         coords = projected_path_coordinates(curve_name, arm, lambda t: theta0 + dtheta0 * t, u0)
         rate_fd = fd4(coords, 0.0, 1e-3)
-        f = _frame(curve, jnp.asarray(u0))
-        q = normal_offsets(f, arm.fk(jnp.asarray(theta0)))
+        frame = FrenetFrame(curve)
+        f = _point(curve, jnp.asarray(u0))
+        q = frame.offsets(f, arm.fk(jnp.asarray(theta0)))
         assert abs(float(q[0])) < 1e-12  # u0 is the foot
         dp = arm.jacobian(jnp.asarray(theta0)) @ jnp.asarray(dtheta0)
-        ds, du = path_rates(f, q, dp)
-        xi_rate = np.asarray(consistent_matrix(f, q) @ dp)
+        ds, du = frame.path_rates(f, q, dp)
+        xi_rate = np.asarray(frame.coordinate_matrix(f, q) @ dp)
         np.testing.assert_allclose(float(ds), rate_fd[0], rtol=0, atol=1e-6)
         np.testing.assert_allclose(float(du), rate_fd[3], rtol=0, atol=1e-6)
         np.testing.assert_allclose(xi_rate, rate_fd[:3], rtol=0, atol=1e-6)
@@ -185,7 +183,7 @@ def test_consistent_rates_match_derivative_of_projection(curve_name):
 
 @eqx.filter_jit
 def _path_state(kin, t, theta, s, u):
-    return kin.path_state(t, theta, s, u)
+    return kin.path_state(ARM, t, theta, s, u)
 
 
 @pytest.mark.parametrize(
@@ -195,7 +193,7 @@ def test_kinematic_law_gives_commanded_path_rates(curve_name, formulation):
     """theta' = theta'_ref makes xi' = xi'_d - K_p e_xi: algebraically (Pbar J theta'_ref = v)
     and along the real motion (finite differences of the projection)."""
     kin = controller(curve_name, formulation)
-    arm = kin.arm
+    arm = ARM
     for _ in range(2):
         u0 = RNG.uniform(1.0, 5.0)
         theta0 = start_near_path(curve_name, u0, *random_offset(5e-2))
@@ -204,7 +202,7 @@ def test_kinematic_law_gives_commanded_path_rates(curve_name, formulation):
         ref = np.asarray(_theta_dot_ref(kin, *args))
         frame, p, q, e, v = _path_state(kin, *args)
         v = np.asarray(v)
-        lhs = np.asarray(consistent_matrix(frame, q) @ arm.jacobian(jnp.asarray(theta0)) @ ref)
+        lhs = np.asarray(kin.frame.coordinate_matrix(frame, q) @ arm.jacobian(jnp.asarray(theta0)) @ ref)
         np.testing.assert_allclose(lhs, v, rtol=0, atol=1e-12)
         # v itself: xi_d' - K_p (xi - xi_d) with s_d = 0.1 t - 1e-4 t^2, q2d = 0.01, q3d = -0.02
         xi = np.array([s0, float(q[1]), float(q[2])])
@@ -217,9 +215,16 @@ def test_kinematic_law_gives_commanded_path_rates(curve_name, formulation):
 # ---------------------------------------------------------------- theta''_ref and (37)-(40)
 
 
+def _signals(dyn, plant, t, theta, dtheta, s, u):
+    """The loop's signals at a state (theta'_ref, theta''_ref, torque, ...)."""
+    loop = ClosedLoop(plant=RigidBodyPlant(plant), controller=dyn)
+    return loop.signals(t, LoopState(plant=JointState(theta, dtheta), s=s, u=u))
+
+
 @eqx.filter_jit
 def _reference(dyn, t, theta, dtheta, s, u):
-    return dyn.reference(t, theta, dtheta, s, u)
+    sig = _signals(dyn, dyn.model, t, theta, dtheta, s, u)
+    return sig.theta_dot_ref, sig.theta_ddot_ref
 
 
 @pytest.mark.parametrize(
@@ -227,8 +232,8 @@ def _reference(dyn, t, theta, dtheta, s, u):
 )
 def test_theta_ddot_ref_is_the_time_derivative_along_the_motion(curve_name, formulation):
     kin = controller(curve_name, formulation)
-    dyn = DynamicController(kinematic=kin, model=kin.arm, kd=KD)
-    arm = kin.arm
+    dyn = DynamicController(kinematic=kin, model=ARM, kd=KD)
+    arm = ARM
     for _ in range(2):
         u0 = RNG.uniform(1.0, 5.0)
         theta0 = start_near_path(curve_name, u0, *random_offset(5e-2))
@@ -252,8 +257,8 @@ def test_theta_ddot_ref_is_the_time_derivative_along_the_motion(curve_name, form
 
 @eqx.filter_jit
 def _closed_loop_terms(dyn, plant, t, theta, dtheta, s, u):
-    ref, dref = dyn.reference(t, theta, dtheta, s, u)
-    torque = dyn.torque(t, theta, dtheta, s, u)
+    sig = _signals(dyn, plant, t, theta, dtheta, s, u)
+    ref, dref, torque = sig.theta_dot_ref, sig.theta_ddot_ref, sig.torque
     ddtheta = plant.forward_dynamics(theta, dtheta, torque)
     M = plant.mass_matrix(theta)
     C = plant.coriolis(theta, dtheta)
@@ -264,7 +269,7 @@ def _closed_loop_terms(dyn, plant, t, theta, dtheta, s, u):
 @pytest.mark.parametrize("variant", ["physical", "paper"])
 def test_torque_37_gives_error_equation_38_and_lyapunov_decrease(variant):
     plant = RTR(variant=variant)
-    kin = controller("helix", "consistent", arm=plant)
+    kin = controller("helix", "consistent")
     dyn = DynamicController(kinematic=kin, model=plant, kd=KD)
     for _ in range(4):
         u0 = RNG.uniform(1.0, 5.0)
@@ -284,7 +289,7 @@ def test_mismatched_model_leaves_the_predicted_residual_in_the_error_equation():
     # the controller's model is the printed (41), the plant the physical arm: (38) then reads
     # M e'' + (C + K_d) e' = (M_m - M) theta''_ref + (C_m - C) theta'_ref + (D_m - D)
     plant, model = RTR(variant="physical"), RTR(variant="paper")
-    kin = controller("helix", "consistent", arm=plant)
+    kin = controller("helix", "consistent")
     dyn = DynamicController(kinematic=kin, model=model, kd=KD)
     theta0 = start_near_path("helix", 2.0, 0.1, 0.1)
     dtheta0 = np.array([0.3, -0.2, 2.5])

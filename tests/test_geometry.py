@@ -13,7 +13,7 @@ from scipy.integrate import quad
 
 import pathfollow  # noqa: F401  (turns on 64-bit floats)
 from pathfollow.geometry import (
-    Curve,
+    AbstractCurve,
     Helix,
     ParametricCurve,
     arc_length,
@@ -67,22 +67,22 @@ def helix_np_d1(a, b, u):
 
 
 @eqx.filter_jit
-def _frame_arrays(curve: Curve, u):
-    f = curve.frame(u)
+def _frame_arrays(curve: AbstractCurve, u):
+    f = curve.frenet(u)
     return f.r, f.Q, f.kappa, f.tau, f.speed
 
 
 @eqx.filter_jit
-def _generic_frame_arrays(curve: Curve, u):
-    f = Curve.frame(curve, u)  # the autodiff frame, bypassing any closed-form override
+def _generic_frame_arrays(curve: AbstractCurve, u):
+    f = AbstractCurve.frenet(curve, u)  # the autodiff frame, bypassing any closed-form override
     return f.r, f.Q, f.kappa, f.tau, f.speed
 
 
 @eqx.filter_jit
-def _frame_and_dQ_du(curve: Curve, u):
+def _frame_and_dQ_du(curve: AbstractCurve, u):
     """Q, W, speed and dQ/du by forward-mode differentiation of the frame."""
-    f = curve.frame(u)
-    dQ = jax.jacfwd(lambda v: curve.frame(v).Q)(u)
+    f = curve.frenet(u)
+    dQ = jax.jacfwd(lambda v: curve.frenet(v).Q)(u)
     return f.Q, f.W, f.speed, dQ
 
 
@@ -189,7 +189,7 @@ def test_projection_on_helix_matches_brute_force():
     h = Helix(radius=a, rise=b)
     lo, hi = -1.0, 9.0
     us = RNG.uniform(0.0, 8.0, size=4)
-    for u_true, p in _near_points(lambda u: _frame_arrays(h, u), us, 0.5):
+    for _, p in _near_points(lambda u: _frame_arrays(h, u), us, 0.5):
         # a little tangential noise too: the foot then differs from u_true
         p = p + RNG.normal(scale=0.05, size=3)
         pr = _project(h, jnp.asarray(p), lo, hi)

@@ -1,4 +1,4 @@
-"""DESIGN.md section 2: each layer imports only the layers above it."""
+"""docs/design.md, "Layers": each layer imports only the layers above it."""
 
 import ast
 from pathlib import Path
@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "pathfollow"
-ORDER = ["geometry", "robots", "control", "simulation", "scenario", "sweep", "io", "plots", "cli"]
+ORDER = ["geometry", "robots", "plants", "control", "simulation", "scenario", "sweep", "io", "plots", "paper", "cli"]
 
 
 def imported_layers(path: Path) -> set[str]:

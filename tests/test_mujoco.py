@@ -1,6 +1,6 @@
 """An independent physics engine as oracle: MuJoCo's rigid-body dynamics of the RTR (two thin
 homogeneous rods) against the closed form of section 5 - and against the printed (41), which
-must disagree (the erratum in DESIGN.md)."""
+must disagree (the erratum in (41), docs/erratum-41.md)."""
 
 from __future__ import annotations
 

@@ -1,23 +1,44 @@
-"""The paper's claims about its Figures 5-12 (section 5), as tests that could fail, on the six
-cases solved in one batch exactly as `pathfollow reproduce` solves them."""
+"""The paper's claims about its Figures 5-12 (section 5) - the one definition in
+`pathfollow.paper`, which report.md prints too - hold on the six cases solved in one batch
+exactly as `pathfollow reproduce` solves them, and each claim fails on data that break it."""
+
+import dataclasses
 
 import numpy as np
 import pytest
 
-from pathfollow.io import time_to_tolerance
+from pathfollow.paper import (
+    CLAIMS,
+    GAINS,
+    Run,
+    errors_vanish,
+    larger_gain_faster,
+    normal_errors_positive,
+    paper_cases,
+    paper_matrix_regular,
+    s_reaches_s_d,
+)
 from pathfollow.scenario import build
-from pathfollow.scenario.paper import GAINS, paper_cases
 from pathfollow.simulation import simulate, simulate_batch
+
+from support import Columns
+
+pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 
 
 @pytest.fixture(scope="module")
 def six():
     cases = paper_cases()
     built = [build(s, label) for _, _, s, label in cases]
-    sim = built[0].scenario.simulation
-    results = simulate_batch([b.loop for b in built], [b.y0 for b in built], sim.t_end, sim.output_dt,
-                             rtol=sim.rtol, atol=sim.atol, limits=[b.limits for b in built])
+    results = simulate_batch([b.loop for b in built], [b.state0 for b in built], **built[0].simulate_kwargs())
     return [(figs.parametrisation, kp, b, r) for (figs, kp, _, _), b, r in zip(cases, built, results)]
+
+
+def groups(six) -> dict[str, list[Run]]:
+    out = {}
+    for p, kp, _, r in six:
+        out.setdefault(p, []).append(Run(kp, r))
+    return out
 
 
 def test_six_cases_in_figure_order(six):
@@ -27,53 +48,34 @@ def test_six_cases_in_figure_order(six):
 
 def test_the_batch_equals_single_runs(six):
     _, _, b, r = six[4]  # quadratic, K_p = 0.05
-    single = simulate(b.loop, b.y0, **b.simulate_kwargs())
+    batch, single = Columns(r), Columns(simulate(b.loop, b.state0, **b.simulate_kwargs()))
     for k in ("e_s", "e_2", "e_3"):
-        np.testing.assert_allclose(r[k], single[k], rtol=0, atol=1e-10)
+        np.testing.assert_allclose(batch[k], single[k], rtol=0, atol=1e-10)
 
 
-def test_tracking_errors_go_to_zero(six):
-    for p, kp, _, r in six:
-        start = max(abs(r[k][0]) + abs(r.peak(k)) for k in ("e_2", "e_3"))
-        for k in ("e_s", "e_2", "e_3"):
-            bound = 0.11 * np.exp(-kp * 300) + 1e-9  # e(0) ~ 0.1 m decaying at K_p
-            assert abs(r.final(k)) < 10 * bound, (p, kp, k, r.final(k))
-        assert start > 0.1
+@pytest.mark.parametrize("claim", CLAIMS, ids=lambda c: c.__name__)
+@pytest.mark.parametrize("parametrisation", ["linear", "quadratic"])
+def test_the_claim_holds(six, claim, parametrisation):
+    c = claim(parametrisation, groups(six)[parametrisation])
+    assert c.holds, (c.text, c.evidence)
 
 
-def test_s_tends_to_s_d(six):
-    for p, kp, _, r in six:
-        gap = np.abs(r["s"] - r["s_d"])
-        assert gap[-1] < 0.01 * gap.max(), (p, kp, gap[-1])
-        late = r.t >= 100
-        assert np.all(np.diff(gap[late]) < 1e-12) or gap[-1] < 1e-9, (p, kp)  # still closing
+def _edited(run: Run, **columns) -> Run:
+    """A copy of `run` whose named columns are replaced (data that break a claim)."""
+    out = dataclasses.replace(run)
+    out.columns = {**run.columns, **columns}
+    return out
 
 
-FLOOR = 1e-9  # 10 x atol: below it the sign of e is solver noise (e2 ~ 0.1 exp(-0.1 t) is 1e-14 at 300 s)
-
-
-def test_e2_and_e3_stay_positive(six):
-    for p, kp, _, r in six:
-        for k in ("e_2", "e_3"):
-            e = r[k]
-            below = np.nonzero(np.abs(e) < FLOOR)[0]
-            before = e[: below[0]] if below.size else e
-            assert np.all(before > 0) and e.min() > -FLOOR, (p, kp, k, e.min())
-            assert len(before) > 0.5 * len(e)
-
-
-def test_a_larger_kp_converges_faster(six):
-    for p in ("linear", "quadratic"):
-        group = [r for pp, _, _, r in six if pp == p]
-        for k in ("e_2", "e_3", "e_s"):
-            times = [time_to_tolerance(r.t, r[k], 1e-3) for r in group]
-            assert all(t is not None for t in times), (p, k)
-            assert times[0] > times[1] > times[2], (p, k, times)
-
-
-def test_p_stays_regular_while_q2_positive(six):
-    for p, kp, _, r in six:
-        positive = r["q2"] > FLOOR
-        assert positive.mean() > 0.5
-        np.testing.assert_allclose(r["det_P"][positive], -1 / (0.5 * r["q2"][positive]), rtol=1e-9)
-        assert np.all(np.isfinite(r["det_P"][positive]))
+def test_each_claim_fails_on_data_that_break_it(six):
+    group = groups(six)["linear"]
+    r = group[1]
+    stuck = _edited(r, e_2=np.full_like(r["e_2"], 0.05))  # an error that never decays
+    assert not errors_vanish("linear", [group[0], stuck, group[2]]).holds
+    drifting = _edited(r, s=r["s"] + 0.01 * r.t / r.t[-1])  # s wanders off s_d at the end
+    assert not s_reaches_s_d("linear", [group[0], drifting, group[2]]).holds
+    negative = _edited(r, e_3=-r["e_3"])
+    assert not normal_errors_positive("linear", [group[0], negative, group[2]]).holds
+    assert not larger_gain_faster("linear", group[::-1]).holds  # K_p decreasing
+    wrong_det = _edited(r, det_P=r["det_P"] * (1 + 1e-6))
+    assert not paper_matrix_regular("linear", [group[0], wrong_det, group[2]]).holds

@@ -7,8 +7,12 @@ import numpy as np
 import pytest
 from typer.testing import CliRunner
 
-from pathfollow.cli.main import app
-from pathfollow.cli.reproduce import beyond_figures
+from pathfollow.cli import app
+from pathfollow.paper import beyond_figures
+
+from support import Columns
+
+pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 
 runner = CliRunner()
 
@@ -60,7 +64,7 @@ def test_beyond_figures_show_what_they_claim(tmp_path):
     for stem in ("fig_singularity", "fig_erratum"):
         for ext in ("png", "svg", "csv"):
             assert (tmp_path / f"{stem}.{ext}").is_file()
-    paper, consistent = runs["paper"], runs["consistent"]
+    paper, consistent = Columns(runs["paper"]), Columns(runs["consistent"])
     # the paper's form stops at the path; the consistent form crosses it and converges to q2d = -0.05
     assert paper.status == "stopped" and paper.event == "paper_singular"
     assert abs(paper["q2"][-1]) == pytest.approx(1e-3, rel=1e-6)
@@ -68,7 +72,7 @@ def test_beyond_figures_show_what_they_claim(tmp_path):
     assert abs(consistent.final("q2") + 0.05) < 1e-4 and abs(consistent.final("e_2")) < 1e-4
     assert np.max(np.abs(consistent["det_P"])) > 1e3 and np.max(np.abs(consistent["det_Pbar"])) < 1.1
     # the printed (41) as the model of the physical plant leaves an error the matched model does not
-    matched, printed = runs["matched"], runs["mismatched"]
+    matched, printed = Columns(runs["matched"]), Columns(runs["mismatched"])
     late = matched.t > 40
     for k in ("e_2", "e_3"):
         assert np.max(np.abs(printed[k][late])) > 100 * np.max(np.abs(matched[k][late])), k

@@ -14,6 +14,7 @@ from pathfollow.scenario import (
     build,
     load_scenario,
     parse_expression,
+    resolve,
     to_toml,
 )
 
@@ -66,7 +67,9 @@ def test_defaults_are_the_papers_values():
     assert (s.robot.l2, s.robot.l3, s.robot.m2, s.robot.m3, s.robot.g) == (0.9, 1.0, 20.0, 20.0, 9.81)
     assert s.robot.variant == "physical" and s.controller.formulation == "consistent"
     assert s.path.type == "helix" and (s.path.radius, s.path.rise) == (1.0, 1.0)
-    assert s.controller.kd == [50.0] * 3 and s.controller.kp == [0.05] * 3
+    # K_d: one number per joint, broadcast to the built arm's joints
+    assert s.controller.kd == [50.0] and s.controller.kp == [0.05] * 3
+    assert resolve(s, 3, "defaults").controller.kd == [50.0] * 3 and resolve(s, 3, "d").initial.dtheta == [0.0] * 3
     assert s.initial.offset == [0.1, 0.1]
 
 
@@ -76,7 +79,8 @@ def test_bundled_scenarios_are_the_paper():
     assert lin.reference.s_d == "linear" and lin.reference.rate == 0.1
     assert (quad.reference.c0, quad.reference.c1, quad.reference.c2) == (0.0, 0.1, -0.0001)
     for s in (lin, quad):
-        assert s.simulation.t_end == 300 and s.controller.kp == [0.05] * 3 and s.controller.kd == [50.0] * 3
+        assert s.simulation.t_end == 300 and s.controller.kp == [0.05] * 3
+        assert resolve(s, 3, "bundled").controller.kd == [50.0] * 3
 
 
 def test_resolved_scenario_round_trips(tmp_path):
@@ -90,7 +94,7 @@ def test_resolved_scenario_round_trips(tmp_path):
 def test_set_overrides_and_kind_switch():
     s, label = load_scenario("paper-linear", ["reference.s_d=0.05*t + 0.01*sin(t)", "controller.kd=30"])
     assert s.reference.s_d == "0.05*t + 0.01*sin(t)" and s.reference.rate is None
-    assert s.controller.kd == [30.0] * 3 and "--set" in label
+    assert s.controller.kd == [30.0] and resolve(s, 3, label).controller.kd == [30.0] * 3 and "--set" in label
     s, _ = load_scenario("paper-linear", ["path.type=parametric", "path.x=cos(u)", "path.y=sin(u)", "path.z=0.2*u"])
     assert s.path.radius is None and s.path.u0 == 0.0
     s, _ = load_scenario("paper-linear", ["initial.theta=[0.1, -0.9, 1.5]"])
@@ -159,6 +163,10 @@ BAD_STARTS = [
     ("[initial]\noffset = [2.0, 0.0]\n", "[initial] offset", "tube"),
     ("[reference]\ns_d = \"log(t)\"\n", "[reference] s_d", "not finite"),
     ("[initial]\ntheta = [0.0, 0.0, 0.0]\n", "[initial] theta", ""),
+    # one entry per joint, checked against the built arm
+    ("[controller]\nkd = [30.0, 40.0]\n", "[controller] kd", "needs 1 or 3 entries (the arm has 3 joints), got 2"),
+    ("[initial]\ntheta = [0.1, 0.2, 0.3, 0.4]\n", "[initial] theta", "the arm has 3 joints"),
+    ("[initial]\ndtheta = [0.0, 0.0]\n", "[initial] dtheta", "the arm has 3 joints"),
 ]
 
 
@@ -190,9 +198,8 @@ def test_bad_set_syntax():
 def test_a_start_from_joint_angles_projects_onto_the_path():
     s, label = load_scenario("paper-linear", ["initial.theta=[0.5, 0.0, 1.4]", "initial.s0=0.7"])
     built = build(s, label)
-    theta, s0, u0 = built.y0[:3], built.y0[6], built.y0[7]
-    kin = built.loop.controller.kinematic
-    frame = kin.curve.frame(u0)
-    p = np.asarray(kin.arm.fk(jnp.asarray(theta)))
+    theta, s0, u0 = built.state0.plant.theta, float(built.state0.s), float(built.state0.u)
+    frame = built.loop.frame.curve.frenet(u0)
+    p = np.asarray(built.loop.controller.model.fk(jnp.asarray(theta)))
     assert abs(float(frame.T @ (p - frame.r))) < 1e-12  # (7)
     assert s0 == pytest.approx(u0) and 0 < s0 < 2

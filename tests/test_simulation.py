@@ -11,15 +11,20 @@ import numpy as np
 import pytest
 
 from pathfollow.geometry import project
+from pathfollow.plants import JointState
 from pathfollow.robots import RTR
 from pathfollow.scenario import build, load_scenario
-from pathfollow.simulation import simulate
+from pathfollow.simulation import LoopState, simulate, stack
+
+from support import Columns
+
+pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 
 
 def run(*overrides):
     scenario, label = load_scenario("paper-linear", list(overrides))
     built = build(scenario, label)
-    return built, simulate(built.loop, built.y0, **built.simulate_kwargs())
+    return built, Columns(simulate(built.loop, built.state0, **built.simulate_kwargs()))
 
 
 @pytest.fixture(scope="module")
@@ -29,21 +34,21 @@ def paper():
 
 @eqx.filter_jit
 def lyapunov_and_rate(loop, t, y):
-    """V = 1/2 e'^T M e' (39) and its exact time derivative along the closed loop (jax.jvp)."""
+    """V = 1/2 e'^T M e' (39) with the plant's M and its exact time derivative along the closed
+    loop (jax.jvp)."""
 
     def V(t, y):
-        theta, dtheta, s, u = loop.split(y)
-        ref = loop.controller.kinematic.theta_dot_ref(t, theta, s, u)
+        theta, dtheta = y.plant.theta, y.plant.dtheta
+        ref = loop.controller.kinematic.theta_dot_ref(loop.controller.model, t, theta, y.s, y.u)
         e = dtheta - ref
-        return 0.5 * e @ loop.plant.mass_matrix(theta) @ e, e
+        return 0.5 * e @ loop.plant.arm.mass_matrix(theta) @ e, e
 
     (v, e), (dv, _) = jax.jvp(V, (t, y), (jnp.ones_like(t), loop(t, y)))
     return v, dv, -e @ (loop.controller.kd * e)
 
 
-def states(result, loop):
-    names = [f"theta{i}" for i in (1, 2, 3)] + [f"dtheta{i}" for i in (1, 2, 3)]
-    return np.column_stack([result[k] for k in names] + [result["s"], result["u_path"]])
+def rows_of(states, rows):
+    return jax.tree.map(lambda x: jnp.asarray(x[rows]), states)
 
 
 def test_lyapunov_never_increases(paper):
@@ -56,9 +61,9 @@ def test_lyapunov_never_increases(paper):
 
 def test_lyapunov_rate_is_minus_kd_quadratic(paper):
     built, r = paper
-    y = states(r, built.loop)
     rows = np.arange(0, 40)  # the transient, where V' is not negligible
-    v, dv, expected = jax.vmap(lambda t, yy: lyapunov_and_rate(built.loop, t, yy))(jnp.asarray(r.t[rows]), jnp.asarray(y[rows]))
+    v, dv, expected = jax.vmap(lambda t, yy: lyapunov_and_rate(built.loop, t, yy))(jnp.asarray(r.t[rows]),
+                                                                                  rows_of(r.states, rows))
     assert np.all(np.asarray(dv) <= 0)
     np.testing.assert_allclose(np.asarray(dv), np.asarray(expected), rtol=1e-8, atol=1e-14)
     np.testing.assert_allclose(np.asarray(v), r["V"][rows], rtol=1e-12, atol=1e-18)
@@ -67,15 +72,15 @@ def test_lyapunov_rate_is_minus_kd_quadratic(paper):
 def random_states(loop, n=20, seed=0):
     """Arm states near the path with theta3 away from pi/2 and random joint velocities."""
     rng = np.random.default_rng(seed)
-    kin = loop.controller.kinematic
     ys = []
     for s in rng.uniform(0, 20, n):
-        f = kin.curve.frame(s)
+        f = loop.frame.curve.frenet(s)
         q2, q3 = rng.uniform(-0.3, 0.3, 2)
-        theta, ok = kin.arm.inverse_kinematics(f.r + q2 * f.N + q3 * f.B, "up")
+        theta, ok = loop.controller.model.inverse_kinematics(f.r + q2 * f.N + q3 * f.B, "up")
         assert bool(ok)
-        ys.append(np.concatenate([theta, rng.normal(size=3), [s, s]]))
-    return jnp.asarray(rng.uniform(0, 100, n)), jnp.asarray(np.array(ys))
+        ys.append(LoopState(plant=JointState(theta, jnp.asarray(rng.normal(size=3))), s=jnp.asarray(s),
+                            u=jnp.asarray(s)))
+    return jnp.asarray(rng.uniform(0, 100, n)), stack(ys)
 
 
 @pytest.mark.parametrize("model, holds", [("physical", True), ("paper", False)])
@@ -109,7 +114,7 @@ def test_errors_decay_at_rate_kp():
 
 def test_integrated_s_is_the_projected_s(paper):
     built, r = paper
-    curve = built.loop.controller.kinematic.curve
+    curve = built.loop.frame.curve
     p = np.column_stack([r["x"], r["y"], r["z"]])
     for i in range(0, len(r.t), 60):
         proj = project(curve, p[i], r["s"][i] - 2.0, r["s"][i] + 2.0)

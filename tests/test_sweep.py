@@ -8,10 +8,14 @@ import pyarrow.parquet as pq
 import pytest
 from typer.testing import CliRunner
 
-from pathfollow.cli.main import app
+from pathfollow.cli import app
 from pathfollow.scenario import build, load_scenario
 from pathfollow.simulation import simulate
 from pathfollow.sweep import GridError, cases_from_specs, parse_grid, run_sweep
+
+from support import Columns
+
+pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 
 runner = CliRunner()
 SHORT = ["simulation.t_end=30", "simulation.output_dt=0.5"]
@@ -59,7 +63,7 @@ def test_batched_metrics_equal_single_runs(small):
         s, label = load_scenario("paper-quadratic", SHORT + [f"controller.kp={kp}", f"initial.offset=[{q2}, 0.1]",
                                                              f"robot.m3={m3}"])
         b = build(s, label)
-        r = simulate(b.loop, b.y0, **b.simulate_kwargs())
+        r = Columns(simulate(b.loop, b.state0, **b.simulate_kwargs()))
         for k in ("e_s", "e_2", "e_3"):
             assert abs(table[f"final_{k}"][i] - r.final(k)) < 1e-9, (i, k)
             assert table[f"peak_{k}"][i] == pytest.approx(r.peak(k), rel=1e-8, abs=1e-12)

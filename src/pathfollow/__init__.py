@@ -3,10 +3,11 @@
 Implements Mazur, Płaskonka, Kaczmarek, "Following 3D paths by a manipulator" (2015):
 the Serret-Frenet description with orthogonal projection (7), the kinematic controller (36),
 the dynamic controller (37), and the paper's RTR arm (section 5) - plus a consistent,
-non-singular form of the path kinematics (see docs/ and DESIGN.md).
+non-singular form of the path kinematics (docs/path-kinematics.md).
 
-Layers, each importing only those before it: geometry, robots, control, simulation,
-then the edges (scenario, io, cli).
+Layers, each importing only those before it: geometry, robots, plants, control, simulation,
+then the edges (scenario, sweep, io, plots, paper, cli). Architecture and contracts:
+docs/design.md.
 """
 
 import jax

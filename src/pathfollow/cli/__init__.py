@@ -1,1 +1,5 @@
-"""The `pathfollow` command line."""
+"""The `pathfollow` command line (Typer): run, reproduce, sweep, scenarios."""
+
+from ._main import app
+
+__all__ = ["app"]

@@ -1,28 +1,9 @@
-"""Path coordinates xi = (s, q2, q3) (29)-(35), desired motions s_d(t), and the two control
-laws: the kinematic controller (36) and the dynamic controller (37)."""
+"""Desired motions xi_d(t) = (s_d(t), q2d, q3d) and the two control laws: the kinematic
+controller (36) and the dynamic controller (37)."""
 
-from .dynamic import DynamicController
-from .kinematic import FORMULATIONS, KinematicController
-from .path_coordinates import (
-    consistent_matrix,
-    normal_offsets,
-    paper_drift,
-    paper_matrix,
-    path_rates,
-)
-from .reference import Expression, Linear, Quadratic, Reference
+from ._dynamic import DynamicController
+from ._kinematic import FORMULATIONS, NEAR_PATH, KinematicController
+from ._reference import Expression, Linear, Quadratic, Reference
 
-__all__ = [
-    "FORMULATIONS",
-    "DynamicController",
-    "Expression",
-    "KinematicController",
-    "Linear",
-    "Quadratic",
-    "Reference",
-    "consistent_matrix",
-    "normal_offsets",
-    "paper_drift",
-    "paper_matrix",
-    "path_rates",
-]
+__all__ = ["FORMULATIONS", "NEAR_PATH", "DynamicController", "Expression", "KinematicController", "Linear",
+           "Quadratic", "Reference"]

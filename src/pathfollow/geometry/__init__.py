@@ -1,12 +1,28 @@
-"""Curves, their Serret-Frenet frames (3)-(6) and the orthogonal projection (7)."""
+"""Curves, their Serret-Frenet apparatus (3)-(6), adapted path frames with the path
+kinematics in them, the orthogonal projection (7) and arc length."""
 
-from .curve import Curve, Frame
-from .helix import Helix
-from .parametric import ParametricCurve
-from .projection import Projection, project
+from ._arclength import arc_length, parameter_at_arc_length
+from ._curve import AbstractCurve, FrenetSerret
+from ._frames import ZERO_BAND, AbstractPathFrame, FrenetFrame, PathPoint, frame_range
+from ._helix import Helix
+from ._paper_form import paper_drift, paper_matrix
+from ._parametric import ParametricCurve
+from ._projection import Projection, project
 
-__all__ = ["Curve", "Frame", "Helix", "ParametricCurve", "Projection", "project"]
-
-from .arclength import arc_length, parameter_at_arc_length
-
-__all__ += ["arc_length", "parameter_at_arc_length"]
+__all__ = [
+    "ZERO_BAND",
+    "AbstractCurve",
+    "AbstractPathFrame",
+    "FrenetFrame",
+    "FrenetSerret",
+    "Helix",
+    "ParametricCurve",
+    "PathPoint",
+    "Projection",
+    "arc_length",
+    "frame_range",
+    "paper_drift",
+    "paper_matrix",
+    "parameter_at_arc_length",
+    "project",
+]

@@ -1,8 +1,21 @@
-"""Writing results: trajectories, summaries, reports - atomically."""
+"""Writing results: column names, trajectories, summaries, Parquet tables - atomically."""
 
-from .parquet import TrajectoryWriter, write_parquet
-from .report import write_report
-from .summary import summarize, time_to_tolerance, versions
-from .write import staged, write_csv, write_json, write_run
+from ._columns import contract_columns, more_columns, time_to_tolerance, trajectory_columns
+from ._parquet import TrajectoryWriter, write_parquet
+from ._summary import summarize, versions
+from ._write import staged, write_csv, write_json, write_run
 
-__all__ = ["TrajectoryWriter", "write_parquet", "staged", "summarize", "time_to_tolerance", "versions", "write_csv", "write_json", "write_report", "write_run"]
+__all__ = [
+    "TrajectoryWriter",
+    "contract_columns",
+    "more_columns",
+    "staged",
+    "summarize",
+    "time_to_tolerance",
+    "trajectory_columns",
+    "versions",
+    "write_csv",
+    "write_json",
+    "write_parquet",
+    "write_run",
+]

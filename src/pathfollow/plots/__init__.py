@@ -1,7 +1,5 @@
-"""Figures a person would put in a paper: the paper's Figures 5-12 and the two that go past it."""
+"""One look for every figure (matplotlib, PNG and SVG); the backend is left to the caller."""
 
-from .beyond import erratum_figure, singularity_figure
-from .paper_figures import error_figure, trajectory_figure
-from .style import save
+from ._style import PANEL_COLOURS, PATH_COLOUR, RC, figure, save
 
-__all__ = ["error_figure", "erratum_figure", "save", "singularity_figure", "trajectory_figure"]
+__all__ = ["PANEL_COLOURS", "PATH_COLOUR", "RC", "figure", "save"]

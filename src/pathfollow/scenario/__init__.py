@@ -1,20 +1,29 @@
-"""Scenario files (TOML, DESIGN.md section 3): validated, then built into a closed loop."""
+"""Scenario files (TOML, docs/design.md): validated, then built into a closed loop."""
 
-from .build import Built, build
-from .expressions import ExpressionError, parse_expression
-from .load import BUNDLED, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
-from .schema import Scenario
+from ._build import Built, build, build_loop, make_arm, make_curve, make_frame, make_reference, path_u0, resolve, start_arguments
+from ._expressions import ExpressionError, parse_expression
+from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
+from ._schema import Scenario
 
 __all__ = [
     "BUNDLED",
+    "KIND_KEYS",
     "Built",
     "ExpressionError",
     "Scenario",
     "ScenarioError",
     "apply_overrides",
     "build",
+    "build_loop",
     "bundled_names",
     "load_scenario",
+    "make_arm",
+    "make_curve",
+    "make_frame",
+    "make_reference",
     "parse_expression",
+    "path_u0",
+    "resolve",
+    "start_arguments",
     "to_toml",
 ]

@@ -1,9 +1,53 @@
-"""The closed loop (1) + (36) + (37), its events, the ODE solve and the Result."""
+"""The closed loop (1) + (36) + (37): its typed state, its signals, the start check, the driver
+(diffrax), the outcome enumeration and the Result."""
 
-from .closed_loop import ClosedLoop
-from .events import Limits
-from .initial import InitialStateError, initial_state
-from .result import Result
-from .solve import simulate, simulate_batch, stack
+from ._closed_loop import ClosedLoop, Kinematics, Signals
+from ._metrics import run_metrics
+from ._outcome import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED, KINDS, RESULTS, Kind, code_of, describe, kind_of, name_of
+from ._result import Result
+from ._solve import (
+    default_root_finder,
+    default_solver,
+    default_stepsize_controller,
+    describe_solver,
+    output_times,
+    prepared,
+    simulate,
+    simulate_batch,
+    stack,
+)
+from ._start import InitialStateError, StartCheck, check_start, initial_state
+from ._state import LoopState
 
-__all__ = ["ClosedLoop", "InitialStateError", "Limits", "Result", "initial_state", "simulate", "simulate_batch", "stack"]
+__all__ = [
+    "EXIT_BAD_INPUT",
+    "EXIT_DONE",
+    "EXIT_INTERNAL",
+    "EXIT_STOPPED",
+    "KINDS",
+    "RESULTS",
+    "ClosedLoop",
+    "InitialStateError",
+    "Kind",
+    "Kinematics",
+    "LoopState",
+    "Result",
+    "Signals",
+    "StartCheck",
+    "check_start",
+    "code_of",
+    "default_root_finder",
+    "default_solver",
+    "default_stepsize_controller",
+    "describe",
+    "describe_solver",
+    "initial_state",
+    "kind_of",
+    "name_of",
+    "output_times",
+    "prepared",
+    "run_metrics",
+    "simulate",
+    "simulate_batch",
+    "stack",
+]

@@ -1,8 +1,9 @@
 """Sweeps: many cases that differ in numbers, in chunks of one compiled, vmapped solve each,
 here or on a dask.distributed cluster; one row of metrics per case."""
 
-from .grid import GridError, cases_from_specs, parse_grid
-from .keys import SWEEPABLE
-from .run import Sweep, run_sweep
+from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
+from ._keys import KEY_HELP, Key, sweepable_keys
+from ._run import TRAJECTORY_SIGNALS, Sweep, Template, make_template, prepare, run_chunk, run_sweep
 
-__all__ = ["SWEEPABLE", "GridError", "Sweep", "cases_from_specs", "parse_grid", "run_sweep"]
+__all__ = ["KEY_HELP", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Sweep", "Template", "cases_from_specs",
+           "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep", "sweepable_keys"]

@@ -1,0 +1,5 @@
+"""`python -m pathfollow.cli ...` is `pathfollow ...`."""
+
+from ._main import app
+
+app()

@@ -1,0 +1,279 @@
+"""`pathfollow run SCENARIO --out DIR [--set key=value ...]` and friends.
+
+Exit codes (docs/design.md, from `simulation.RESULTS`): 0 done; 2 bad input (one `error:` line on stderr naming the
+file and key, nothing written); 3 stopped by an event (results written, reason in summary.json);
+1 internal failure."""
+
+from __future__ import annotations
+
+import os
+
+# Equinox's runtime checks default to host callbacks, and JAX does not store executables with host
+# callbacks in the persistent compilation cache; as NaN the checks keep the solve cacheable (a
+# failed check then surfaces as a solver stop, never as silently wrong numbers: the solve reports
+# non-finite values). Must be set before equinox is imported.
+os.environ.setdefault("EQX_ON_ERROR", "nan")
+
+import contextlib  # noqa: E402
+import sys
+import time
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.table import Table
+
+from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
+
+app = typer.Typer(
+    name="pathfollow",
+    help=(
+        "A manipulator's end-effector follows a 3D path (Mazur, Plaskonka, Kaczmarek 2015): "
+        "Serret-Frenet frame with orthogonal projection, kinematic controller (36), dynamic "
+        "controller (37), the paper's RTR arm.\n\n"
+        "Start with:  pathfollow run paper-linear --out out/paper-linear"
+    ),
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+out_console = Console(soft_wrap=True)
+err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+
+
+
+def _fail(message: str, code: int = EXIT_BAD_INPUT):
+    # one line, no markup interpretation, no wrapping
+    err_console.print(f"error: {message}", markup=False)
+    raise typer.Exit(code)
+
+
+@contextlib.contextmanager
+def _internal_failures():
+    """Anything but a deliberate exit is an internal failure: one line, exit 1
+    (PATHFOLLOW_DEBUG=1 shows the traceback instead)."""
+    try:
+        yield
+    except typer.Exit:
+        raise
+    except Exception as err:
+        if os.environ.get("PATHFOLLOW_DEBUG"):
+            raise
+        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
+              EXIT_INTERNAL)
+
+
+@app.command()
+def run(
+    scenario: Annotated[
+        str,
+        typer.Argument(
+            help="A scenario file (TOML) or a bundled name: paper-linear, paper-quadratic, overshoot, "
+            "erratum (see `pathfollow scenarios`).",
+            show_default=False,
+        ),
+    ],
+    out: Annotated[
+        Path,
+        typer.Option("--out", help="Directory for trajectory.csv, summary.json and scenario.toml "
+                     "(created if missing; other files in it are left alone).", show_default=False),
+    ],
+    set_: Annotated[
+        list[str],
+        typer.Option(
+            "--set",
+            help="Override a key, section.key=value in TOML syntax, e.g. --set controller.kp=0.1 "
+            "--set 'controller.kd=[30,40,50]' --set reference.s_d='0.1*t'. Setting path.type or "
+            "reference.s_d clears the keys of the old kind.",
+            show_default=False,
+        ),
+    ] = [],
+    progress: Annotated[
+        bool | None,
+        typer.Option("--progress/--no-progress", help="Progress bar of the solve (default: when stderr is a terminal).",
+                     show_default=False),
+    ] = None,
+):
+    """Simulate one scenario: writes trajectory.csv, summary.json and scenario.toml.
+
+    trajectory.csv has one row per output time (SI units): t, joints theta1..n and their rates
+    dtheta1..n, arc length s and its desired value s_d, errors e_s = s - s_d, e_2, e_3, the
+    end-effector x, y, z and torques u1..un, then more columns (q2, q3, Lyapunov V, det P, ...).
+    summary.json has status, reason, final and peak errors, switch time, solver statistics.
+    scenario.toml is the scenario with every default filled in.
+
+    Exit status: 0 done, 2 bad input (nothing written), 3 stopped by an event (results
+    written, reason in summary.json), 1 internal failure.
+
+    Examples:
+
+      pathfollow run paper-linear --out out/paper-linear
+
+      pathfollow run paper-quadratic --out out/q --set controller.kp=0.1 --set simulation.t_end=100
+    """
+    with _internal_failures():
+        _run(scenario, out, set_, progress)
+
+
+def _run(source: str, out: Path, overrides: list[str], progress: bool | None):
+    from ..io import summarize, write_run
+    from ..scenario import ScenarioError, build, load_scenario, to_toml
+    from ..simulation import simulate
+
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out}: exists and is not a directory")
+    try:
+        scenario, label = load_scenario(source, overrides)
+        built = build(scenario, label)
+    except ScenarioError as err:
+        _fail(str(err))
+    start = time.perf_counter()
+    result = simulate(built.loop, built.state0, progress=progress, **built.simulate_kwargs())
+    wall = time.perf_counter() - start
+    name = scenario.name or Path(source).stem
+    summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall)
+    write_run(out, result, summary, to_toml(built.scenario))
+    _report(summary, out)
+    if result.status != "done":
+        err_console.print(f"stopped at t = {result.t_final:.6g} s: {result.reason}", markup=False)
+    if result.exit_code:
+        raise typer.Exit(result.exit_code)
+
+
+def _report(summary: dict, out: Path):
+    table = Table(title=f"{summary['scenario']}: {summary['status']} at t = {summary['t_final']:.6g} s")
+    table.add_column("error")
+    table.add_column("final", justify="right")
+    table.add_column("peak |e|", justify="right")
+    table.add_column("t(|e| < 1e-3) [s]", justify="right")
+    for k, sym in (("e_s", "e_s [m]"), ("e_2", "e_2 [m]"), ("e_3", "e_3 [m]")):
+        t_tol = summary["time_to_1e-3"][k]
+        table.add_row(sym, f"{summary['final'][k]:.3e}", f"{summary['peak'][k]:.3e}",
+                      "never" if t_tol is None else f"{t_tol:.1f}")
+    out_console.print(table)
+    torques = ", ".join(f"{k} {v:.4g}" for k, v in summary["peak_torque"].items())
+    sw = summary["t_switch"]
+    out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
+    out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); wrote {out}/"
+                      "{trajectory.csv, summary.json, scenario.toml}", markup=False)
+
+
+@app.command()
+def reproduce(
+    out: Annotated[Path, typer.Option("--out", help="Directory for fig05..fig12 (.png, .svg, .csv), report.md "
+                                      "and the resolved scenarios.", show_default=False)],
+    beyond: Annotated[bool, typer.Option("--beyond/--paper-only", help="Also draw the two figures past the paper: "
+                                         "fig_singularity (crossing the path) and fig_erratum (the printed (41)); "
+                                         "about a minute more.")] = False,
+):
+    """Regenerate the paper's Figures 5-12 (section 5) and a report of every number behind them.
+
+    Six cases - s_d linear (43) and quadratic (44), K_p = 0.02, 0.05, 0.1 - in one batched solve;
+    each figure is written as PNG and SVG with its data as CSV; report.md tabulates e_2, e_3, e_s
+    at t = 50, 100, 300 s, time to |e| < 1e-3, min q2 and q3, peak torques, and checks the paper's
+    claims on the data.
+
+    Example:
+
+      pathfollow reproduce --out out/paper
+
+      pathfollow reproduce --out out/paper --beyond
+    """
+    import matplotlib
+
+    from ..paper import reproduce as run_reproduce
+
+    matplotlib.use("Agg")  # files only, no window
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out}: exists and is not a directory")
+    start = time.perf_counter()
+    with _internal_failures():
+        figures = run_reproduce(out, err_console, beyond=beyond)
+    out_console.print(f"wrote {len(figures)} figures (.png, .svg, .csv) and report.md to {out}/ "
+                      f"in {time.perf_counter() - start:.1f} s", markup=False)
+
+
+@app.command()
+def sweep(
+    scenario: Annotated[str, typer.Argument(help="The base scenario: a file or a bundled name.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Directory for metrics.parquet (one row per case), "
+                                      "sweep.json and scenario.toml.", show_default=False)],
+    grid: Annotated[list[str], typer.Option("--grid", help="KEY=VALUES: a list 0.02,0.05,0.1 or a range lo:hi:n "
+                                            "(n points, ends included). Several --grid form the product. Keys: "
+                                            "controller.kp, kp[0..2] (s, q2, q3), controller.kd, kd[i] (one per joint), "
+                                            "reference.rate/c0/c1/c2/q2d/q3d, robot.l2/l3/m2/m3/g, path.radius/rise, "
+                                            "initial.s0, initial.offset[0|1], initial.dtheta[i], "
+                                            "simulation.rtol/atol/tube/singular_margin/kappa_min.",
+                                            show_default=False)] = [],
+    samples: Annotated[int | None, typer.Option("--samples", help="Draw N random cases from the grids' ranges "
+                                                "(uniform) and lists (uniform choice) instead of their product.",
+                                                show_default=False)] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of --samples.")] = 0,
+    set_: Annotated[list[str], typer.Option("--set", help="Override a key of the base scenario, as for run.",
+                                            show_default=False)] = [],
+    save_trajectories: Annotated[bool, typer.Option("--save-trajectories", help="Also write trajectories.parquet "
+                                                    "(case, t, e_s, e_2, e_3, x, y, z, u1..un).")] = False,
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Address of a dask.distributed scheduler "
+                                                  "(e.g. tcp://10.0.0.5:8786): the chunks run there.",
+                                                  show_default=False)] = None,
+    chunk_size: Annotated[int, typer.Option("--chunk-size", help="Cases per compiled, vmapped solve; memory "
+                                            "grows with it.")] = 256,
+    tol: Annotated[float, typer.Option("--tol", help="Tolerance of the time-to-|e|<tol metric [m].")] = 1e-3,
+):
+    """Simulate many cases that differ in numbers, in chunks of one compiled, vmapped solve.
+
+    Writes metrics.parquet: one row per case with its parameters, status, event, reason, final
+    and peak errors (final_e_s, peak_e_2, ...), time to |e| < tol (t_tol_e_s, ...), peak torques
+    (peak_u1..n) and solver steps. Cases whose start is impossible are rows with status "invalid".
+
+    Examples:
+
+      pathfollow sweep paper-linear --grid controller.kp=0.02:0.1:64 --grid controller.kd=20,50 --out out/sweep
+
+      pathfollow sweep paper-quadratic --grid initial.offset[0]=0.02:0.3:2 --grid robot.m3=10:40:2 --samples 1000 --out out/mc
+    """
+    from ._sweep import sweep_command
+
+    with _internal_failures():
+        sweep_command(scenario, out, grid, samples, seed, set_, save_trajectories, scheduler, chunk_size, tol,
+                      out_console, err_console, _fail)
+
+
+@app.command()
+def scenarios(
+    name: Annotated[str | None, typer.Argument(help="Print this bundled scenario's file.")] = None,
+):
+    """List the bundled scenarios, or print one (a starting point for your own file)."""
+    from ..scenario import BUNDLED, bundled_names
+
+    if name is None:
+        for n in bundled_names():
+            out_console.print(n)
+        return
+    if name not in bundled_names():
+        _fail(f"{name}: no such bundled scenario; bundled: {', '.join(bundled_names())}")
+    sys.stdout.write((BUNDLED / f"{name}.toml").read_text(encoding="utf-8"))
+
+
+def version_callback(value: bool):
+    if value:
+        from .. import __version__
+
+        out_console.print(f"pathfollow {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def main(
+    version: Annotated[bool, typer.Option("--version", callback=version_callback, is_eager=True,
+                                          help="Print the version and exit.")] = False,
+):
+    """pathfollow."""
+    from ._cache import enable_compilation_cache
+
+    enable_compilation_cache()
+
+
+if __name__ == "__main__":
+    app()

@@ -1,0 +1,76 @@
+"""The kinematic controller (36): joint velocities that make e_xi decay as exp(-K_p t)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ..geometry import AbstractPathFrame, FrenetFrame, paper_drift, paper_matrix
+from ..robots import AbstractArm
+from ._reference import Reference
+
+FORMULATIONS = ("consistent", "paper")
+NEAR_PATH = ("switch", "stop")
+
+
+class KinematicController(eqx.Module):
+    """theta'_ref = (Pbar J)^-1 (xi'_d - K_p e_xi) ("consistent", any frame), or the paper's
+    theta'_ref = J^-1 P^-1 (xi'_d - K_p e_xi - R) (36) with R evaluated at r' = T s'_ref,
+    s'_ref being the first component of xi'_d - K_p e_xi ("paper", Frenet frame only). Both give
+    the same theta'_ref wherever q2 != 0; the paper's is singular at q2 = 0.
+
+    The paper's form is a mode: near the path (|q2| < q2_switch) it hands over to the consistent
+    form (near_path = "switch", the paper's advice) or stops the run (near_path = "stop").
+
+    The arguments (arm, t, theta, s, u, frame_state) are the controller's arm model, time, joints,
+    arc length of the foot point, the curve parameter there and the frame's own state."""
+
+    frame: AbstractPathFrame
+    reference: Reference
+    kp: Float[Array, "3"]
+    formulation: str = eqx.field(static=True, default="consistent")
+    near_path: str = eqx.field(static=True, default="switch")
+    q2_switch: Float[Array, ""] = 1e-3
+
+    def __check_init__(self):
+        if self.formulation not in FORMULATIONS:
+            raise ValueError(f"formulation must be one of {FORMULATIONS}, got {self.formulation!r}")
+        if self.near_path not in NEAR_PATH:
+            raise ValueError(f"near_path must be one of {NEAR_PATH}, got {self.near_path!r}")
+        if self.formulation == "paper" and not isinstance(self.frame, FrenetFrame):
+            raise ValueError("formulation 'paper' needs the Serret-Frenet frame (the paper's P, R are Frenet's); "
+                             "use formulation 'consistent' with this frame")
+
+    def path_state(self, arm: AbstractArm, t, theta, s, u, frame_state=None):
+        """(point, p, q, e_xi, v) with v = xi'_d - K_p e_xi, the commanded rate of xi."""
+        point = self.frame.point(u, frame_state)
+        p = arm.fk(theta)
+        q = self.frame.offsets(point, p)
+        xi = jnp.stack([s, q[1], q[2]])
+        xi_d, dxi_d = self.reference.xi_d_and_rate(t)
+        e = xi - xi_d
+        return point, p, q, e, dxi_d - self.kp * e
+
+    def theta_dot_ref(self, arm: AbstractArm, t, theta, s, u, frame_state=None):
+        point, _, q, _, v = self.path_state(arm, t, theta, s, u, frame_state)
+        J = arm.jacobian(theta)
+        if self.formulation == "consistent":
+            return jnp.linalg.solve(self.frame.coordinate_matrix(point, q) @ J, v)
+        R = paper_drift(point, q, point.T * v[0])
+        return jnp.linalg.solve(J, jnp.linalg.solve(paper_matrix(point, q), v - R))
+
+    def mode_conditions(self) -> list[tuple[str, callable]]:
+        """(name, g(q) -> real): the edges of the band |q2| < q2_switch in the paper's form,
+        entered through one of them (|q2| - q2_switch could be positive at both ends of a step
+        that jumps over the band). Name "switch" (hand over) or "paper_singular" (stop)."""
+        if self.formulation != "paper":
+            return []
+        name = "switch" if self.near_path == "switch" else "paper_singular"
+        return [(name, lambda q: q[1] - self.q2_switch), (name, lambda q: q[1] + self.q2_switch)]
+
+    def switched(self) -> KinematicController:
+        """The controller after the hand-over: the consistent form."""
+        return dataclasses.replace(self, formulation="consistent")

@@ -1,0 +1,126 @@
+"""The curve base class and its Serret-Frenet apparatus Q = [T N B], curvature and torsion (3)-(6)."""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+
+class FrenetSerret(eqx.Module):
+    """Serret-Frenet data of a curve at one parameter value (paper (3)-(6)).
+
+    `speed` is |dr/du|, so that ds/du = speed; it is 1 for curves given by arc length.
+    """
+
+    r: Float[Array, "3"]
+    T: Float[Array, "3"]
+    N: Float[Array, "3"]
+    B: Float[Array, "3"]
+    kappa: Float[Array, ""]
+    tau: Float[Array, ""]
+    speed: Float[Array, ""]
+
+    @property
+    def Q(self) -> Float[Array, "3 3"]:
+        """The rotation Q = [T N B] (columns)."""
+        return jnp.stack([self.T, self.N, self.B], axis=1)
+
+    @property
+    def W(self) -> Float[Array, "3 3"]:
+        """The Serret-Frenet matrix W(s) of (6): dQ/ds = Q W."""
+        k, t, z = self.kappa, self.tau, jnp.zeros_like(self.kappa)
+        return jnp.array([[z, -k, z], [k, z, -t], [z, t, z]])
+
+
+class AbstractCurve(eqx.Module):
+    """A regular curve r(u) in R^3. Subclasses give `position`; `frenet` may be overridden by a
+    closed form. The default frame uses the reparametrisation-invariant formulas
+    T = r'/|r'|, kappa = |r' x r''|/|r'|^3, tau = (r' x r'').r'''/|r' x r''|^2,
+    B = r' x r''/|r' x r''|, N = B x T, with derivatives by automatic differentiation."""
+
+    #: True where u is the arc length s (|r'(u)| = 1), as for `Helix`.
+    arc_length_parametrised = False
+
+    @abc.abstractmethod
+    def position(self, u: Float[Array, ""]) -> Float[Array, "3"]:
+        """The point r(u)."""
+
+    def derivatives(self, u):
+        """r(u), r'(u), r''(u), r'''(u) by nested forward-mode differentiation."""
+        d1 = lambda v: jax.jvp(self.position, (v,), (jnp.ones_like(v),))[1]
+        d2 = lambda v: jax.jvp(d1, (v,), (jnp.ones_like(v),))[1]
+        d3 = lambda v: jax.jvp(d2, (v,), (jnp.ones_like(v),))[1]
+        return self.position(u), d1(u), d2(u), d3(u)
+
+    def frenet(self, u: Float[Array, ""]) -> FrenetSerret:
+        """T, N, B, kappa, tau and |r'(u)| at u."""
+        return frenet_from_derivatives(*self.derivatives(jnp.asarray(u, dtype=float)))
+
+    def curvature_zeros(self, u_lo: float, u_hi: float, kappa_min: float, n_grid: int = 20001):
+        """Parameters u in [u_lo, u_hi] where kappa < kappa_min (lines, inflection points), found
+        as minima of |r' x r''|^2 / |r'|^6 on a grid refined by Newton. A numpy array."""
+        return _curvature_zeros(self, float(u_lo), float(u_hi), float(kappa_min), n_grid)
+
+
+def _safe_norm(v):
+    sq = jnp.sum(v * v)
+    pos = sq > 0
+    return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
+
+
+def frenet_from_derivatives(r, d1, d2, d3) -> FrenetSerret:
+    """Frenet frame, curvature and torsion from r and its first three u-derivatives.
+
+    Where the curvature vanishes the frame does not exist: N and B are returned as zeros and
+    kappa = tau = 0 (`FrenetFrame` stops a run before that)."""
+    speed = _safe_norm(d1)
+    T = d1 / speed
+    c = jnp.cross(d1, d2)
+    cn = _safe_norm(c)
+    ok = cn > 0
+    cn_safe = jnp.where(ok, cn, 1.0)
+    B = jnp.where(ok, c / cn_safe, 0.0)
+    N = jnp.cross(B, T)
+    kappa = cn / speed**3
+    tau = jnp.where(ok, jnp.dot(c, d3) / cn_safe**2, 0.0)
+    return FrenetSerret(r=r, T=T, N=N, B=B, kappa=kappa, tau=tau, speed=speed)
+
+
+def _kappa_squared(curve: AbstractCurve, u):
+    _, d1, d2, _ = curve.derivatives(u)
+    c = jnp.cross(d1, d2)
+    return jnp.dot(c, c) / jnp.dot(d1, d1) ** 3
+
+
+@eqx.filter_jit
+def _kappa_grid(curve, us):
+    return jax.vmap(lambda u: _kappa_squared(curve, u))(us)
+
+
+@eqx.filter_jit
+def _refine_minimum(curve, u, lo, hi):
+    def step(v, _):
+        g = lambda w: jax.grad(lambda x: _kappa_squared(curve, x))(w)
+        gv, h = jax.jvp(g, (v,), (jnp.ones_like(v),))
+        return jnp.clip(v - gv / jnp.where(h > 0, h, jnp.inf), lo, hi), None
+
+    u, _ = jax.lax.scan(step, u, None, length=30)
+    return u, _kappa_squared(curve, u)
+
+
+def _curvature_zeros(curve, u_lo, u_hi, kappa_min, n_grid):
+    us = jnp.linspace(u_lo, u_hi, n_grid)
+    k2 = np.asarray(_kappa_grid(curve, us))
+    h = (u_hi - u_lo) / (n_grid - 1)
+    inner = np.nonzero((k2[1:-1] <= k2[:-2]) & (k2[1:-1] <= k2[2:]))[0] + 1
+    zeros = []
+    for i in inner:
+        u, k2u = _refine_minimum(curve, us[i], us[i] - h, us[i] + h)
+        if np.sqrt(max(float(k2u), 0.0)) < kappa_min:
+            zeros.append(float(u))
+    return np.unique(np.round(np.asarray(zeros, dtype=float), 12))

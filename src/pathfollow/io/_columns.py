@@ -1,0 +1,55 @@
+"""Column names for files: trajectory.csv and trajectories.parquet name the signals of a run
+here, and only here. SI units, the paper's symbols; n joints give theta1..n, dtheta1..n, u1..n."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..simulation import Result
+
+ERRORS = ("e_s", "e_2", "e_3")
+POSITION = ("x", "y", "z")
+
+
+def contract_columns(n: int) -> list[str]:
+    """The trajectory-file contract (docs/design.md): these columns first, in this order."""
+    return (["t"] + [f"theta{i}" for i in range(1, n + 1)] + [f"dtheta{i}" for i in range(1, n + 1)]
+            + ["s", "s_d", *ERRORS, *POSITION] + [f"u{i}" for i in range(1, n + 1)])
+
+
+def more_columns(n: int, frame_observables=("kappa", "det_P", "det_Pbar")) -> list[str]:
+    """The columns after the contract's (some depend on the path frame: `frame_observables`)."""
+    return (["q2", "q3", "q1", "u_path", "ds"] + [f"dtheta{i}_ref" for i in range(1, n + 1)]
+            + ["V", "dV_expected", "kappa_q", *frame_observables, "singularity_margin"])
+
+
+def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
+    """One array per column, contract columns first (see `contract_columns`, `more_columns`)."""
+    sig, k = result.signals, result.signals.kinematics
+    n = k.theta.shape[1]
+    cols = {"t": result.t}
+    cols.update({f"theta{i + 1}": k.theta[:, i] for i in range(n)})
+    cols.update({f"dtheta{i + 1}": k.dtheta[:, i] for i in range(n)})
+    cols["s"] = result.states.s
+    cols["s_d"] = sig.s_d
+    cols.update({name: sig.e[:, j] for j, name in enumerate(ERRORS)})
+    cols.update({name: k.p[:, j] for j, name in enumerate(POSITION)})
+    cols.update({f"u{i + 1}": sig.torque[:, i] for i in range(n)})
+    cols["q2"], cols["q3"], cols["q1"] = k.q[:, 1], k.q[:, 2], k.q[:, 0]
+    cols["u_path"] = result.states.u
+    cols["ds"] = sig.ds
+    cols.update({f"dtheta{i + 1}_ref": sig.theta_dot_ref[:, i] for i in range(n)})
+    cols["V"], cols["dV_expected"], cols["kappa_q"] = sig.V, sig.dV_expected, sig.tube
+    cols.update(sig.frame_observables)
+    cols["singularity_margin"] = sig.singularity_margin
+    return cols
+
+
+def time_to_tolerance(t, e, tol: float) -> float | None:
+    """The first time after which |e| stays below tol (None if it never does)."""
+    above = np.nonzero(np.abs(e) >= tol)[0]
+    if len(above) == 0:
+        return float(t[0])
+    if above[-1] == len(t) - 1:
+        return None
+    return float(t[above[-1] + 1])

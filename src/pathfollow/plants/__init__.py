@@ -1,0 +1,7 @@
+"""Plants: the simulated arm a controller drives - its own state, advanced under a torque,
+seen through `measure`. The rigid-body plant simulates an arm model's equations of motion."""
+
+from ._plant import AbstractPlant
+from ._rigid_body import JointState, RigidBodyPlant
+
+__all__ = ["AbstractPlant", "JointState", "RigidBodyPlant"]

@@ -1,0 +1,37 @@
+"""The rigid-body plant: an arm model's own dynamics (1), M theta'' + C theta' + D = u."""
+
+from __future__ import annotations
+
+import equinox as eqx
+from jaxtyping import Array, Float
+
+from ..robots import AbstractArm
+from ._plant import AbstractPlant
+
+
+class JointState(eqx.Module):
+    """Joint positions theta and velocities theta'."""
+
+    theta: Float[Array, " n"]
+    dtheta: Float[Array, " n"]
+
+
+class RigidBodyPlant(AbstractPlant):
+    """The arm of `arm` simulated by its own equations of motion (1): state (theta, theta'),
+    measured exactly. Give it a different arm than the controller's model to simulate a model
+    error."""
+
+    arm: AbstractArm
+
+    @property
+    def n_joints(self) -> int:
+        return self.arm.n_joints
+
+    def init(self, theta, dtheta) -> JointState:
+        return JointState(theta=theta, dtheta=dtheta)
+
+    def measure(self, state: JointState):
+        return state.theta, state.dtheta
+
+    def vector_field(self, t, state: JointState, torque) -> JointState:
+        return JointState(theta=state.dtheta, dtheta=self.arm.forward_dynamics(state.theta, state.dtheta, torque))

@@ -1,0 +1,60 @@
+"""The arm model: what a controller needs to know of a non-redundant manipulator (1), (33)-(34)."""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+
+class AbstractArm(eqx.Module):
+    """M(theta) theta'' + C(theta, theta') theta' + D(theta) = u   (1),   p = k(theta)   (33).
+
+    Subclasses give `fk`, `mass_matrix`, `coriolis` and `gravity`; `jacobian` defaults to
+    forward-mode differentiation of `fk`, and `singularity_margin` to |det J| (override it with
+    a dimensionless measure where one is known). The same model serves as a controller's model
+    and, wrapped in `plants.RigidBodyPlant`, as the simulated arm."""
+
+    @property
+    @abc.abstractmethod
+    def n_joints(self) -> int: ...
+
+    @abc.abstractmethod
+    def fk(self, theta: Float[Array, " n"]) -> Float[Array, "3"]:
+        """End-effector position p = k(theta) (33)."""
+
+    def jacobian(self, theta: Float[Array, " n"]) -> Float[Array, "3 n"]:
+        """J = dk/dtheta (34)."""
+        return jax.jacfwd(self.fk)(theta)
+
+    @abc.abstractmethod
+    def mass_matrix(self, theta) -> Float[Array, "n n"]:
+        """Inertia matrix M(theta), symmetric positive definite."""
+
+    @abc.abstractmethod
+    def coriolis(self, theta, dtheta) -> Float[Array, "n n"]:
+        """C(theta, theta') with dM/dt = C + C^T (2)."""
+
+    @abc.abstractmethod
+    def gravity(self, theta) -> Float[Array, " n"]:
+        """Gravity vector D(theta)."""
+
+    def joint_limits(self) -> tuple[Float[Array, " n"], Float[Array, " n"]]:
+        """(lower, upper) joint limits in rad or m; unlimited by default."""
+        inf = jnp.full(self.n_joints, jnp.inf)
+        return -inf, inf
+
+    def singularity_margin(self, theta) -> Float[Array, ""]:
+        """How far theta is from a configuration where J is singular (0 at a singularity)."""
+        return jnp.abs(jnp.linalg.det(self.jacobian(theta)))
+
+    def bias(self, theta, dtheta) -> Float[Array, " n"]:
+        """C(theta, theta') theta' + D(theta): the torque needed at zero acceleration."""
+        return self.coriolis(theta, dtheta) @ dtheta + self.gravity(theta)
+
+    def forward_dynamics(self, theta, dtheta, torque) -> Float[Array, " n"]:
+        """theta'' from (1)."""
+        return jnp.linalg.solve(self.mass_matrix(theta), torque - self.bias(theta, dtheta))

@@ -1,0 +1,143 @@
+"""From a validated Scenario to the objects of the lower layers: arm model and plant, curve and
+path frame, reference, controllers, closed loop, numerical choices and the checked start."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import diffrax
+import jax.numpy as jnp
+import numpy as np
+
+from ..control import DynamicController, Expression, KinematicController, Quadratic, Reference
+from ..geometry import AbstractCurve, FrenetFrame, Helix, ParametricCurve
+from ..plants import RigidBodyPlant
+from ..robots import RTR, AbstractArm
+from ..simulation import ClosedLoop, InitialStateError, LoopState, default_solver, default_stepsize_controller, initial_state
+from ._expressions import parse_expression
+from ._load import ScenarioError
+from ._schema import Scenario
+
+
+@dataclasses.dataclass
+class Built:
+    """Everything `simulate` needs, built from one scenario. `scenario` is resolved: lists with
+    one entry per joint have the arm's number of entries."""
+
+    scenario: Scenario
+    loop: ClosedLoop
+    state0: LoopState
+    solver: diffrax.AbstractSolver
+    stepsize_controller: diffrax.AbstractStepSizeController
+
+    def simulate_kwargs(self) -> dict:
+        sim = self.scenario.simulation
+        return dict(t_end=sim.t_end, output_dt=sim.output_dt, solver=self.solver,
+                    stepsize_controller=self.stepsize_controller, max_steps=sim.max_steps)
+
+
+def _num(x) -> jnp.ndarray:
+    """Numbers enter the modules as arrays, so that scenarios differing only in numbers share
+    one compiled solve (Python floats would be compile-time constants)."""
+    return jnp.asarray(float(x))
+
+
+def make_arm(robot, variant: str | None = None) -> AbstractArm:
+    """[robot] as an arm model; `variant` overrides the RTR's (the controller's model_variant)."""
+    return RTR(variant=variant or robot.variant, l2=_num(robot.l2), l3=_num(robot.l3), m2=_num(robot.m2),
+               m3=_num(robot.m3), g=_num(robot.g))
+
+
+def make_curve(path) -> AbstractCurve:
+    if path.type == "helix":
+        return Helix(radius=_num(path.radius), rise=_num(path.rise))
+    return ParametricCurve(
+        x=parse_expression(path.x, "u"), y=parse_expression(path.y, "u"), z=parse_expression(path.z, "u")
+    )
+
+
+def make_frame(path, simulation) -> FrenetFrame:
+    return FrenetFrame(curve=make_curve(path), tube=_num(simulation.tube), kappa_min=_num(simulation.kappa_min))
+
+
+def make_reference(ref) -> Reference:
+    if ref.s_d == "linear":
+        # as a quadratic with c2 = 0, so that linear and quadratic cases batch together
+        s_d = Quadratic(c0=_num(0.0), c1=_num(ref.rate), c2=_num(0.0))
+    elif ref.s_d == "quadratic":
+        s_d = Quadratic(c0=_num(ref.c0), c1=_num(ref.c1), c2=_num(ref.c2))
+    else:
+        s_d = Expression(function=parse_expression(ref.s_d, "t"), text=ref.s_d)
+    return Reference(s_d=s_d, q2d=_num(ref.q2d), q3d=_num(ref.q3d))
+
+
+def per_joint(values: list[float], n: int, key: str, label: str) -> list[float]:
+    """One number for every joint, or n numbers; anything else names the key."""
+    if len(values) == 1:
+        return list(values) * n
+    if len(values) != n:
+        raise ScenarioError(label, key, f"needs 1 or {n} entries (the arm has {n} joints), got {len(values)}")
+    return list(values)
+
+
+def resolve(scenario: Scenario, n: int, label: str) -> Scenario:
+    """The scenario with per-joint lists of n entries (K_d broadcast, theta' zero if left out)."""
+    ctl, ini = scenario.controller, scenario.initial
+    kd = per_joint(ctl.kd, n, "[controller] kd", label)
+    dtheta = [0.0] * n if ini.dtheta is None else ini.dtheta
+    if len(dtheta) != n:
+        raise ScenarioError(label, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
+    if ini.theta is not None and len(ini.theta) != n:
+        raise ScenarioError(label, "[initial] theta", f"needs {n} joint values (the arm has {n} joints), got {len(ini.theta)}")
+    return scenario.model_copy(update={"controller": ctl.model_copy(update={"kd": kd}),
+                                       "initial": ini.model_copy(update={"dtheta": dtheta})})
+
+
+def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
+    """The resolved scenario and its closed loop (no start yet)."""
+    rb, ctl, sim = scenario.robot, scenario.controller, scenario.simulation
+    arm = make_arm(rb)
+    scenario = resolve(scenario, arm.n_joints, label)
+    ctl = scenario.controller
+    reference = make_reference(scenario.reference)
+    for t in (0.0, sim.t_end):
+        xi, dxi = reference.xi_d_and_rate(t)
+        if not (np.all(np.isfinite(np.asarray(xi))) and np.all(np.isfinite(np.asarray(dxi)))):
+            raise ScenarioError(label, "[reference] s_d", f"s_d or its rate is not finite at t = {t:g} s")
+    kinematic = KinematicController(frame=make_frame(scenario.path, sim), reference=reference, kp=jnp.asarray(ctl.kp),
+                                    formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch))
+    model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant)
+    controller = DynamicController(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
+                                   singular_margin=_num(sim.singular_margin))
+    return scenario, ClosedLoop(plant=RigidBodyPlant(arm), controller=controller)
+
+
+def start_arguments(scenario: Scenario) -> dict:
+    """The keyword arguments of `simulation.initial_state` / `check_start` for this scenario."""
+    ini = scenario.initial
+    return dict(s0=ini.s0, u0=path_u0(scenario), offset=ini.offset, theta=ini.theta, dtheta=ini.dtheta,
+                elbow=ini.elbow)
+
+
+def path_u0(scenario: Scenario) -> float:
+    """The curve parameter where s = 0."""
+    return scenario.path.u0 if scenario.path.type == "parametric" else 0.0
+
+
+def build(scenario: Scenario, label: str) -> Built:
+    """Raises ScenarioError (naming `label` and the key) for scenarios that cannot be simulated."""
+    scenario, loop = build_loop(scenario, label)
+    sim = scenario.simulation
+    u0 = path_u0(scenario)
+    try:
+        r0 = np.asarray(loop.frame.curve.position(jnp.asarray(u0)))
+        if not np.all(np.isfinite(r0)):
+            raise InitialStateError("path", f"r(u) is not finite at u0 = {u0:g}")
+        state0 = initial_state(loop, **start_arguments(scenario))
+    except InitialStateError as err:
+        section, _, key = err.key.partition(".")
+        raise ScenarioError(label, f"[{section}]" + (f" {key}" if key else ""), str(err)) from None
+    if not all(np.all(np.isfinite(np.asarray(x))) for x in (state0.plant.theta, state0.plant.dtheta, state0.s, state0.u)):
+        raise ScenarioError(label, "[initial]", "the initial state is not finite")
+    return Built(scenario=scenario, loop=loop, state0=state0, solver=default_solver(),
+                 stepsize_controller=default_stepsize_controller(rtol=sim.rtol, atol=sim.atol))

@@ -1,0 +1,134 @@
+"""Reading a scenario: a file or a bundled name, `--set` overrides, validation, one-line errors."""
+
+from __future__ import annotations
+
+import tomllib
+from importlib import resources
+from pathlib import Path
+
+import tomli_w
+from pydantic import ValidationError
+
+from ._schema import Scenario
+
+BUNDLED = resources.files("pathfollow.scenario") / "bundled"
+
+
+class ScenarioError(ValueError):
+    """Bad input: `str(err)` is one line naming the file and the key, and what would be valid."""
+
+    def __init__(self, source: str, key: str | None, message: str):
+        self.source, self.key, self.message = source, key, message
+        where = f"{source}: " + (f"{key}: " if key else "")
+        super().__init__(where + message)
+
+
+#: Setting one of these with --set clears the listed keys (unless they are set too).
+KIND_KEYS = {
+    "path.type": ("radius", "rise", "x", "y", "z", "u0"),
+    "reference.s_d": ("rate", "c0", "c1", "c2"),
+    "initial.theta": ("offset",),
+    "initial.offset": ("theta",),
+}
+
+
+def bundled_names() -> list[str]:
+    return sorted(p.name[: -len(".toml")] for p in BUNDLED.iterdir() if p.name.endswith(".toml"))
+
+
+def _read(source: str) -> tuple[dict, str]:
+    path = Path(source)
+    if path.is_file():
+        label, text = str(path), None
+        try:
+            text = path.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as err:
+            raise ScenarioError(label, None, f"cannot read the file ({err})") from None
+    elif source in bundled_names():
+        label, text = source, (BUNDLED / f"{source}.toml").read_text(encoding="utf-8")
+    else:
+        if path.suffix == ".toml" or "/" in source or path.exists():
+            raise ScenarioError(source, None, "no such scenario file")
+        raise ScenarioError(source, None, f"no such file or bundled scenario; bundled: {', '.join(bundled_names())}")
+    try:
+        return tomllib.loads(text), label
+    except tomllib.TOMLDecodeError as err:
+        raise ScenarioError(label, None, f"TOML syntax error: {err}") from None
+
+
+def _parse_value(text: str):
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text  # a bare string, e.g. --set reference.s_d=0.1*t
+
+
+def apply_overrides(data: dict, overrides: list[str], label: str) -> dict:
+    """`section.key=value` items (value in TOML syntax, or a bare string) set into the data."""
+    keys = {item.partition("=")[0].strip() for item in overrides}
+    for item in overrides:
+        key, sep, value = item.partition("=")
+        parts = key.strip().split(".")
+        if not sep or not all(parts) or len(parts) > 2:
+            raise ScenarioError(label, f"--set {item}", "expected section.key=value, e.g. controller.kp=0.1")
+        target = data
+        if len(parts) == 2:
+            section = target.setdefault(parts[0], {})
+            if not isinstance(section, dict):
+                raise ScenarioError(label, f"--set {item}", f"{parts[0]} is not a section")
+            target = section
+        target[parts[-1]] = _parse_value(value.strip())
+        # a new kind of path or s_d clears the keys that belonged to the old kind
+        for section_key in KIND_KEYS.get(key.strip(), ()):
+            if f"{parts[0]}.{section_key}" not in keys:
+                target.pop(section_key, None)
+    return data
+
+
+def _key(loc, sections=("robot", "path", "reference", "controller", "initial", "simulation")) -> str:
+    names = [str(x) for x in loc if not isinstance(x, int)]
+    index = "".join(f"[{x}]" for x in loc if isinstance(x, int))
+    if names and names[0] in sections:
+        return f"[{names[0]}]" + (" " + ".".join(names[1:]) if len(names) > 1 else "") + index
+    return (".".join(names) or "(top level)") + index
+
+
+def _message(err: dict) -> tuple[str, str]:
+    loc, msg = tuple(err["loc"]), err["msg"]
+    msg = msg.removeprefix("Value error, ")
+    # section-level validators name their key as "key: message"
+    if err["type"] == "value_error" and ": " in msg and msg.split(": ", 1)[0].replace(", ", "").replace("_", "").isalnum():
+        k, msg = msg.split(": ", 1)
+        loc = loc + (k,)
+    if err["type"] == "extra_forbidden":
+        section = Scenario.model_fields.get(str(loc[0])) if len(loc) > 1 else None
+        model = section.annotation if section is not None else Scenario
+        valid = ", ".join(k for k in model.model_fields)
+        what = "unknown key" if len(loc) > 1 or loc[0] not in Scenario.model_fields else "unknown section"
+        if len(loc) == 1:
+            what = "unknown section or key"
+        return _key(loc), f"{what}; valid here: {valid}"
+    if "input" in err and err["type"] not in ("missing",) and not isinstance(err["input"], dict):
+        msg += f" (got {err['input']!r})"
+    return _key(loc), msg
+
+
+def load_scenario(source: str, overrides: list[str] = ()) -> tuple[Scenario, str]:
+    """Read, override and validate; raises ScenarioError with a one-line message."""
+    data, label = _read(source)
+    if overrides:
+        label_set = f"{label} (with --set)"
+        data = apply_overrides(data, list(overrides), label_set)
+        label = label_set
+    try:
+        return Scenario.model_validate(data), label
+    except ValidationError as err:
+        first = err.errors(include_url=False)[0]
+        key, msg = _message(first)
+        raise ScenarioError(label, key, msg) from None
+
+
+def to_toml(scenario: Scenario) -> str:
+    """The resolved scenario (every default filled in) as TOML."""
+    data = scenario.model_dump(mode="json", exclude_none=True)
+    return tomli_w.dumps(data)

@@ -1,0 +1,209 @@
+"""The scenario file contract (docs/design.md, "Scenario files"), validated by pydantic: unknown
+keys, wrong types, non-finite numbers and impossible values are errors. Keys left out take the
+paper's values. Lists with one entry per joint are checked against the built arm (`build`)."""
+
+from __future__ import annotations
+
+from typing import Annotated, Literal
+
+from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
+
+from ._expressions import ExpressionError, parse_expression
+
+Positive = Annotated[float, Field(gt=0)]
+Triple = Annotated[list[float], Field(min_length=3, max_length=3)]
+PerJoint = Annotated[list[float], Field(min_length=1)]
+Pair = Annotated[list[float], Field(min_length=2, max_length=2)]
+
+
+def _forbid(section, keys, what):
+    for k in keys:
+        if getattr(section, k) is not None:
+            raise ValueError(f"{k}: not used with {what}")
+
+
+def _parse(text, variable, key):
+    try:
+        parse_expression(text, variable)
+    except ExpressionError as err:
+        raise ValueError(f"{key}: {err}") from None
+
+
+class Section(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False)
+
+
+def _as_expression(value):
+    """A number where an expression is expected is that constant expression."""
+    if isinstance(value, int | float) and not isinstance(value, bool):
+        return repr(float(value))
+    return value
+
+
+def _gain(value, n: int | None = 3):
+    """A gain: one number for every axis, or a list of n (None: one per joint, checked by `build`)."""
+    what = "a list of 3 numbers" if n else "a list with one number per joint"
+    if isinstance(value, bool):
+        raise ValueError(f"must be a number or {what}")
+    if isinstance(value, int | float):
+        return [value, value, value] if n else [value]
+    if isinstance(value, list | tuple):
+        if n and len(value) != n:
+            raise ValueError(f"must be a number or {what}, got a list of {len(value)}")
+        return list(value)
+    raise ValueError(f"must be a number or {what}")
+
+
+class Robot(Section):
+    """[robot]: the paper's RTR (section 5); variant "physical" (default) or "paper" ((41) as printed)."""
+
+    model: Literal["rtr"] = "rtr"
+    variant: Literal["physical", "paper"] = "physical"
+    l2: Positive = 0.9
+    l3: Positive = 1.0
+    m2: Positive = 20.0
+    m3: Positive = 20.0
+    g: Annotated[float, Field(ge=0)] = 9.81
+
+
+class Path(Section):
+    """[path]: type "helix" (radius, rise) or "parametric" (x, y, z in u; u0 where s = 0)."""
+
+    type: Literal["helix", "parametric"] = "helix"
+    radius: Positive | None = None
+    rise: float | None = None
+    x: str | None = None
+    y: str | None = None
+    z: str | None = None
+    u0: float | None = None
+
+    @field_validator("x", "y", "z", mode="before")
+    @classmethod
+    def _number_is_expression(cls, v):
+        return _as_expression(v)
+
+    @model_validator(mode="after")
+    def _by_type(self):
+        helix_keys, param_keys = ("radius", "rise"), ("x", "y", "z", "u0")
+        if self.type == "helix":
+            _forbid(self, param_keys, "helix")
+            self.radius = 1.0 if self.radius is None else self.radius
+            self.rise = 1.0 if self.rise is None else self.rise
+        else:
+            _forbid(self, helix_keys, "parametric")
+            for k in ("x", "y", "z"):
+                if getattr(self, k) is None:
+                    raise ValueError(f"{k}: a parametric path needs x, y and z as expressions in u")
+                _parse(getattr(self, k), "u", k)
+            self.u0 = 0.0 if self.u0 is None else self.u0
+        return self
+
+
+class Reference(Section):
+    """[reference]: s_d = "linear" (rate), "quadratic" (c0 c1 c2) or an expression in t; q2d, q3d."""
+
+    s_d: str = "linear"
+    rate: float | None = None
+    c0: float | None = None
+    c1: float | None = None
+    c2: float | None = None
+    q2d: float = 0.0
+    q3d: float = 0.0
+
+    _number_is_expression = field_validator("s_d", mode="before")(
+        classmethod(lambda cls, v: _as_expression(v))
+    )
+
+    @model_validator(mode="after")
+    def _by_kind(self):
+        if self.s_d == "linear":
+            _forbid(self, ("c0", "c1", "c2"), 's_d = "linear"')
+            self.rate = 0.1 if self.rate is None else self.rate
+        elif self.s_d == "quadratic":
+            _forbid(self, ("rate",), 's_d = "quadratic"')
+            self.c0 = 0.0 if self.c0 is None else self.c0
+            self.c1 = 0.1 if self.c1 is None else self.c1
+            self.c2 = -0.0001 if self.c2 is None else self.c2
+        else:
+            _forbid(self, ("rate", "c0", "c1", "c2"), "an s_d expression")
+            _parse(self.s_d, "t", "s_d")
+        return self
+
+
+class Controller(Section):
+    """[controller]: formulation "consistent" (default) or "paper"; K_p (a number or one per path
+    coordinate s, q2, q3), K_d (a number or one per joint);
+    q2_switch: |q2| below which the paper's law is singular enough to hand over to the consistent
+    one (near_path = "switch", default) or to stop the run (near_path = "stop"); model_variant:
+    the RTR variant the dynamic controller (37) uses as its model of M, C, D (default: the
+    robot's own variant - a matched model)."""
+
+    formulation: Literal["consistent", "paper"] = "consistent"
+    kp: Triple = [0.05, 0.05, 0.05]
+    kd: PerJoint = [50.0]
+    q2_switch: Positive = 1e-3
+    near_path: Literal["switch", "stop"] = "switch"
+    model_variant: Literal["physical", "paper"] | None = None
+
+    _kp = field_validator("kp", mode="before")(classmethod(lambda cls, v: _gain(v, 3)))
+    _kd = field_validator("kd", mode="before")(classmethod(lambda cls, v: _gain(v, None)))
+
+    @field_validator("kp", "kd")
+    @classmethod
+    def _positive(cls, v):
+        if not all(x > 0 for x in v):
+            raise ValueError("every gain must be > 0")
+        return v
+
+
+class Initial(Section):
+    """[initial]: s0 (arc length of the start), offset = [q2, q3] or theta = [one per joint],
+    dtheta (one per joint; zero when left out), elbow."""
+
+    s0: float = 0.0
+    offset: Pair | None = None
+    theta: PerJoint | None = None
+    dtheta: PerJoint | None = None
+    elbow: Literal["up", "down"] = "up"
+
+    @model_validator(mode="after")
+    def _one_start(self):
+        if self.offset is not None and self.theta is not None:
+            raise ValueError("offset, theta: give one of offset and theta, not both")
+        if self.offset is None and self.theta is None:
+            self.offset = [0.1, 0.1]
+        return self
+
+
+class Simulation(Section):
+    """[simulation]: horizon, output step, tolerances, and the limits that stop a run."""
+
+    t_end: Positive = 300.0
+    output_dt: Positive = 0.1
+    rtol: Annotated[float, Field(gt=0, lt=1)] = 1e-10
+    atol: Positive = 1e-10
+    singular_margin: Annotated[float, Field(ge=0, lt=1)] = 1e-2
+    tube: Annotated[float, Field(gt=0, lt=1)] = 0.9
+    kappa_min: Annotated[float, Field(ge=0)] = 1e-6
+    max_steps: Annotated[int, Field(gt=0, le=100_000_000)] = 100_000
+
+    @model_validator(mode="after")
+    def _steps(self):
+        if self.output_dt > self.t_end:
+            raise ValueError(f"output_dt: must not exceed t_end = {self.t_end:g}")
+        if self.t_end / self.output_dt > 10_000_000:
+            raise ValueError("output_dt: more than 10 million output rows; choose a larger output_dt")
+        return self
+
+
+class Scenario(Section):
+    """A whole scenario file."""
+
+    name: str = ""
+    description: str = ""
+    robot: Robot = Field(default_factory=Robot)
+    path: Path = Field(default_factory=Path)
+    reference: Reference = Field(default_factory=Reference)
+    controller: Controller = Field(default_factory=Controller)
+    initial: Initial = Field(default_factory=Initial)
+    simulation: Simulation = Field(default_factory=Simulation)

@@ -1,0 +1,148 @@
+"""The closed loop: plant (1) driven by the dynamic controller (37), which realises the kinematic
+controller (36); the foot point (s, u) moves with the consistent path kinematics of the
+controller's frame. One function, `signals`, computes every derived quantity of an instant in
+named stages (kinematics -> velocities -> actuation -> energy); the vector field, the sampled
+output, the events and the metrics all read it."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ..control import DynamicController
+from ..geometry import AbstractPathFrame, PathPoint
+from ..plants import AbstractPlant
+from ._state import LoopState
+
+
+class Kinematics(eqx.Module):
+    """Stage 1, positions: measured joints, the frame at the foot point, the end-effector p,
+    its offsets q = Q^T (p - r) and the model's Jacobian J."""
+
+    theta: Float[Array, " n"]
+    dtheta: Float[Array, " n"]
+    point: PathPoint
+    p: Float[Array, "3"]
+    q: Float[Array, "3"]
+    J: Float[Array, "3 n"]
+
+
+class Signals(eqx.Module):
+    """Everything derived at one instant (SI units, the paper's symbols). `torque` is what the
+    plant receives (after `AbstractPlant.actuate`); V is the Lyapunov function (39) with the
+    controller's model, dV_expected = -e'^T K_d e' its rate by (40)."""
+
+    kinematics: Kinematics
+    s_d: Float[Array, ""]
+    e: Float[Array, "3"]
+    ds: Float[Array, ""]
+    du: Float[Array, ""]
+    dframe: object
+    theta_dot_ref: Float[Array, " n"]
+    theta_ddot_ref: Float[Array, " n"]
+    torque: Float[Array, " n"]
+    V: Float[Array, ""]
+    dV_expected: Float[Array, ""]
+    tube: Float[Array, ""]
+    singularity_margin: Float[Array, ""]
+    frame_observables: dict
+
+
+class ClosedLoop(eqx.Module):
+    """`plant` is the simulated arm; `controller` carries its own model of the arm and the path
+    frame. V, the singularity margin, the tube and the path rates are computed from measured
+    theta, theta' with the controller's model - never from the plant's internals."""
+
+    plant: AbstractPlant
+    controller: DynamicController
+
+    @property
+    def n(self) -> int:
+        return self.plant.n_joints
+
+    @property
+    def frame(self) -> AbstractPathFrame:
+        return self.controller.kinematic.frame
+
+    # -- the stages -------------------------------------------------------------------------------
+    def kinematics(self, state: LoopState) -> Kinematics:
+        theta, dtheta = self.plant.measure(state.plant)
+        model, frame = self.controller.model, self.frame
+        point = frame.point(state.u, state.frame)
+        p = model.fk(theta)
+        return Kinematics(theta=theta, dtheta=dtheta, point=point, p=p, q=frame.offsets(point, p),
+                          J=model.jacobian(theta))
+
+    def signals(self, t, state: LoopState) -> Signals:
+        k = self.kinematics(state)
+        ctrl, frame = self.controller, self.frame
+        # velocities: the foot point's rates from the measured joint velocities
+        ds, du = frame.path_rates(k.point, k.q, k.J @ k.dtheta)
+        dframe = frame.state_rate(k.point, state.frame, du)
+        # actuation: (36) differentiated along the motion, then (37); what the plant receives
+        ref, dref = ctrl.reference(t, k.theta, k.dtheta, state.s, state.u, state.frame, (ds, du, dframe))
+        torque = self.plant.actuate(ctrl.law(k.theta, k.dtheta, ref, dref))
+        # energy (39), (40) and the margins
+        de = k.dtheta - ref
+        xi_d = ctrl.kinematic.reference.xi_d(t)
+        e = jnp.stack([state.s, k.q[1], k.q[2]]) - xi_d
+        return Signals(
+            kinematics=k,
+            s_d=state.s - e[0],
+            e=e,
+            ds=ds,
+            du=du,
+            dframe=dframe,
+            theta_dot_ref=ref,
+            theta_ddot_ref=dref,
+            torque=torque,
+            V=0.5 * de @ ctrl.model.mass_matrix(k.theta) @ de,
+            dV_expected=-de @ (ctrl.kd * de),
+            tube=frame.tube_measure(k.point, k.q),
+            singularity_margin=ctrl.model.singularity_margin(k.theta),
+            frame_observables=frame.observables(k.point, k.q),
+        )
+
+    def __call__(self, t, state: LoopState, args=None) -> LoopState:
+        """The vector field d(state)/dt."""
+        sig = self.signals(t, state)
+        return LoopState(
+            plant=self.plant.vector_field(t, state.plant, sig.torque),
+            s=sig.ds,
+            u=sig.du,
+            frame=sig.dframe,
+            controller=None,
+        )
+
+    # -- events and modes -------------------------------------------------------------------------
+    def stop_conditions(self, u_start) -> list[tuple[str, callable, dict]]:
+        """(name, g(t, state) -> real, values) for each condition that ends a run or switches the
+        controller's mode; g > 0 while the run may go on; `values` are quoted by the outcome's
+        message. `u_start` is the start's curve parameter."""
+        ctrl, frame = self.controller, self.frame
+
+        def on_kinematics(f):
+            return lambda t, y, args=None, **kw: f(self.kinematics(y), y)
+
+        conds = [
+            ("singular", on_kinematics(lambda k, s: ctrl.model.singularity_margin(k.theta) - ctrl.singular_margin), {}),
+            ("tube", on_kinematics(lambda k, s: frame.tube - frame.tube_measure(k.point, k.q)), {}),
+        ]
+        for item in frame.stop_conditions(u_start):
+            name, g = item[0], item[1]
+            values = item[2] if len(item) > 2 else {}
+            conds.append((name, on_kinematics(lambda k, s, g=g: g(k.point, s.u)), values))
+        for name, g in ctrl.kinematic.mode_conditions():
+            conds.append((name, on_kinematics(lambda k, s, g=g: g(k.q)), {}))
+        return conds
+
+    def switched(self) -> ClosedLoop:
+        """The loop after a mode switch of its controller."""
+        return eqx.tree_at(lambda l: l.controller, self, self.controller.switched())
+
+    def limit_values(self) -> dict:
+        """The limits that outcome messages quote."""
+        ctrl = self.controller
+        return {"singular_margin": float(ctrl.singular_margin), "q2_switch": float(ctrl.kinematic.q2_switch),
+                **self.frame.limit_values()}

@@ -1,0 +1,101 @@
+"""How a run ended: one enumeration (as diffrax's RESULTS), carried as an integer array through
+single and batched runs, and the only source of summary.json's status / event / reason,
+metrics.parquet's status / event / reason, the command line's exit code and the report."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import equinox as eqx
+import numpy as np
+
+
+class RESULTS(eqx.Enumeration):
+    """Every way a run can end. A message may quote the run's limits ({tube}, {kappa_min}, ...)."""
+
+    completed = ""
+    singular = (
+        "the arm reached a singular configuration (singularity margin below {singular_margin:g}); "
+        "the paper stops the motion there (section 4.2)"
+    )
+    tube = (
+        "the end-effector left the tube where the orthogonal projection is unique "
+        "(kappa*|q| reached {tube:g}; at kappa*q2 = 1 the path kinematics are singular)"
+    )
+    curvature = (
+        "the curvature vanished along the path (kappa below {kappa_min:g} 1/m): "
+        "the Serret-Frenet frame does not exist there"
+    )
+    curvature_zero = (
+        "the foot point reached {where}, where the curvature of the path vanishes: "
+        "the Serret-Frenet frame does not exist there"
+    )
+    paper_singular = (
+        "|q2| fell below q2_switch: the paper's form (29)-(32) is singular on the path "
+        "(det P = -1/(kappa q2)), and near_path = \"stop\""
+    )
+    max_steps = "the ODE solver took more than max_steps = {max_steps} steps (a discontinuity or stiffness?)"
+    solver_failed = "the ODE solver failed (non-finite values?) - check the expressions and the limits"
+    invalid_start = (
+        "the start is not valid: out of reach, outside the tube, not a unique projection, no frame "
+        "(zero curvature) or a singular arm (run the case alone for the exact reason)"
+    )
+
+
+@dataclasses.dataclass(frozen=True)
+class Kind:
+    """What an outcome means outside: status, the event name written to files, the exit code."""
+
+    status: str  # "done", "stopped" or "invalid"
+    event: str | None
+    exit_code: int
+
+
+#: exit codes of the command line
+EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 3
+
+KINDS: dict[str, Kind] = {
+    "completed": Kind("done", None, EXIT_DONE),
+    "singular": Kind("stopped", "singular", EXIT_STOPPED),
+    "tube": Kind("stopped", "tube", EXIT_STOPPED),
+    "curvature": Kind("stopped", "curvature", EXIT_STOPPED),
+    "curvature_zero": Kind("stopped", "curvature_zero", EXIT_STOPPED),
+    "paper_singular": Kind("stopped", "paper_singular", EXIT_STOPPED),
+    "max_steps": Kind("stopped", "solver", EXIT_STOPPED),
+    "solver_failed": Kind("stopped", "solver", EXIT_STOPPED),
+    "invalid_start": Kind("invalid", "initial", EXIT_BAD_INPUT),
+}
+_NAMES = {int(getattr(RESULTS, name)._value): name for name in KINDS}
+assert len(_NAMES) == len(RESULTS), "every member of RESULTS needs a Kind"
+
+
+def name_of(outcome) -> str:
+    """The member's name ("tube", ...) of one outcome (an item or its integer code)."""
+    code = getattr(outcome, "_value", outcome)
+    return _NAMES[int(np.asarray(code))]
+
+
+def code_of(name: str) -> int:
+    """The integer code of a member."""
+    return int(getattr(RESULTS, name)._value)
+
+
+def kind_of(outcome) -> Kind:
+    return KINDS[name_of(outcome)]
+
+
+class _Blank(dict):
+    def __missing__(self, key):
+        return float("nan")
+
+
+def describe(outcome, values: dict | None = None) -> str | None:
+    """The reason of one outcome in words, quoting `values` (None when completed)."""
+    name = name_of(outcome)
+    if name == "completed":
+        return None
+    values = _Blank(values or {})
+    if name == "curvature_zero":
+        u = values.get("u_zero")
+        values["where"] = "a zero of the curvature" if u is None or not np.isfinite(u) else f"u = {u:.10g}"
+    return RESULTS._index_to_message[code_of(name)].format_map(values)

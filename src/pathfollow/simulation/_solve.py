@@ -1,0 +1,296 @@
+"""The driver: a closed loop integrated by diffrax, `jax.jit` around the whole solve. Every
+numerical choice is an argument (solver, step-size controller, root finder for events,
+max_steps), with today's values as defaults; the conditions that end a run or switch the
+controller's mode come from the loop itself."""
+
+from __future__ import annotations
+
+import dataclasses
+import sys
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+import optimistix as optx
+from jax.flatten_util import ravel_pytree
+
+from ._closed_loop import ClosedLoop
+from ._outcome import code_of, describe
+from ._result import Result
+from ._state import LoopState
+
+
+def default_solver() -> diffrax.AbstractSolver:
+    """Dopri8: eighth order, so that rtol = atol = 1e-10 takes ~500 steps on the paper's cases."""
+    return diffrax.Dopri8()
+
+
+def default_stepsize_controller(rtol: float = 1e-10, atol: float = 1e-10) -> diffrax.AbstractStepSizeController:
+    """PI control (diffrax's suggestion for high-order solvers): ~10 % fewer steps than pure I
+    control and a fifth of the rejected steps on the paper's cases, same accuracy."""
+    return diffrax.PIDController(rtol=rtol, atol=atol, pcoeff=0.3, icoeff=0.3)
+
+
+def default_root_finder():
+    """Newton to 1e-12 locates the event (the stop) on the solver's dense output."""
+    return optx.Newton(rtol=1e-12, atol=1e-12)
+
+
+def describe_solver(solver, stepsize_controller) -> str:
+    """The numerical choices in words, for summary.json and the report."""
+    text = f"{type(solver).__name__} (diffrax)"
+    c = stepsize_controller
+    if isinstance(c, diffrax.PIDController):
+        p, i, d = (float(np.asarray(x)) for x in (c.pcoeff, c.icoeff, c.dcoeff))
+        kind = "I" if p == 0 and d == 0 else ("PI" if d == 0 else "PID")
+        gains = ", ".join(f"{k} = {v:g}" for k, v in (("pcoeff", p), ("icoeff", i), ("dcoeff", d)) if v != 0)
+        text += (f", {kind} step-size control ({gains}), rtol = {float(np.asarray(c.rtol)):g}, "
+                 f"atol = {float(np.asarray(c.atol)):g}")
+    else:
+        text += f", {type(c).__name__}"
+    return text
+
+
+def _solve_impl(loop: ClosedLoop, state0, u_start, t0, t1, ts, solver, stepsize_controller, root_finder,
+                max_steps, progress):
+    # diffrax integrates the flat vector of the state's leaves (its error norm is then one sum
+    # over one array); the loop sees the typed LoopState
+    y0, unravel = ravel_pytree(state0)
+    conds = loop.stop_conditions(u_start)
+    event = diffrax.Event([(lambda t, y, args, g=g, **kw: g(t, unravel(y), args)) for _, g, _ in conds],
+                          root_finder=root_finder)
+    saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=jnp.maximum(ts, t0)), diffrax.SubSaveAt(t1=True)])
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(lambda t, y, args: ravel_pytree(loop(t, unravel(y)))[0]),
+        solver,
+        t0,
+        t1,
+        None,
+        y0,
+        saveat=saveat,
+        stepsize_controller=stepsize_controller,
+        event=event,
+        max_steps=max_steps,
+        adjoint=diffrax.ForwardMode(),
+        throw=False,
+        progress_meter=progress,
+    )
+    ys = [jax.vmap(unravel)(y) for y in sol.ys]
+    observed = jax.vmap(loop.signals)(sol.ts[0], ys[0])
+    return sol.ts, ys, observed, sol.event_mask, sol.result, sol.stats
+
+
+_solve = eqx.filter_jit(_solve_impl)
+# many closed loops of one structure in one compiled solve: batched over the loop, its start and
+# u_start; time grid and numerical choices are shared
+_solve_batch = eqx.filter_jit(
+    eqx.filter_vmap(_solve_impl, in_axes=(0, 0, 0, None, None, None, None, None, None, None, None))
+)
+
+
+@eqx.filter_jit
+def _signals(loop, t, state):
+    return loop.signals(t, state)
+
+
+def outcome_code(names, mask, result):
+    """The RESULTS code of a solve (traceable): the first condition that fired, or the solver's
+    verdict. `names` are the condition names of `ClosedLoop.stop_conditions` (no "switch")."""
+    codes = jnp.asarray([code_of(n) for n in names] or [code_of("completed")])
+    fired = jnp.argmax(jnp.stack([jnp.asarray(m) for m in mask])) if names else 0
+    r = result._value
+    return jnp.where(
+        r == diffrax.RESULTS.successful._value, code_of("completed"),
+        jnp.where(r == diffrax.RESULTS.event_occurred._value, codes[fired],
+                  jnp.where(r == diffrax.RESULTS.max_steps_reached._value, code_of("max_steps"),
+                            code_of("solver_failed"))),
+    )
+
+
+def _progress(show: bool | None):
+    if show is None:
+        show = sys.stderr.isatty()
+    return diffrax.TqdmProgressMeter(refresh_steps=50) if show else diffrax.NoProgressMeter()
+
+
+def _tree_np(tree):
+    return jax.tree.map(np.asarray, tree)
+
+
+def _rows(tree, keep):
+    return jax.tree.map(lambda x: x[keep], tree)
+
+
+@dataclasses.dataclass
+class _Phase:
+    """One diffeqsolve: the kept output rows, where it ended and why."""
+
+    t: np.ndarray
+    states: LoopState
+    signals: object
+    t_final: float
+    state_final: LoopState
+    ended_by: str  # a condition's name ("switch" for a mode switch), "completed", "max_steps" or "solver_failed"
+    values: dict  # what the outcome's message quotes
+    stats: dict
+
+
+def _phase(raw, conds, ts, t0, first) -> _Phase:
+    """Keep the rows of one solve and say how it ended."""
+    sol_ts, sol_ys, observed, mask, res, st = raw
+    ts_np = np.asarray(ts)
+    # rows of this phase: solved (finite) and, after a switch, strictly later than its start
+    keep = np.isfinite(np.asarray(sol_ts[0])) & ((ts_np >= t0) if first else (ts_np > t0))
+    values = {}
+    if res == diffrax.RESULTS.event_occurred:
+        i = [bool(m) for m in mask].index(True)
+        ended_by, values = conds[i][0], {k: float(np.asarray(v)) for k, v in conds[i][2].items()}
+    elif res == diffrax.RESULTS.successful:
+        ended_by = "completed"
+    elif res == diffrax.RESULTS.max_steps_reached:
+        ended_by = "max_steps"
+    else:
+        ended_by = "solver_failed"
+    return _Phase(
+        t=np.asarray(sol_ts[0])[keep],
+        states=_rows(_tree_np(sol_ys[0]), keep),
+        signals=_rows(_tree_np(observed), keep),
+        t_final=float(sol_ts[1][0]),
+        state_final=jax.tree.map(lambda x: jnp.asarray(x[0]), sol_ys[1]),
+        ended_by=ended_by,
+        values=values,
+        stats={k: int(st[k]) for k in ("num_steps", "num_accepted_steps", "num_rejected_steps")},
+    )
+
+
+def output_times(t_end: float, output_dt: float) -> np.ndarray:
+    """0, dt, 2 dt, ... and t_end itself."""
+    n_out = int(np.floor(t_end / output_dt + 1e-9)) + 1
+    ts = np.arange(n_out) * output_dt
+    return np.append(ts, t_end) if ts[-1] < t_end - 1e-12 else ts
+
+
+def prepared(loop: ClosedLoop, state0: LoopState, ts, margin: float = 1.0) -> ClosedLoop:
+    """The loop with its frame prepared for the u-range the foot point can reach: s_d over the
+    horizon and the start's s, widened by the start's distance from the path and `margin` metres."""
+    frame = loop.frame
+    s_d = np.asarray(jax.vmap(lambda t: loop.controller.kinematic.reference.xi_d(t)[0])(jnp.asarray(ts)))
+    theta, _ = loop.plant.measure(state0.plant)
+    s0, u0 = float(state0.s), float(state0.u)
+    offset = float(np.linalg.norm(np.asarray(loop.controller.model.fk(theta) - frame.curve.position(u0))))
+    from ..geometry import frame_range
+
+    lo, hi = frame_range(frame, u0, min(float(s_d.min()), s0) - margin - offset - s0,
+                         max(float(s_d.max()), s0) + margin + offset - s0)
+    return eqx.tree_at(lambda l: l.controller.kinematic.frame, loop, frame.prepare(lo, hi))
+
+
+def simulate(
+    loop: ClosedLoop,
+    state0: LoopState,
+    t_end: float,
+    output_dt: float,
+    *,
+    solver: diffrax.AbstractSolver | None = None,
+    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
+    root_finder=None,
+    max_steps: int = 100_000,
+    progress: bool | None = False,
+) -> Result:
+    """Integrate the closed loop from `state0` at t = 0 to t_end, sampled every output_dt.
+
+    A stop condition ends the run early (the state at the stop is the last row); a mode switch of
+    the controller (the paper's form handing over near the path) continues the run with the
+    switched loop, and `Result.t_switch` records when. Defaults: `default_solver()`,
+    `default_stepsize_controller()`, `default_root_finder()`."""
+    solver = default_solver() if solver is None else solver
+    stepsize_controller = default_stepsize_controller() if stepsize_controller is None else stepsize_controller
+    root_finder = default_root_finder() if root_finder is None else root_finder
+    ts = jnp.asarray(output_times(t_end, output_dt))
+    state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
+    current = prepared(loop, state0, ts)
+    u_start = jnp.asarray(state0.u)
+    meter = _progress(progress)
+    phases, t_switch, t0, state = [], None, 0.0, state0
+    while True:
+        conds = current.stop_conditions(u_start)
+        raw = _solve(current, state, u_start, jnp.asarray(t0), jnp.asarray(float(t_end)), ts, solver,
+                     stepsize_controller, root_finder, max_steps, meter)
+        phases.append(_phase(raw, conds, ts, t0, not phases))
+        if phases[-1].ended_by != "switch":
+            break
+        t0, state = phases[-1].t_final, phases[-1].state_final
+        t_switch = t0 if t_switch is None else t_switch
+        current = current.switched()
+    return _result(current, phases, t_switch, describe_solver(solver, stepsize_controller), max_steps)
+
+
+def _result(loop, phases, t_switch, solver_text, max_steps) -> Result:
+    last = phases[-1]
+    code = code_of(last.ended_by)
+    reason = describe(code, {**loop.limit_values(), "max_steps": max_steps, **last.values})
+    cat = lambda *xs: np.concatenate(xs)  # noqa: E731
+    t = np.concatenate([ph.t for ph in phases])
+    states = jax.tree.map(cat, *[ph.states for ph in phases])
+    signals = jax.tree.map(cat, *[ph.signals for ph in phases])
+    if last.ended_by != "completed" and (len(t) == 0 or t[-1] < last.t_final):
+        final = _tree_np(_signals(loop, jnp.asarray(last.t_final), last.state_final))
+        t = np.append(t, last.t_final)
+        states = jax.tree.map(lambda a, b: np.concatenate([a, np.asarray(b)[None]]), states, last.state_final)
+        signals = jax.tree.map(lambda a, b: np.concatenate([a, b[None]]), signals, final)
+    stats = {k: sum(ph.stats[k] for ph in phases) for k in phases[0].stats}
+    return Result(t=t, states=states, signals=signals, outcome=code, reason=reason, t_final=last.t_final,
+                  t_switch=t_switch, stats=stats, solver=solver_text)
+
+
+def stack(trees):
+    """Stack modules of one structure along a new leading axis. One-dimensional leaves of
+    different lengths (a frame's located points, NaN-padded by convention) are padded with NaN."""
+
+    def one(*xs):
+        xs = [jnp.asarray(x) for x in xs]
+        if xs[0].ndim == 1 and len({x.shape for x in xs}) > 1:
+            m = max(x.shape[0] for x in xs)
+            xs = [jnp.concatenate([x, jnp.full(m - x.shape[0], jnp.nan)]) for x in xs]
+        return jnp.stack(xs)
+
+    return jax.tree.map(one, *trees)
+
+
+def simulate_batch(
+    loops: list[ClosedLoop],
+    states0: list[LoopState],
+    t_end: float,
+    output_dt: float,
+    *,
+    solver: diffrax.AbstractSolver | None = None,
+    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
+    root_finder=None,
+    max_steps: int = 100_000,
+) -> list[Result]:
+    """Many closed loops of one structure (they differ in numbers only: gains, s_d coefficients,
+    masses, offsets, ...) in one compiled, vmapped solve on a shared time grid and numerical
+    choices. Loops whose controller switches modes (the paper's form) are not batched."""
+    solver = default_solver() if solver is None else solver
+    stepsize_controller = default_stepsize_controller() if stepsize_controller is None else stepsize_controller
+    root_finder = default_root_finder() if root_finder is None else root_finder
+    if any(name == "switch" for l in loops for name, _ in l.controller.kinematic.mode_conditions()):
+        raise ValueError("simulate_batch runs loops without mode switches (formulation 'consistent', or the "
+                         "paper's with near_path = 'stop'); use simulate for the paper's hand-over")
+    ts = jnp.asarray(output_times(t_end, output_dt))
+    states0 = [jax.tree.map(lambda x: jnp.asarray(x, dtype=float), s) for s in states0]
+    loops = [prepared(l, s, ts) for l, s in zip(loops, states0)]
+    u_starts = jnp.stack([jnp.asarray(s.u) for s in states0])
+    raw = _solve_batch(stack(loops), stack(states0), u_starts, jnp.asarray(0.0), jnp.asarray(float(t_end)), ts,
+                       solver, stepsize_controller, root_finder, max_steps, diffrax.NoProgressMeter())
+    text = describe_solver(solver, stepsize_controller)
+    results = []
+    for i, loop in enumerate(loops):
+        one = jax.tree.map(lambda x: x[i] if getattr(x, "ndim", 0) > 0 else x, raw)
+        conds = loop.stop_conditions(u_starts[i])
+        results.append(_result(loop, [_phase(one, conds, ts, 0.0, True)], None, text, max_steps))
+    return results
+
+

@@ -1,0 +1,146 @@
+"""The start of a run, checked once and traceably: the initial `LoopState` and one boolean per
+condition. `initial_state` raises from it (one message naming the scenario key); a sweep marks
+its invalid rows from the same booleans."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Bool, Float
+
+from ..geometry import arc_length, parameter_at_arc_length, project
+from ._closed_loop import ClosedLoop
+from ._state import LoopState
+
+
+class InitialStateError(ValueError):
+    """A start that cannot be simulated; `key` names the scenario key to change."""
+
+    def __init__(self, key: str, message: str):
+        super().__init__(message)
+        self.key = key
+
+
+class StartCheck(eqx.Module):
+    """The initial state and each condition of a valid start, with the numbers behind them:
+    regular (|r'| > 0 at the start), frame_exists (e.g. kappa > kappa_min for Frenet), reachable
+    (inverse kinematics), inside_tube (tube measure < the frame's tube), unique_projection (the
+    start projects to one foot point - the intended one for an offset start), arm_margin (the
+    model's singularity margin > the controller's)."""
+
+    state: LoopState
+    regular: Bool[Array, ""]
+    frame_exists: Bool[Array, ""]
+    reachable: Bool[Array, ""]
+    inside_tube: Bool[Array, ""]
+    unique_projection: Bool[Array, ""]
+    arm_margin: Bool[Array, ""]
+    # the numbers the messages quote
+    p: Float[Array, "3"]
+    u_start: Float[Array, ""]
+    speed: Float[Array, ""]
+    curvature: Float[Array, ""]
+    tube_measure: Float[Array, ""]
+    distance: Float[Array, ""]
+    runner_up: Float[Array, ""]
+    u_projected: Float[Array, ""]
+    margin: Float[Array, ""]
+
+    @property
+    def ok(self) -> Bool[Array, ""]:
+        return (self.regular & self.frame_exists & self.reachable & self.inside_tube & self.unique_projection
+                & self.arm_margin)
+
+
+def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dtheta=None, elbow: str = "up",
+                search_window: float = 5.0) -> StartCheck:
+    """Check a start and build its state (traceable; `offset` or `theta` chosen statically).
+
+    With `offset` = (q2, q3) the end-effector starts at r(s0) + q2 N1(s0) + q3 N2(s0), the arm
+    placed by the model's inverse kinematics on the `elbow` branch; with `theta` it starts there
+    and s0 only centres the projection search (+- search_window in u). u0 is the curve parameter
+    where s = 0; theta' = `dtheta` (zero if None)."""
+    frame, ctrl = loop.frame, loop.controller
+    model, curve = ctrl.model, frame.curve
+    u_start = parameter_at_arc_length(curve, u0, s0)
+    start_point = frame.point(u_start, frame.init_state(u_start))
+    if theta is None:
+        q2, q3 = jnp.asarray(offset, dtype=float)
+        p = start_point.r + q2 * start_point.N1 + q3 * start_point.N2
+        th, reachable = model.inverse_kinematics(p, elbow)
+    else:
+        th = jnp.asarray(theta, dtype=float)
+        p, reachable = model.fk(th), jnp.asarray(True)
+    proj = project(curve, p, u_start - search_window, u_start + search_window, tube=frame.tube)
+    if theta is None:
+        u, s = u_start, jnp.asarray(s0, dtype=float)
+        unique = (proj.runner_up > proj.distance * (1 + 1e-6)) & (jnp.abs(proj.u - u_start) < 1e-6)
+    else:
+        u = proj.u
+        s = s0 + arc_length(curve, u_start, u)
+        unique = proj.runner_up > proj.distance * (1 + 1e-6)
+    frame_state = frame.init_state(u)
+    point = frame.point(u, frame_state)
+    measure = frame.tube_measure(point, frame.offsets(point, p))
+    margin = model.singularity_margin(th)
+    dth = jnp.zeros_like(th) if dtheta is None else jnp.asarray(dtheta, dtype=float)
+    state = LoopState(plant=loop.plant.init(th, dth), s=jnp.asarray(s, dtype=float), u=jnp.asarray(u, dtype=float),
+                      frame=frame_state)
+    return StartCheck(
+        state=state, regular=point.speed > 1e-12, frame_exists=frame.exists_at(point), reachable=reachable,
+        inside_tube=measure < frame.tube, unique_projection=unique, arm_margin=margin > ctrl.singular_margin,
+        p=p, u_start=u_start, speed=point.speed, curvature=jnp.hypot(point.k1, point.k2), tube_measure=measure,
+        distance=proj.distance, runner_up=proj.runner_up, u_projected=proj.u, margin=margin,
+    )
+
+
+def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=None, theta=None, dtheta=None,
+                  elbow: str = "up", search_window: float = 5.0) -> LoopState:
+    """The checked initial state of `loop` (see `check_start`); raises InitialStateError naming
+    the first condition that fails and the scenario key to change."""
+    n = loop.n
+    if (offset is None) == (theta is None):
+        raise InitialStateError("initial", "give one of offset and theta")
+    key = "initial.offset" if theta is None else "initial.theta"
+    if theta is not None and np.shape(theta) != (n,):
+        raise InitialStateError("initial.theta", f"needs {n} joint values (the arm has {n} joints), got {np.size(theta)}")
+    if dtheta is not None and np.shape(dtheta) != (n,):
+        raise InitialStateError("initial.dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {np.size(dtheta)}")
+    if theta is None and not hasattr(loop.controller.model, "inverse_kinematics"):
+        raise InitialStateError("initial.offset", "this arm has no inverse kinematics: give initial.theta")
+    c = check_start(loop, s0=s0, u0=u0, offset=offset, theta=theta, dtheta=dtheta, elbow=elbow,
+                    search_window=search_window)
+    f = lambda x: float(np.asarray(x))  # noqa: E731
+    tube = f(loop.frame.tube)
+    if not bool(c.regular):
+        raise InitialStateError("path", f"the curve is not regular at the start (|r'(u)| = {f(c.speed):.3g} at u = {f(c.state.u):g})")
+    if not bool(c.frame_exists):
+        raise InitialStateError(
+            "path",
+            f"the curvature is {f(c.curvature):.3g} 1/m at the start (u = {f(c.state.u):g}): "
+            "the Serret-Frenet frame does not exist where kappa = 0; choose a curved path or another s0",
+        )
+    if theta is None and not bool(c.inside_tube):
+        q2, q3 = (float(v) for v in offset)
+        raise InitialStateError(
+            key,
+            f"offset ({q2:g}, {q3:g}) m is outside the tube: kappa*|q| = {f(c.tube_measure):.3g}, "
+            f"must be < {tube:g} (1/kappa = {1 / f(c.curvature):.3g} m)",
+        )
+    if not bool(c.reachable):
+        raise InitialStateError(key, f"the start point ({', '.join(f'{float(v):.4g}' for v in c.p)}) m is out of the arm's reach")
+    if not (bool(c.inside_tube) and bool(c.runner_up > c.distance * (1 + 1e-6))):
+        raise InitialStateError(
+            key,
+            f"the start point is outside the tube where the orthogonal projection is unique "
+            f"(kappa*distance = {f(c.tube_measure):.3g}, limit {tube:g}; "
+            f"distance {f(c.distance):.3g} m, next foot point at {f(c.runner_up):.3g} m)",
+        )
+    if not bool(c.unique_projection):
+        raise InitialStateError(key, f"the start point projects to u = {f(c.u_projected):.6g}, not to the start "
+                                     f"u = {f(c.u_start):.6g}: outside the tube")
+    if not bool(c.arm_margin):
+        raise InitialStateError(key, f"the arm starts at a singular configuration (margin {f(c.margin):.3g} <= "
+                                     f"{f(loop.controller.singular_margin):g})")
+    return c.state

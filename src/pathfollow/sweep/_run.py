@@ -1,0 +1,232 @@
+"""Running a sweep: the base scenario built once as a template, cases applied to it as numbers
+inside one compiled, vmapped solve per chunk (chunks padded to one shape: one compilation), here
+or on a dask.distributed cluster, with a row of metrics per case."""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import tomllib
+from collections.abc import Callable
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array
+
+from ..scenario import Scenario, ScenarioError, build, build_loop, load_scenario, path_u0, to_toml
+from ..simulation import (
+    ClosedLoop,
+    LoopState,
+    check_start,
+    code_of,
+    default_root_finder,
+    default_solver,
+    default_stepsize_controller,
+    describe,
+    kind_of,
+    output_times,
+    prepared,
+    run_metrics,
+)
+from ._grid import GridError, GridSpec, cases_from_specs
+from ._keys import override_for, sweepable_keys
+
+#: the signals kept per case with --save-trajectories (fields of `simulation.Signals`)
+TRAJECTORY_SIGNALS = ("e", "p", "torque")
+
+
+class Template(eqx.Module):
+    """The base scenario, built once; a case is this plus numbers (see `sweepable_keys`). The
+    frame is prepared for the u-range any case can reach (s_d of the base over the horizon, +-10 m)."""
+
+    loop: ClosedLoop
+    state0: LoopState
+    rtol: Array
+    atol: Array
+    s0: Array
+    offset: Array
+    theta: Array
+    dtheta: Array
+    u0: float = eqx.field(static=True)
+    elbow: str = eqx.field(static=True)
+    offset_start: bool = eqx.field(static=True)
+
+
+def make_template(scenario: Scenario, label: str) -> Template:
+    b = build(scenario, label)
+    ini, sim = b.scenario.initial, b.scenario.simulation
+    ts = jnp.asarray(output_times(sim.t_end, max(sim.output_dt, sim.t_end / 1000)))
+    f = lambda x: jnp.asarray(float(x))  # noqa: E731
+    return Template(
+        loop=prepared(b.loop, b.state0, ts, margin=10.0), state0=b.state0, rtol=f(sim.rtol), atol=f(sim.atol),
+        s0=f(ini.s0), offset=jnp.asarray(ini.offset if ini.offset is not None else [0.0, 0.0], dtype=float),
+        theta=jnp.asarray(b.state0.plant.theta), dtheta=jnp.asarray(ini.dtheta, dtype=float),
+        u0=float(path_u0(b.scenario)), elbow=ini.elbow, offset_start=ini.theta is None,
+    )
+
+
+def _case(tpl: Template, numbers: dict):
+    """Apply one case's numbers to the template (traceable)."""
+    case = {"loop": tpl.loop, "rtol": tpl.rtol, "atol": tpl.atol, "s0": tpl.s0, "offset": tpl.offset,
+            "dtheta": tpl.dtheta}
+    keys = sweepable_keys(tpl.loop.n)
+    for key, value in numbers.items():
+        keys[key].apply(case, value)
+    return case
+
+
+def _start(tpl: Template, case):
+    """The state of a case and whether it is a valid start (`simulation.check_start`, the same
+    check as a single run's); invalid cases run from the template's start."""
+    start = dict(offset=case["offset"]) if tpl.offset_start else dict(theta=tpl.theta)
+    check = check_start(case["loop"], s0=case["s0"], u0=tpl.u0, dtheta=case["dtheta"], elbow=tpl.elbow, **start)
+    ok = check.ok
+    return jax.tree.map(lambda a, b: jnp.where(ok, a, b), check.state, tpl.state0), ok
+
+
+@functools.partial(eqx.filter_jit, donate="none")
+def run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: float, keep: tuple[str, ...]):
+    """Metrics (and kept signals) of a chunk of cases: numbers[key] has one entry per case."""
+    solver, root_finder = default_solver(), default_root_finder()
+
+    def one(nums):
+        case = _case(tpl, nums)
+        state0, ok = _start(tpl, case)
+        controller = default_stepsize_controller(rtol=case["rtol"], atol=case["atol"])
+        m, kept = run_metrics(case["loop"], state0, t_end, ts, solver, controller, root_finder, max_steps, tol, keep)
+        m["outcome"] = jnp.where(ok, m["outcome"], code_of("invalid_start"))
+        return m, kept
+
+    return jax.vmap(one)(numbers)
+
+
+@dataclasses.dataclass
+class Sweep:
+    """A validated sweep: base scenario, cases, and how to run them."""
+
+    scenario: Scenario
+    label: str
+    cases: dict[str, np.ndarray]
+    chunk_size: int = 256
+    tol: float = 1e-3
+
+    @property
+    def n_cases(self) -> int:
+        return len(next(iter(self.cases.values()))) if self.cases else 1
+
+
+def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed=0, chunk_size=256,
+            tol=1e-3) -> Sweep:
+    """Validate the base scenario, the grid keys against it, and the grid values against the
+    schema (ScenarioError / GridError with one line)."""
+    scenario, label = load_scenario(source, list(overrides))
+    if scenario.controller.formulation != "consistent":
+        raise GridError("a sweep runs formulation 'consistent'; set controller.formulation=consistent")
+    resolved, loop = build_loop(scenario, label)
+    keys = sweepable_keys(loop.n)
+    kind = {"linear": "linear", "quadratic": "quadratic"}.get(scenario.reference.s_d, "expression")
+    for spec in specs:
+        if spec.key not in keys:
+            raise GridError(f"--grid {spec.key}: the arm has {loop.n} joints (indices 0 to {loop.n - 1})")
+        needs = keys[spec.key].needs
+        if needs in ("linear", "quadratic") and needs != kind:
+            raise GridError(f"--grid {spec.key}: needs reference.s_d = \"{needs}\" (the scenario has {scenario.reference.s_d!r})")
+        if needs == "helix" and scenario.path.type != "helix":
+            raise GridError(f"--grid {spec.key}: needs path.type = \"helix\"")
+        if spec.key.startswith("initial.offset") and scenario.initial.theta is not None:
+            raise GridError(f"--grid {spec.key}: needs an offset start (initial.offset), not initial.theta")
+        for value in spec.to_check():
+            try:
+                load_scenario(source, list(overrides) + [override_for(spec.key, value, resolved)])
+            except ScenarioError as err:
+                raise GridError(f"--grid {spec.key}: value {value:g} is invalid: {err.key}: {err.message}") from None
+    if chunk_size < 1:
+        raise GridError(f"--chunk-size {chunk_size}: must be at least 1")
+    return Sweep(scenario, label, cases_from_specs(specs, samples, seed) if specs else {}, chunk_size, tol)
+
+
+@functools.lru_cache(maxsize=4)
+def _template_from_toml(text: str) -> tuple[Template, Scenario]:
+    """Built once per process (a dask worker builds and compiles once for all its chunks)."""
+    scenario = Scenario.model_validate(tomllib.loads(text))
+    return make_template(scenario, "sweep"), scenario
+
+
+def _solve_chunk(scenario_toml: str, numbers: dict[str, np.ndarray], n: int, chunk_size: int, tol: float,
+                 keep: tuple[str, ...]):
+    """One chunk, padded to chunk_size with its last case: numpy in, numpy out (also on a worker)."""
+    tpl, scenario = _template_from_toml(scenario_toml)
+    sim = scenario.simulation
+    padded = {k: jnp.asarray(np.concatenate([v, np.repeat(v[-1:], chunk_size - n)])) for k, v in numbers.items()}
+    ts = jnp.asarray(output_times(sim.t_end, sim.output_dt))
+    m, kept = run_chunk(tpl, padded, jnp.asarray(float(sim.t_end)), ts, sim.max_steps, tol, keep)
+    m = {k: np.asarray(v)[:n] for k, v in m.items()}
+    kept = {k: np.asarray(v)[:n] for k, v in kept.items()}
+    return m, kept, np.asarray(ts)
+
+
+def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: float = 1e-3, samples=None, seed=0,
+              keep_trajectories: bool = False, scheduler: str | None = None,
+              on_chunk: Callable | None = None) -> dict[str, np.ndarray]:
+    """Run a sweep and return one column per metric, one row per case.
+
+    `source` is a scenario file or bundled name, or a prepared `Sweep`; `grid` maps keys to
+    value arrays (their product is swept) or is a list of `GridSpec`. `on_chunk(done, total,
+    first, numbers, metrics, trajectories, ts)` is called after each chunk (progress, streaming
+    output): cases first..first+len-1 are done, `numbers` are their swept values."""
+    if isinstance(source, Sweep):
+        sweep = source
+    else:
+        specs = grid if isinstance(grid, list) else [GridSpec(k, values=tuple(map(float, v))) for k, v in (grid or {}).items()]
+        sweep = prepare(source, specs, overrides, samples, seed, chunk_size, tol)
+    text = to_toml(sweep.scenario)
+    keys = list(sweep.cases)
+    n = sweep.n_cases
+    bounds = [(i, min(i + sweep.chunk_size, n)) for i in range(0, n, sweep.chunk_size)]
+    keep = TRAJECTORY_SIGNALS if keep_trajectories else ()
+    chunk = lambda a, b: {k: sweep.cases[k][a:b] for k in keys}  # noqa: E731
+    results = []
+    if scheduler is None:
+        outputs = (_solve_chunk(text, chunk(a, b), b - a, sweep.chunk_size, sweep.tol, keep) for a, b in bounds)
+    else:
+        from dask.distributed import Client, as_completed
+
+        client = Client(scheduler)
+        futures = {client.submit(_solve_chunk, text, chunk(a, b), b - a, sweep.chunk_size, sweep.tol, keep,
+                                 pure=False): i for i, (a, b) in enumerate(bounds)}
+        ordered = {futures[fut]: fut.result() for fut in as_completed(futures)}
+        client.close()
+        outputs = (ordered[i] for i in range(len(bounds)))
+    done = 0
+    for (a, b), (m, kept, ts) in zip(bounds, outputs):
+        done += b - a
+        results.append(m)
+        if on_chunk is not None:
+            on_chunk(done, n, a, {k: sweep.cases[k][a:b] for k in keys}, m, kept, ts)
+    metrics = {k: np.concatenate([r[k] for r in results]) for k in results[0]}
+    table = {"case": np.arange(n)}
+    table.update({k: sweep.cases[k] for k in keys})
+    codes = metrics.pop("outcome")
+    values = _limit_values(sweep.scenario)
+    words = {int(c): (kind_of(int(c)).status, kind_of(int(c)).event or "", describe(int(c), values) or "")
+             for c in np.unique(codes)}
+    for j, column in enumerate(("status", "event", "reason")):
+        table[column] = np.array([words[int(c)][j] for c in codes], dtype=object)
+    invalid = codes == code_of("invalid_start")
+    for v in metrics.values():
+        if v.dtype.kind == "f":
+            v[invalid] = np.nan
+    order = [f"{w}_{e}" for w in ("final", "peak", "t_tol") for e in ("e_s", "e_2", "e_3")]
+    order += sorted((k for k in metrics if k.startswith("peak_u")), key=lambda k: int(k[6:]))
+    order += ["t_final", "num_steps", "num_rejected_steps"]
+    table.update({k: metrics[k] for k in order})
+    return table
+
+
+def _limit_values(scenario: Scenario) -> dict:
+    """The base scenario's limits, quoted by the outcome messages of the rows."""
+    sim, ctl = scenario.simulation, scenario.controller
+    return {"singular_margin": sim.singular_margin, "tube": sim.tube, "kappa_min": sim.kappa_min,
+            "q2_switch": ctl.q2_switch, "max_steps": sim.max_steps}

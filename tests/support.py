@@ -1,0 +1,27 @@
+"""Test helpers: a Result read through its trajectory columns (pathfollow.io), as the files name them."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pathfollow.io import trajectory_columns
+
+
+class Columns:
+    """`r["e_2"]`, `r.t`, `r.final("e_2")`, `r.peak("e_2")`; every other attribute is the Result's."""
+
+    def __init__(self, result):
+        self.result = result
+        self.columns = trajectory_columns(result)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.columns[name]
+
+    def __getattr__(self, name: str):
+        return getattr(self.result, name)
+
+    def final(self, name: str) -> float:
+        return float(self.columns[name][-1])
+
+    def peak(self, name: str) -> float:
+        return float(np.max(np.abs(self.columns[name])))
