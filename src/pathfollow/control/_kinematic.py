@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -62,7 +63,7 @@ class KinematicController(eqx.Module):
         R = paper_drift(point, q, point.T * v[0])
         return jnp.linalg.solve(J, jnp.linalg.solve(paper_matrix(point, q), v - R))
 
-    def mode_conditions(self) -> list[tuple[str, callable]]:
+    def mode_conditions(self) -> list[tuple[str, Callable]]:
         """(name, g(q) -> real): the edges of the band |q2| < q2_switch in the paper's form,
         entered through one of them (|q2| - q2_switch could be positive at both ends of a step
         that jumps over the band). Name "switch" (hand over) or "paper_singular" (stop)."""

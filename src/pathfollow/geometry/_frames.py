@@ -12,6 +12,7 @@ k2 = 0, w = tau; a rotation-minimizing frame has w = 0 and exists where kappa = 
 from __future__ import annotations
 
 import abc
+from collections.abc import Callable
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -91,7 +92,7 @@ class AbstractPathFrame(eqx.Module):
         a solve: e.g. locating points where the frame does not exist). Default: nothing to do."""
         return self
 
-    def stop_conditions(self, u_start) -> list[tuple[str, callable, dict]]:
+    def stop_conditions(self, u_start) -> list[tuple[str, Callable, dict]]:
         """(outcome name, g(point, u) -> real, values quoted by the outcome's message): g > 0
         while the frame exists; `u_start` is the start's curve parameter. Default: none, the
         frame exists everywhere."""

@@ -6,6 +6,8 @@ output, the events and the metrics all read it."""
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
@@ -38,7 +40,7 @@ class Signals(eqx.Module):
     e: Float[Array, "3"]
     ds: Float[Array, ""]
     du: Float[Array, ""]
-    dframe: object
+    dframe: object  # the frame state's rate (None for a pointwise frame)
     theta_dot_ref: Float[Array, " n"]
     theta_ddot_ref: Float[Array, " n"]
     torque: Float[Array, " n"]
@@ -116,7 +118,7 @@ class ClosedLoop(eqx.Module):
         )
 
     # -- events and modes -------------------------------------------------------------------------
-    def stop_conditions(self, u_start) -> list[tuple[str, callable, dict]]:
+    def stop_conditions(self, u_start) -> list[tuple[str, Callable, dict]]:
         """(name, g(t, state) -> real, values) for each condition that ends a run or switches the
         controller's mode; g > 0 while the run may go on; `values` are quoted by the outcome's
         message. `u_start` is the start's curve parameter."""
@@ -129,9 +131,7 @@ class ClosedLoop(eqx.Module):
             ("singular", on_kinematics(lambda k, s: ctrl.model.singularity_margin(k.theta) - ctrl.singular_margin), {}),
             ("tube", on_kinematics(lambda k, s: frame.tube - frame.tube_measure(k.point, k.q)), {}),
         ]
-        for item in frame.stop_conditions(u_start):
-            name, g = item[0], item[1]
-            values = item[2] if len(item) > 2 else {}
+        for name, g, values in frame.stop_conditions(u_start):
             conds.append((name, on_kinematics(lambda k, s, g=g: g(k.point, s.u)), values))
         for name, g in ctrl.kinematic.mode_conditions():
             conds.append((name, on_kinematics(lambda k, s, g=g: g(k.q)), {}))

@@ -16,6 +16,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
+from ..geometry import frame_range
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
 from ._result import Result
@@ -36,6 +37,13 @@ def default_stepsize_controller(rtol: float = 1e-10, atol: float = 1e-10) -> dif
 def default_root_finder():
     """Newton to 1e-12 locates the event (the stop) on the solver's dense output."""
     return optx.Newton(rtol=1e-12, atol=1e-12)
+
+
+def _numerics(solver, stepsize_controller, root_finder):
+    """The numerical choices, with the defaults where None."""
+    return (default_solver() if solver is None else solver,
+            default_stepsize_controller() if stepsize_controller is None else stepsize_controller,
+            default_root_finder() if root_finder is None else root_finder)
 
 
 def describe_solver(solver, stepsize_controller) -> str:
@@ -180,8 +188,6 @@ def prepared(loop: ClosedLoop, state0: LoopState, ts, margin: float = 1.0) -> Cl
     theta, _ = loop.plant.measure(state0.plant)
     s0, u0 = float(state0.s), float(state0.u)
     offset = float(np.linalg.norm(np.asarray(loop.controller.model.fk(theta) - frame.curve.position(u0))))
-    from ..geometry import frame_range
-
     lo, hi = frame_range(frame, u0, min(float(s_d.min()), s0) - margin - offset - s0,
                          max(float(s_d.max()), s0) + margin + offset - s0)
     return eqx.tree_at(lambda l: l.controller.kinematic.frame, loop, frame.prepare(lo, hi))
@@ -205,9 +211,7 @@ def simulate(
     the controller (the paper's form handing over near the path) continues the run with the
     switched loop, and `Result.t_switch` records when. Defaults: `default_solver()`,
     `default_stepsize_controller()`, `default_root_finder()`."""
-    solver = default_solver() if solver is None else solver
-    stepsize_controller = default_stepsize_controller() if stepsize_controller is None else stepsize_controller
-    root_finder = default_root_finder() if root_finder is None else root_finder
+    solver, stepsize_controller, root_finder = _numerics(solver, stepsize_controller, root_finder)
     ts = jnp.asarray(output_times(t_end, output_dt))
     state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
     current = prepared(loop, state0, ts)
@@ -273,9 +277,7 @@ def simulate_batch(
     """Many closed loops of one structure (they differ in numbers only: gains, s_d coefficients,
     masses, offsets, ...) in one compiled, vmapped solve on a shared time grid and numerical
     choices. Loops whose controller switches modes (the paper's form) are not batched."""
-    solver = default_solver() if solver is None else solver
-    stepsize_controller = default_stepsize_controller() if stepsize_controller is None else stepsize_controller
-    root_finder = default_root_finder() if root_finder is None else root_finder
+    solver, stepsize_controller, root_finder = _numerics(solver, stepsize_controller, root_finder)
     if any(name == "switch" for l in loops for name, _ in l.controller.kinematic.mode_conditions()):
         raise ValueError("simulate_batch runs loops without mode switches (formulation 'consistent', or the "
                          "paper's with near_path = 'stop'); use simulate for the paper's hand-over")
