@@ -1,8 +1,8 @@
 """The closed loop: plant (1) driven by the dynamic controller (37), which realises the kinematic
 controller (36); the foot point (s, u) moves with the consistent path kinematics of the
 controller's frame. One function, `signals`, computes every derived quantity of an instant in
-named stages (kinematics -> velocities -> actuation -> energy); the vector field, the sampled
-output, the events and the metrics all read it."""
+named stages (kinematics -> velocities -> actuation -> energy); the vector field (stages 1-3),
+the sampled output, the events (stage 1) and the metrics all read it."""
 
 from __future__ import annotations
 
@@ -19,15 +19,14 @@ from ._state import LoopState
 
 
 class Kinematics(eqx.Module):
-    """Stage 1, positions: measured joints, the frame at the foot point, the end-effector p,
-    its offsets q = Q^T (p - r) and the model's Jacobian J."""
+    """Stage 1, positions: measured joints, the frame at the foot point, the end-effector p and
+    its offsets q = Q^T (p - r). The events read this stage only."""
 
     theta: Float[Array, " n"]
     dtheta: Float[Array, " n"]
     point: PathPoint
     p: Float[Array, "3"]
     q: Float[Array, "3"]
-    J: Float[Array, "3 n"]
 
 
 class Signals(eqx.Module):
@@ -69,23 +68,29 @@ class ClosedLoop(eqx.Module):
 
     # -- the stages -------------------------------------------------------------------------------
     def kinematics(self, state: LoopState) -> Kinematics:
+        """Stage 1: positions."""
         theta, dtheta = self.plant.measure(state.plant)
         model, frame = self.controller.model, self.frame
         point = frame.point(state.u, state.frame)
         p = model.fk(theta)
-        return Kinematics(theta=theta, dtheta=dtheta, point=point, p=p, q=frame.offsets(point, p),
-                          J=model.jacobian(theta))
+        return Kinematics(theta=theta, dtheta=dtheta, point=point, p=p, q=frame.offsets(point, p))
 
-    def signals(self, t, state: LoopState) -> Signals:
+    def actuation(self, t, state: LoopState):
+        """Stages 1-3: positions; velocities (the foot point's rates from the measured joint
+        velocities); actuation ((36) differentiated along the motion, then (37), then what the
+        plant receives). Returns (kinematics, (s', u', frame state'), theta'_ref, theta''_ref, torque)."""
         k = self.kinematics(state)
         ctrl, frame = self.controller, self.frame
-        # velocities: the foot point's rates from the measured joint velocities
-        ds, du = frame.path_rates(k.point, k.q, k.J @ k.dtheta)
-        dframe = frame.state_rate(k.point, state.frame, du)
-        # actuation: (36) differentiated along the motion, then (37); what the plant receives
-        ref, dref = ctrl.reference(t, k.theta, k.dtheta, state.s, state.u, state.frame, (ds, du, dframe))
+        ds, du = frame.path_rates(k.point, k.q, ctrl.model.jacobian(k.theta) @ k.dtheta)
+        rates = (ds, du, frame.state_rate(k.point, state.frame, du))
+        ref, dref = ctrl.reference(t, k.theta, k.dtheta, state.s, state.u, state.frame, rates)
         torque = self.plant.actuate(ctrl.law(k.theta, k.dtheta, ref, dref))
-        # energy (39), (40) and the margins
+        return k, rates, ref, dref, torque
+
+    def signals(self, t, state: LoopState) -> Signals:
+        """Stages 1-4: `actuation`, then energy (39), (40) and the margins."""
+        k, (ds, du, dframe), ref, dref, torque = self.actuation(t, state)
+        ctrl, frame = self.controller, self.frame
         de = k.dtheta - ref
         xi_d = ctrl.kinematic.reference.xi_d(t)
         e = jnp.stack([state.s, k.q[1], k.q[2]]) - xi_d
@@ -107,15 +112,10 @@ class ClosedLoop(eqx.Module):
         )
 
     def __call__(self, t, state: LoopState, args=None) -> LoopState:
-        """The vector field d(state)/dt."""
-        sig = self.signals(t, state)
-        return LoopState(
-            plant=self.plant.vector_field(t, state.plant, sig.torque),
-            s=sig.ds,
-            u=sig.du,
-            frame=sig.dframe,
-            controller=None,
-        )
+        """The vector field d(state)/dt (stages 1-3 and the plant)."""
+        _, (ds, du, dframe), _, _, torque = self.actuation(t, state)
+        return LoopState(plant=self.plant.vector_field(t, state.plant, torque), s=ds, u=du, frame=dframe,
+                         controller=None)
 
     # -- events and modes -------------------------------------------------------------------------
     def stop_conditions(self, u_start) -> list[tuple[str, Callable, dict]]:
