@@ -20,12 +20,14 @@ class DynamicController(eqx.Module):
     (37) - and may differ from the plant. theta''_ref is the exact time derivative of
     theta'_ref(t, theta, s, u) along the motion: a forward-mode derivative (jax.jvp) in the
     direction (1, theta', s', u'). `singular_margin`: the model's singularity margin below which
-    the run stops (the paper stops the motion at a singular configuration, section 4.2)."""
+    the run stops (the paper stops the motion at a singular configuration, section 4.2);
+    `limit_margin`: how near a joint limit of the model (rad or m) the run stops."""
 
     model: AbstractArm
     kinematic: KinematicController
     kd: Float[Array, " n"]
     singular_margin: Float[Array, ""] = 1e-2
+    limit_margin: Float[Array, ""] = 1e-3
 
     def reference(self, t, theta, dtheta, s, u, frame_state, rates):
         """(theta'_ref, theta''_ref); `rates` = (s', u', frame_state') of the foot point."""

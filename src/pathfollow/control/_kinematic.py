@@ -11,6 +11,7 @@ from jaxtyping import Array, Float
 
 from ..geometry import AbstractPathFrame, FrenetFrame, paper_drift, paper_matrix
 from ..robots import AbstractArm
+from ._redundancy import AbstractSecondaryObjective, DampedPseudoInverse, NoSecondary
 from ._reference import Reference
 
 FORMULATIONS = ("consistent", "paper")
@@ -26,6 +27,10 @@ class KinematicController(eqx.Module):
     The paper's form is a mode: near the path (|q2| < q2_switch) it hands over to the consistent
     form (near_path = "switch", the paper's advice) or stops the run (near_path = "stop").
 
+    With n > 3 joints (redundant for the position task) the consistent form is
+    theta'_ref = A^+ v + (I - A^+ A) z, A = Pbar J, with the damped pseudo-inverse `inverse` and the
+    secondary objective z = `secondary`(arm, theta); with n = 3 it is the exact solve above.
+
     The arguments (arm, t, theta, s, u, frame_state) are the controller's arm model, time, joints,
     arc length of the foot point, the curve parameter there and the frame's own state."""
 
@@ -35,6 +40,8 @@ class KinematicController(eqx.Module):
     formulation: str = eqx.field(static=True, default="consistent")
     near_path: str = eqx.field(static=True, default="switch")
     q2_switch: Float[Array, ""] = 1e-3
+    secondary: AbstractSecondaryObjective = NoSecondary()
+    inverse: DampedPseudoInverse = DampedPseudoInverse()
 
     def __check_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -58,8 +65,17 @@ class KinematicController(eqx.Module):
     def theta_dot_ref(self, arm: AbstractArm, t, theta, s, u, frame_state=None):
         point, _, q, _, v = self.path_state(arm, t, theta, s, u, frame_state)
         J = arm.jacobian(theta)
+        if J.shape[1] < 3:
+            raise ValueError(f"a 3-D position task needs at least 3 joints; the arm has {J.shape[1]}")
         if self.formulation == "consistent":
-            return jnp.linalg.solve(self.frame.coordinate_matrix(point, q) @ J, v)
+            A = self.frame.coordinate_matrix(point, q) @ J
+            if J.shape[1] == 3:
+                return jnp.linalg.solve(A, v)
+            A_pinv = self.inverse(A)
+            z = self.secondary(arm, theta)
+            return A_pinv @ v + z - A_pinv @ (A @ z)
+        if J.shape[1] != 3:
+            raise ValueError("formulation 'paper' needs a non-redundant arm (3 joints); use 'consistent'")
         R = paper_drift(point, q, point.T * v[0])
         return jnp.linalg.solve(J, jnp.linalg.solve(paper_matrix(point, q), v - R))
 

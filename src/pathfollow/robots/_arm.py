@@ -14,8 +14,8 @@ class AbstractArm(eqx.Module):
     """M(theta) theta'' + C(theta, theta') theta' + D(theta) = u   (1),   p = k(theta)   (33).
 
     Subclasses give `fk`, `mass_matrix`, `coriolis` and `gravity`; `jacobian` defaults to
-    forward-mode differentiation of `fk`, and `singularity_margin` to |det J| (override it with
-    a dimensionless measure where one is known). The same model serves as a controller's model
+    forward-mode differentiation of `fk`, and `singularity_margin` to the inverse condition
+    number of J (override it with a closed form where one is known). The same model serves as a controller's model
     and, wrapped in `plants.RigidBodyPlant`, as the simulated arm."""
 
     @property
@@ -48,8 +48,11 @@ class AbstractArm(eqx.Module):
         return -inf, inf
 
     def singularity_margin(self, theta) -> Float[Array, ""]:
-        """How far theta is from a configuration where J is singular (0 at a singularity)."""
-        return jnp.abs(jnp.linalg.det(self.jacobian(theta)))
+        """How far theta is from a configuration where the position Jacobian J (3 x n) loses rank:
+        sigma_min(J) / sigma_max(J), dimensionless, in [0, 1], 0 at a singularity (the inverse
+        condition number; for n > 3 the task's). Arms with a known closed form override it."""
+        sigma2 = jnp.linalg.eigvalsh(self.jacobian(theta) @ self.jacobian(theta).T)
+        return jnp.sqrt(jnp.maximum(sigma2[0], 0.0) / sigma2[-1])
 
     def bias(self, theta, dtheta) -> Float[Array, " n"]:
         """C(theta, theta') theta' + D(theta): the torque needed at zero acceleration."""

@@ -9,7 +9,15 @@ import diffrax
 import jax.numpy as jnp
 import numpy as np
 
-from ..control import DynamicController, Expression, KinematicController, Quadratic, Reference
+from ..control import (
+    SECONDARY,
+    DampedPseudoInverse,
+    DynamicController,
+    Expression,
+    KinematicController,
+    Quadratic,
+    Reference,
+)
 from ..geometry import AbstractCurve, FrenetFrame, Helix, ParametricCurve
 from ..plants import RigidBodyPlant
 from ..robots import RTR, AbstractArm
@@ -42,10 +50,28 @@ def _num(x) -> jnp.ndarray:
     return jnp.asarray(float(x))
 
 
-def make_arm(robot, variant: str | None = None) -> AbstractArm:
-    """[robot] as an arm model; `variant` overrides the RTR's (the controller's model_variant)."""
-    return RTR(variant=variant or robot.variant, l2=_num(robot.l2), l3=_num(robot.l3), m2=_num(robot.m2),
-               m3=_num(robot.m3), g=_num(robot.g))
+def make_arm(robot, variant: str | None = None, label: str = "scenario") -> AbstractArm:
+    """[robot] as an arm model; `variant` overrides the RTR's (the controller's model_variant).
+    A file that cannot be read as an arm is a ScenarioError naming the key and the element."""
+    if robot.model == "rtr":
+        return RTR(variant=variant or robot.variant, l2=_num(robot.l2), l3=_num(robot.l3), m2=_num(robot.m2),
+                   m3=_num(robot.m3), g=_num(robot.g))
+    from .. import robots
+
+    offset = tuple(robot.tool_offset) if robot.tool_offset is not None else None
+    try:
+        if robot.model in ("urdf", "mjcf"):
+            read = robots.from_urdf if robot.model == "urdf" else robots.from_mjcf
+            return read(robot.file, end_effector=robot.end_effector, tool_offset=offset or (0.0, 0.0, 0.0),
+                        locked=robot.locked)
+        if robot.model == "dh":
+            rows = [row.model_dump() for row in robot.joints]
+            return robots.from_dh(rows, convention=robot.convention, gravity=robot.g)
+        bundled = getattr(robots, robot.model)
+        return bundled() if offset is None else bundled(tool_offset=offset)
+    except robots.ArmFileError as err:
+        key = {"end_effector": "end_effector", "locked": "locked"}.get(getattr(err, "element", ""), "file")
+        raise ScenarioError(label, f"[robot] {key if robot.model in ('urdf', 'mjcf') else 'model'}", str(err)) from None
 
 
 def make_curve(path) -> AbstractCurve:
@@ -69,6 +95,16 @@ def make_reference(ref) -> Reference:
     else:
         s_d = Expression(function=parse_expression(ref.s_d, "t"), text=ref.s_d)
     return Reference(s_d=s_d, q2d=_num(ref.q2d), q3d=_num(ref.q3d))
+
+
+def make_redundancy(ctl, n: int) -> dict:
+    """The secondary objective and damped inverse of (36) for n > 3 joints (none for n = 3)."""
+    if n == 3:
+        return {}
+    name = ctl.nullspace or "joint-limits"
+    secondary = SECONDARY[name]() if name == "none" else SECONDARY[name](gain=_num(ctl.nullspace_gain))
+    return dict(secondary=secondary,
+                inverse=DampedPseudoInverse(threshold=_num(ctl.damping_threshold), max_damping=_num(ctl.damping)))
 
 
 def per_joint(values: list[float], n: int, key: str, label: str) -> list[float]:
@@ -96,7 +132,14 @@ def resolve(scenario: Scenario, n: int, label: str) -> Scenario:
 def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
     """The resolved scenario and its closed loop (no start yet)."""
     rb, ctl, sim = scenario.robot, scenario.controller, scenario.simulation
-    arm = make_arm(rb)
+    arm = make_arm(rb, label=label)
+    if arm.n_joints < 3:
+        raise ScenarioError(label, "[robot]", f"a 3-D position task needs at least 3 joints; the arm has {arm.n_joints}")
+    if ctl.model_variant is not None and rb.model != "rtr":
+        raise ScenarioError(label, "[controller] model_variant", 'only for robot.model = "rtr"')
+    if ctl.formulation == "paper" and arm.n_joints != 3:
+        raise ScenarioError(label, "[controller] formulation", f'"paper" needs 3 joints (the paper\'s P is square); '
+                                   f'the arm has {arm.n_joints}: use "consistent"')
     scenario = resolve(scenario, arm.n_joints, label)
     ctl = scenario.controller
     reference = make_reference(scenario.reference)
@@ -105,10 +148,11 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
         if not (np.all(np.isfinite(np.asarray(xi))) and np.all(np.isfinite(np.asarray(dxi)))):
             raise ScenarioError(label, "[reference] s_d", f"s_d or its rate is not finite at t = {t:g} s")
     kinematic = KinematicController(frame=make_frame(scenario.path, sim), reference=reference, kp=jnp.asarray(ctl.kp),
-                                    formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch))
-    model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant)
+                                    formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
+                                    **make_redundancy(ctl, arm.n_joints))
+    model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant, label)
     controller = DynamicController(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
-                                   singular_margin=_num(sim.singular_margin))
+                                   singular_margin=_num(sim.singular_margin), limit_margin=_num(sim.limit_margin))
     return scenario, ClosedLoop(plant=RigidBodyPlant(arm), controller=controller)
 
 
@@ -116,7 +160,7 @@ def start_arguments(scenario: Scenario) -> dict:
     """The keyword arguments of `simulation.initial_state` / `check_start` for this scenario."""
     ini = scenario.initial
     return dict(s0=ini.s0, u0=path_u0(scenario), offset=ini.offset, theta=ini.theta, dtheta=ini.dtheta,
-                elbow=ini.elbow)
+                elbow=ini.elbow, seed=ini.seed)
 
 
 def path_u0(scenario: Scenario) -> float:

@@ -29,6 +29,8 @@ KIND_KEYS = {
     "reference.s_d": ("rate", "c0", "c1", "c2"),
     "initial.theta": ("offset",),
     "initial.offset": ("theta",),
+    "robot.model": ("variant", "l2", "l3", "m2", "m3", "g", "file", "end_effector", "tool_offset", "locked",
+                    "convention", "joints"),
 }
 
 
@@ -36,22 +38,23 @@ def bundled_names() -> list[str]:
     return sorted(p.name[: -len(".toml")] for p in BUNDLED.iterdir() if p.name.endswith(".toml"))
 
 
-def _read(source: str) -> tuple[dict, str]:
+def _read(source: str) -> tuple[dict, str, Path]:
+    """(data, label, the folder that relative paths in the file are relative to)."""
     path = Path(source)
     if path.is_file():
-        label, text = str(path), None
+        label, text, base = str(path), None, path.resolve().parent
         try:
             text = path.read_text(encoding="utf-8")
         except (OSError, UnicodeDecodeError) as err:
             raise ScenarioError(label, None, f"cannot read the file ({err})") from None
     elif source in bundled_names():
-        label, text = source, (BUNDLED / f"{source}.toml").read_text(encoding="utf-8")
+        label, text, base = source, (BUNDLED / f"{source}.toml").read_text(encoding="utf-8"), Path(str(BUNDLED))
     else:
         if path.suffix == ".toml" or "/" in source or path.exists():
             raise ScenarioError(source, None, "no such scenario file")
         raise ScenarioError(source, None, f"no such file or bundled scenario; bundled: {', '.join(bundled_names())}")
     try:
-        return tomllib.loads(text), label
+        return tomllib.loads(text), label, base
     except tomllib.TOMLDecodeError as err:
         raise ScenarioError(label, None, f"TOML syntax error: {err}") from None
 
@@ -114,18 +117,23 @@ def _message(err: dict) -> tuple[str, str]:
 
 
 def load_scenario(source: str, overrides: list[str] = ()) -> tuple[Scenario, str]:
-    """Read, override and validate; raises ScenarioError with a one-line message."""
-    data, label = _read(source)
+    """Read, override and validate; raises ScenarioError with a one-line message. A relative
+    `[robot] file` is made absolute, relative to the scenario file's folder."""
+    data, label, base = _read(source)
     if overrides:
         label_set = f"{label} (with --set)"
         data = apply_overrides(data, list(overrides), label_set)
         label = label_set
     try:
-        return Scenario.model_validate(data), label
+        scenario = Scenario.model_validate(data)
     except ValidationError as err:
         first = err.errors(include_url=False)[0]
         key, msg = _message(first)
         raise ScenarioError(label, key, msg) from None
+    robot = scenario.robot
+    if robot.file is not None and not Path(robot.file).is_absolute():
+        scenario = scenario.model_copy(update={"robot": robot.model_copy(update={"file": str(base / robot.file)})})
+    return scenario, label
 
 
 def to_toml(scenario: Scenario) -> str:

@@ -54,16 +54,71 @@ def _gain(value, n: int | None = 3):
     raise ValueError(f"must be a number or {what}")
 
 
-class Robot(Section):
-    """[robot]: the paper's RTR (section 5); variant "physical" (default) or "paper" ((41) as printed)."""
+RTR_KEYS = ("variant", "l2", "l3", "m2", "m3", "g")
+FILE_KEYS = ("file", "end_effector")
+ARM_FILES = ("urdf", "mjcf")
+BUNDLED_ARMS = ("panda", "ur5", "xarm7")
 
-    model: Literal["rtr"] = "rtr"
-    variant: Literal["physical", "paper"] = "physical"
-    l2: Positive = 0.9
-    l3: Positive = 1.0
-    m2: Positive = 20.0
-    m3: Positive = 20.0
-    g: Annotated[float, Field(ge=0)] = 9.81
+
+class DHRow(Section):
+    """One joint of a DH table and the link it moves: joint type, a [m], alpha [rad], d [m],
+    theta [rad] (the offset of a revolute joint's angle, or the fixed angle of a prismatic one),
+    limits [lower, upper] (rad or m), and the link's mass [kg], centre of mass [m] and inertia
+    [kg m^2, the 3x3 about the centre of mass, in the link frame]."""
+
+    type: Literal["revolute", "prismatic"] = "revolute"
+    a: float = 0.0
+    alpha: float = 0.0
+    d: float = 0.0
+    theta: float = 0.0
+    limits: Pair | None = None
+    mass: Positive = 1.0
+    com: Triple = [0.0, 0.0, 0.0]
+    inertia: Annotated[list[Triple], Field(min_length=3, max_length=3)] = [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]
+
+
+class Robot(Section):
+    """[robot]: model "rtr" (the paper's RTR, section 5; variant "physical" (default) or "paper"
+    ((41) as printed), l2, l3, m2, m3, g); "urdf" or "mjcf" (file relative to the scenario file,
+    end_effector: a link/body (or MJCF site) name, tool_offset [m] in its frame, locked = {joint =
+    value} for joints off the chain); "dh" (convention "standard" or "modified", joints = [[...]]
+    rows, g); or a bundled arm "panda", "ur5", "xarm7" (tool_offset)."""
+
+    model: Literal["rtr", "urdf", "mjcf", "dh", "panda", "ur5", "xarm7"] = "rtr"
+    variant: Literal["physical", "paper"] | None = None
+    l2: Positive | None = None
+    l3: Positive | None = None
+    m2: Positive | None = None
+    m3: Positive | None = None
+    g: Annotated[float, Field(ge=0)] | None = None
+    file: str | None = None
+    end_effector: str | None = None
+    tool_offset: Triple | None = None
+    locked: dict[str, float] | None = None
+    convention: Literal["standard", "modified"] | None = None
+    joints: list[DHRow] | None = None
+
+    @model_validator(mode="after")
+    def _by_model(self):
+        if self.model == "rtr":
+            _forbid(self, FILE_KEYS + ("tool_offset", "locked", "convention", "joints"), 'model = "rtr"')
+            for k, v in zip(RTR_KEYS, ("physical", 0.9, 1.0, 20.0, 20.0, 9.81)):
+                if getattr(self, k) is None:
+                    setattr(self, k, v)
+        elif self.model in ARM_FILES:
+            _forbid(self, RTR_KEYS + ("convention", "joints"), f'model = "{self.model}"')
+            for k in FILE_KEYS:
+                if getattr(self, k) is None:
+                    raise ValueError(f"{k}: model = \"{self.model}\" needs file and end_effector")
+        elif self.model == "dh":
+            _forbid(self, RTR_KEYS[:-1] + FILE_KEYS + ("tool_offset", "locked"), 'model = "dh"')
+            if not self.joints:
+                raise ValueError('joints: model = "dh" needs a table of joints ([[robot.joints]] rows)')
+            self.convention = self.convention or "standard"
+            self.g = 9.81 if self.g is None else self.g
+        else:
+            _forbid(self, RTR_KEYS + FILE_KEYS + ("locked", "convention", "joints"), f'model = "{self.model}"')
+        return self
 
 
 class Path(Section):
@@ -136,7 +191,11 @@ class Controller(Section):
     q2_switch: |q2| below which the paper's law is singular enough to hand over to the consistent
     one (near_path = "switch", default) or to stop the run (near_path = "stop"); model_variant:
     the RTR variant the dynamic controller (37) uses as its model of M, C, D (default: the
-    robot's own variant - a matched model)."""
+    robot's own variant - a matched model). For arms with more than 3 joints: nullspace, the
+    secondary objective moved in the task's null space ("joint-limits", the default for n > 3,
+    "posture", "manipulability" or "none") with its nullspace_gain [1/s], and the damped
+    pseudo-inverse's damping (lambda_max) and damping_threshold (the smallest singular value of
+    Pbar J below which damping starts)."""
 
     formulation: Literal["consistent", "paper"] = "consistent"
     kp: Triple = [0.05, 0.05, 0.05]
@@ -144,6 +203,10 @@ class Controller(Section):
     q2_switch: Positive = 1e-3
     near_path: Literal["switch", "stop"] = "switch"
     model_variant: Literal["physical", "paper"] | None = None
+    nullspace: Literal["joint-limits", "posture", "manipulability", "none"] | None = None
+    nullspace_gain: Positive = 1.0
+    damping: Annotated[float, Field(ge=0)] = 1e-2
+    damping_threshold: Positive = 1e-2
 
     _kp = field_validator("kp", mode="before")(classmethod(lambda cls, v: _gain(v, 3)))
     _kd = field_validator("kd", mode="before")(classmethod(lambda cls, v: _gain(v, None)))
@@ -158,13 +221,16 @@ class Controller(Section):
 
 class Initial(Section):
     """[initial]: s0 (arc length of the start), offset = [q2, q3] or theta = [one per joint],
-    dtheta (one per joint; zero when left out), elbow."""
+    dtheta (one per joint; zero when left out), elbow (the RTR's closed-form inverse kinematics),
+    seed (one per joint: where damped least squares starts for an offset start; default the arm's
+    home posture)."""
 
     s0: float = 0.0
     offset: Pair | None = None
     theta: PerJoint | None = None
     dtheta: PerJoint | None = None
     elbow: Literal["up", "down"] = "up"
+    seed: PerJoint | None = None
 
     @model_validator(mode="after")
     def _one_start(self):
@@ -185,6 +251,7 @@ class Simulation(Section):
     singular_margin: Annotated[float, Field(ge=0, lt=1)] = 1e-2
     tube: Annotated[float, Field(gt=0, lt=1)] = 0.9
     kappa_min: Annotated[float, Field(ge=0)] = 1e-6
+    limit_margin: Annotated[float, Field(ge=0)] = 1e-3
     max_steps: Annotated[int, Field(gt=0, le=100_000_000)] = 100_000
 
     @model_validator(mode="after")

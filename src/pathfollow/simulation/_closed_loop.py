@@ -131,6 +131,13 @@ class ClosedLoop(eqx.Module):
             ("singular", on_kinematics(lambda k, s: ctrl.model.singularity_margin(k.theta) - ctrl.singular_margin), {}),
             ("tube", on_kinematics(lambda k, s: frame.tube - frame.tube_measure(k.point, k.q)), {}),
         ]
+        if getattr(type(ctrl.model), "limited", False):  # an arm with joint limits (static)
+            lo, hi = ctrl.model.joint_limits()
+            conds.append(("joint_limit", on_kinematics(
+                lambda k, s: jnp.min(jnp.minimum(k.theta - lo, hi - k.theta)) - ctrl.limit_margin), {}))
+            vmax = getattr(ctrl.model, "velocity_limits", None)
+            if vmax is not None:
+                conds.append(("velocity_limit", on_kinematics(lambda k, s: jnp.min(vmax - jnp.abs(k.dtheta))), {}))
         for name, g, values in frame.stop_conditions(u_start):
             conds.append((name, on_kinematics(lambda k, s, g=g: g(k.point, s.u)), values))
         for name, g in ctrl.kinematic.mode_conditions():
@@ -145,4 +152,4 @@ class ClosedLoop(eqx.Module):
         """The limits that outcome messages quote."""
         ctrl = self.controller
         return {"singular_margin": float(ctrl.singular_margin), "q2_switch": float(ctrl.kinematic.q2_switch),
-                **self.frame.limit_values()}
+                "limit_margin": float(ctrl.limit_margin), **self.frame.limit_values()}

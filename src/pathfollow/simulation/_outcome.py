@@ -30,6 +30,11 @@ class RESULTS(eqx.Enumeration):
         "the foot point reached {where}, where the curvature of the path vanishes: "
         "the Serret-Frenet frame does not exist there"
     )
+    joint_limit = (
+        "a joint reached its position limit (within limit_margin = {limit_margin:g} rad or m of it); "
+        "the controller's model gives the limits"
+    )
+    velocity_limit = "a joint velocity exceeded the model's velocity limit"
     paper_singular = (
         "|q2| fell below q2_switch: the paper's form (29)-(32) is singular on the path "
         "(det P = -1/(kappa q2)), and near_path = \"stop\""
@@ -60,6 +65,8 @@ KINDS: dict[str, Kind] = {
     "tube": Kind("stopped", "tube", EXIT_STOPPED),
     "curvature": Kind("stopped", "curvature", EXIT_STOPPED),
     "curvature_zero": Kind("stopped", "curvature_zero", EXIT_STOPPED),
+    "joint_limit": Kind("stopped", "joint_limit", EXIT_STOPPED),
+    "velocity_limit": Kind("stopped", "velocity_limit", EXIT_STOPPED),
     "paper_singular": Kind("stopped", "paper_singular", EXIT_STOPPED),
     "max_steps": Kind("stopped", "solver", EXIT_STOPPED),
     "solver_failed": Kind("stopped", "solver", EXIT_STOPPED),

@@ -10,6 +10,7 @@ import numpy as np
 from jaxtyping import Array, Bool, Float
 
 from ..geometry import arc_length, parameter_at_arc_length, project
+from ..robots._ik import damped_least_squares
 from ._closed_loop import ClosedLoop
 from ._state import LoopState
 
@@ -26,8 +27,9 @@ class StartCheck(eqx.Module):
     """The initial state and each condition of a valid start, with the numbers behind them:
     regular (|r'| > 0 at the start), frame_exists (e.g. kappa > kappa_min for Frenet), reachable
     (inverse kinematics), inside_tube (tube measure < the frame's tube), unique_projection (the
-    start projects to one foot point - the intended one for an offset start), arm_margin (the
-    model's singularity margin > the controller's)."""
+    start projects to one foot point - the intended one for an offset start), within_limits (the
+    joints inside the model's joint limits), arm_margin (the model's singularity margin > the
+    controller's)."""
 
     state: LoopState
     regular: Bool[Array, ""]
@@ -35,6 +37,7 @@ class StartCheck(eqx.Module):
     reachable: Bool[Array, ""]
     inside_tube: Bool[Array, ""]
     unique_projection: Bool[Array, ""]
+    within_limits: Bool[Array, ""]
     arm_margin: Bool[Array, ""]
     # the numbers the messages quote
     p: Float[Array, "3"]
@@ -46,21 +49,23 @@ class StartCheck(eqx.Module):
     runner_up: Float[Array, ""]
     u_projected: Float[Array, ""]
     margin: Float[Array, ""]
+    theta: Float[Array, " n"]
 
     @property
     def ok(self) -> Bool[Array, ""]:
         return (self.regular & self.frame_exists & self.reachable & self.inside_tube & self.unique_projection
-                & self.arm_margin)
+                & self.within_limits & self.arm_margin)
 
 
 def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dtheta=None, elbow: str = "up",
-                search_window: float = 5.0) -> StartCheck:
+                seed=None, search_window: float = 5.0) -> StartCheck:
     """Check a start and build its state (traceable; `offset` or `theta` chosen statically).
 
     With `offset` = (q2, q3) the end-effector starts at r(s0) + q2 N1(s0) + q3 N2(s0), the arm
-    placed by the model's inverse kinematics on the `elbow` branch; with `theta` it starts there
-    and s0 only centres the projection search (+- search_window in u). u0 is the curve parameter
-    where s = 0; theta' = `dtheta` (zero if None)."""
+    placed by the model's closed-form inverse kinematics on the `elbow` branch where it has one
+    (the RTR), else by damped least squares from `seed` (default: the model's home posture, or
+    zeros); with `theta` it starts there and s0 only centres the projection search (+-
+    search_window in u). u0 is the curve parameter where s = 0; theta' = `dtheta` (zero if None)."""
     frame, ctrl = loop.frame, loop.controller
     model, curve = ctrl.model, frame.curve
     u_start = parameter_at_arc_length(curve, u0, s0)
@@ -68,7 +73,12 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     if theta is None:
         q2, q3 = jnp.asarray(offset, dtype=float)
         p = start_point.r + q2 * start_point.N1 + q3 * start_point.N2
-        th, reachable = model.inverse_kinematics(p, elbow)
+        if seed is None and hasattr(model, "inverse_kinematics"):
+            th, reachable = model.inverse_kinematics(p, elbow)
+        else:
+            home = getattr(model, "home", None)
+            start = seed if seed is not None else (jnp.zeros(loop.n) if home is None else home)
+            th, reachable = damped_least_squares(model, p, start)
     else:
         th = jnp.asarray(theta, dtype=float)
         p, reachable = model.fk(th), jnp.asarray(True)
@@ -84,19 +94,21 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     point = frame.point(u, frame_state)
     measure = frame.tube_measure(point, frame.offsets(point, p))
     margin = model.singularity_margin(th)
+    lo, hi = model.joint_limits()
     dth = jnp.zeros_like(th) if dtheta is None else jnp.asarray(dtheta, dtype=float)
     state = LoopState(plant=loop.plant.init(th, dth), s=jnp.asarray(s, dtype=float), u=jnp.asarray(u, dtype=float),
                       frame=frame_state)
     return StartCheck(
         state=state, regular=point.speed > 1e-12, frame_exists=frame.exists_at(point), reachable=reachable,
-        inside_tube=measure < frame.tube, unique_projection=unique, arm_margin=margin > ctrl.singular_margin,
-        p=p, u_start=u_start, speed=point.speed, curvature=jnp.hypot(point.k1, point.k2), tube_measure=measure,
-        distance=proj.distance, runner_up=proj.runner_up, u_projected=proj.u, margin=margin,
+        inside_tube=measure < frame.tube, unique_projection=unique, within_limits=jnp.all((th >= lo) & (th <= hi)),
+        arm_margin=margin > ctrl.singular_margin, p=p, u_start=u_start, speed=point.speed,
+        curvature=jnp.hypot(point.k1, point.k2), tube_measure=measure, distance=proj.distance,
+        runner_up=proj.runner_up, u_projected=proj.u, margin=margin, theta=th,
     )
 
 
 def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=None, theta=None, dtheta=None,
-                  elbow: str = "up", search_window: float = 5.0) -> LoopState:
+                  elbow: str = "up", seed=None, search_window: float = 5.0) -> LoopState:
     """The checked initial state of `loop` (see `check_start`); raises InitialStateError naming
     the first condition that fails and the scenario key to change."""
     n = loop.n
@@ -107,9 +119,9 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
         raise InitialStateError("initial.theta", f"needs {n} joint values (the arm has {n} joints), got {np.size(theta)}")
     if dtheta is not None and np.shape(dtheta) != (n,):
         raise InitialStateError("initial.dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {np.size(dtheta)}")
-    if theta is None and not hasattr(loop.controller.model, "inverse_kinematics"):
-        raise InitialStateError("initial.offset", "this arm has no inverse kinematics: give initial.theta")
-    c = check_start(loop, s0=s0, u0=u0, offset=offset, theta=theta, dtheta=dtheta, elbow=elbow,
+    if seed is not None and np.shape(seed) != (n,):
+        raise InitialStateError("initial.seed", f"needs {n} joint values (the arm has {n} joints), got {np.size(seed)}")
+    c = check_start(loop, s0=s0, u0=u0, offset=offset, theta=theta, dtheta=dtheta, elbow=elbow, seed=seed,
                     search_window=search_window)
     f = lambda x: float(np.asarray(x))  # noqa: E731
     tube = f(loop.frame.tube)
@@ -129,7 +141,10 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
             f"must be < {tube:g} (1/kappa = {1 / f(c.curvature):.3g} m)",
         )
     if not bool(c.reachable):
-        raise InitialStateError(key, f"the start point ({', '.join(f'{float(v):.4g}' for v in c.p)}) m is out of the arm's reach")
+        how = "" if theta is not None or (seed is None and hasattr(loop.controller.model, "inverse_kinematics")) else (
+            " (damped least squares from the seed found no solution inside the joint limits; try initial.seed)")
+        raise InitialStateError(key, f"the start point ({', '.join(f'{float(v):.4g}' for v in c.p)}) m is out of the "
+                                     f"arm's reach{how}")
     if not (bool(c.inside_tube) and bool(c.runner_up > c.distance * (1 + 1e-6))):
         raise InitialStateError(
             key,
@@ -140,6 +155,11 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
     if not bool(c.unique_projection):
         raise InitialStateError(key, f"the start point projects to u = {f(c.u_projected):.6g}, not to the start "
                                      f"u = {f(c.u_start):.6g}: outside the tube")
+    if not bool(c.within_limits):
+        lo, hi = (np.asarray(x) for x in loop.controller.model.joint_limits())
+        th = np.asarray(c.theta)
+        i = int(np.argmax(np.maximum(lo - th, th - hi)))
+        raise InitialStateError(key, f"joint {i + 1} starts at {th[i]:.6g}, outside its limits [{lo[i]:.6g}, {hi[i]:.6g}]")
     if not bool(c.arm_margin):
         raise InitialStateError(key, f"the arm starts at a singular configuration (margin {f(c.margin):.3g} <= "
                                      f"{f(loop.controller.singular_margin):g})")

@@ -18,14 +18,15 @@ ARM_KEYS = ("l2", "l3", "m2", "m3", "g")
 @dataclasses.dataclass(frozen=True)
 class Key:
     """A sweepable key: `apply(case, value)` sets it in a case (a dict of loop, start and
-    numerics); `needs` is what the base scenario must be ("any", "linear", "quadratic", "helix")."""
+    numerics); `needs` is what the base scenario must be ("any", "linear", "quadratic", "helix",
+    "rtr")."""
 
     apply: Callable
     needs: str = "any"
 
 
 def _arm(field: str) -> Callable:
-    """The robot is both the plant's arm and the controller's model (a matched model)."""
+    """The RTR's numbers: the robot is both the plant's arm and the controller's model."""
 
     def set_(case, v):
         case["loop"] = eqx.tree_at(
@@ -62,7 +63,7 @@ _frame = lambda l: l.controller.kinematic.frame  # noqa: E731
 def sweepable_keys(n_joints: int) -> dict[str, Key]:
     """Every sweepable key of a scenario whose arm has `n_joints` joints."""
     return {
-        **{f"robot.{k}": Key(_arm(k)) for k in ARM_KEYS},
+        **{f"robot.{k}": Key(_arm(k), "rtr") for k in ARM_KEYS},
         "path.radius": Key(_at(lambda l: _frame(l).curve.radius), "helix"),
         "path.rise": Key(_at(lambda l: _frame(l).curve.rise), "helix"),
         "reference.rate": Key(_at(lambda l: _ref(l).s_d.c1), "linear"),

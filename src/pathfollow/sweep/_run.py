@@ -49,6 +49,7 @@ class Template(eqx.Module):
     offset: Array
     theta: Array
     dtheta: Array
+    seed: Array | None
     u0: float = eqx.field(static=True)
     elbow: str = eqx.field(static=True)
     offset_start: bool = eqx.field(static=True)
@@ -63,6 +64,7 @@ def make_template(scenario: Scenario, label: str) -> Template:
         loop=prepared(b.loop, b.state0, ts, margin=10.0), state0=b.state0, rtol=f(sim.rtol), atol=f(sim.atol),
         s0=f(ini.s0), offset=jnp.asarray(ini.offset if ini.offset is not None else [0.0, 0.0], dtype=float),
         theta=jnp.asarray(b.state0.plant.theta), dtheta=jnp.asarray(ini.dtheta, dtype=float),
+        seed=None if ini.seed is None else jnp.asarray(ini.seed, dtype=float),
         u0=float(path_u0(b.scenario)), elbow=ini.elbow, offset_start=ini.theta is None,
     )
 
@@ -81,7 +83,8 @@ def _start(tpl: Template, case):
     """The state of a case and whether it is a valid start (`simulation.check_start`, the same
     check as a single run's); invalid cases run from the template's start."""
     start = dict(offset=case["offset"]) if tpl.offset_start else dict(theta=tpl.theta)
-    check = check_start(case["loop"], s0=case["s0"], u0=tpl.u0, dtheta=case["dtheta"], elbow=tpl.elbow, **start)
+    check = check_start(case["loop"], s0=case["s0"], u0=tpl.u0, dtheta=case["dtheta"], elbow=tpl.elbow, seed=tpl.seed,
+                        **start)
     ok = check.ok
     return jax.tree.map(lambda a, b: jnp.where(ok, a, b), check.state, tpl.state0), ok
 
@@ -135,6 +138,8 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
             raise GridError(f"--grid {spec.key}: needs reference.s_d = \"{needs}\" (the scenario has {scenario.reference.s_d!r})")
         if needs == "helix" and scenario.path.type != "helix":
             raise GridError(f"--grid {spec.key}: needs path.type = \"helix\"")
+        if needs == "rtr" and scenario.robot.model != "rtr":
+            raise GridError(f"--grid {spec.key}: needs robot.model = \"rtr\" (the scenario has {scenario.robot.model!r})")
         if spec.key.startswith("initial.offset") and scenario.initial.theta is not None:
             raise GridError(f"--grid {spec.key}: needs an offset start (initial.offset), not initial.theta")
         for value in spec.to_check():
@@ -229,4 +234,4 @@ def _limit_values(scenario: Scenario) -> dict:
     """The base scenario's limits, quoted by the outcome messages of the rows."""
     sim, ctl = scenario.simulation, scenario.controller
     return {"singular_margin": sim.singular_margin, "tube": sim.tube, "kappa_min": sim.kappa_min,
-            "q2_switch": ctl.q2_switch, "max_steps": sim.max_steps}
+            "q2_switch": ctl.q2_switch, "max_steps": sim.max_steps, "limit_margin": sim.limit_margin}

@@ -1,0 +1,90 @@
+"""Redundancy resolution for arms with more joints than the 3-D position task (n > 3):
+theta'_ref = A^+ v + (I - A^+ A) z with A = Pbar J (3 x n), A^+ a damped pseudo-inverse and z the
+gradient of a secondary objective w(theta) moved in the null space of the task (Galicki, the
+paper's reference [3]; Nakamura's damped least squares near singularities)."""
+
+from __future__ import annotations
+
+import abc
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+from jaxtyping import Array, Float
+
+from ..robots import AbstractArm
+
+
+class DampedPseudoInverse(eqx.Module):
+    """A^+ = A^T (A A^T + lambda^2 I)^-1 with lambda^2 = max_damping^2 (1 - (sigma/threshold)^2)^2
+    where the smallest singular value sigma of A is below `threshold`, else 0 (the exact
+    Moore-Penrose inverse: A A^+ = I, the task is met exactly). The rule is continuous with a
+    continuous derivative at sigma = threshold, so theta''_ref (a jvp) stays bounded."""
+
+    threshold: Float[Array, ""] = 1e-2
+    max_damping: Float[Array, ""] = 1e-2
+
+    def damping(self, A) -> Float[Array, ""]:
+        sigma2 = jnp.maximum(jnp.linalg.eigvalsh(A @ A.T)[0], 0.0)
+        x = jnp.clip(1.0 - sigma2 / self.threshold**2, 0.0, 1.0)
+        return self.max_damping**2 * x**2
+
+    def __call__(self, A) -> Float[Array, "n 3"]:
+        m = A.shape[0]
+        return A.T @ jnp.linalg.solve(A @ A.T + self.damping(A) * jnp.eye(m), jnp.eye(m))
+
+
+class AbstractSecondaryObjective(eqx.Module):
+    """z(theta): the joint velocity a redundant arm moves with in the null space of its task."""
+
+    @abc.abstractmethod
+    def __call__(self, arm: AbstractArm, theta) -> Float[Array, " n"]: ...
+
+
+class NoSecondary(AbstractSecondaryObjective):
+    """z = 0: the minimum-norm joint velocities."""
+
+    def __call__(self, arm, theta):
+        return jnp.zeros_like(theta)
+
+
+class AwayFromLimits(AbstractSecondaryObjective):
+    """z = gain grad w, w = -1/2 sum ((theta_i - c_i) / h_i)^2 with c, h the middle and half-width
+    of joint i's range (joints without limits contribute nothing)."""
+
+    gain: Float[Array, ""] = 1.0
+
+    def __call__(self, arm, theta):
+        lo, hi = arm.joint_limits()
+        finite = jnp.isfinite(lo) & jnp.isfinite(hi)
+        c = jnp.where(finite, 0.5 * (lo + hi), 0.0)
+        h = jnp.where(finite, 0.5 * (hi - lo), 1.0)
+        return jnp.where(finite, -self.gain * (theta - c) / h**2, 0.0)
+
+
+class TowardsPosture(AbstractSecondaryObjective):
+    """z = -gain (theta - home), home the arm's home posture (`arm.home`, zeros if it has none)."""
+
+    gain: Float[Array, ""] = 1.0
+
+    def __call__(self, arm, theta):
+        home = getattr(arm, "home", None)
+        return -self.gain * (theta - (jnp.zeros_like(theta) if home is None else home))
+
+
+class Manipulability(AbstractSecondaryObjective):
+    """z = gain grad w, w = sqrt(det(J J^T)) (Yoshikawa's manipulability of the position task)."""
+
+    gain: Float[Array, ""] = 1.0
+
+    def __call__(self, arm, theta):
+        def w(th):
+            J = arm.jacobian(th)
+            return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
+
+        return self.gain * jax.grad(w)(theta)
+
+
+#: `[controller] nullspace` names
+SECONDARY = {"none": NoSecondary, "joint-limits": AwayFromLimits, "posture": TowardsPosture,
+             "manipulability": Manipulability}
