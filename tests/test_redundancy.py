@@ -1,7 +1,8 @@
 """Arms with more joints than the position task (n > 3): theta'_ref = A^+ v + (I - A^+ A) z meets the
-task exactly (A theta'_ref = v), the secondary objective moves only the null space, the damped
-inverse follows its rule, and (37) keeps V' = -e'^T K_d e' with n joints - on an RTRR arm (the
-paper's RTR with a fourth, revolute wrist in the vertical plane), built from its energies."""
+task exactly (A theta'_ref = v), the secondary objective moves only the null space, and the damped
+inverse follows its rule - on an RTRR arm (the paper's RTR with a fourth, revolute wrist in the
+vertical plane), built from its energies. The closed loop with 7 joints (V, V', the decay at K_p)
+is tests/test_scenario_arms.py's Panda run."""
 
 import equinox as eqx
 import jax
@@ -12,7 +13,6 @@ import pytest
 from pathfollow.control import (
     AwayFromLimits,
     DampedPseudoInverse,
-    DynamicController,
     KinematicController,
     Manipulability,
     NoSecondary,
@@ -21,10 +21,7 @@ from pathfollow.control import (
     TowardsPosture,
 )
 from pathfollow.geometry import FrenetFrame, Helix
-from pathfollow.plants import JointState, RigidBodyPlant
-from pathfollow.robots import EnergyArm, stick_kinetic_energy
-from pathfollow.robots._ik import damped_least_squares
-from pathfollow.simulation import ClosedLoop, LoopState, initial_state, simulate
+from pathfollow.robots import EnergyArm, damped_least_squares, stick_kinetic_energy
 
 L2, L3, L4, M2, M3, M4, G = 0.9, 0.6, 0.4, 20.0, 15.0, 5.0, 9.81
 
@@ -55,7 +52,6 @@ ARM = rtrr()
 FRAME = FrenetFrame(Helix(radius=1.2, rise=0.5))
 REFERENCE = Reference(Quadratic(0.0, 0.08, 0.0))
 KP = jnp.array([0.2, 0.3, 0.25])
-KD = jnp.array([40.0, 60.0, 30.0, 20.0])
 RNG = np.random.default_rng(8)
 
 
@@ -122,43 +118,3 @@ def test_the_damped_inverse_follows_its_rule():
         assert float(inv.damping(jnp.asarray(A))) == pytest.approx(lam2, rel=1e-12, abs=1e-18)
         expected = A.T @ np.linalg.inv(A @ A.T + lam2 * np.eye(3))
         np.testing.assert_allclose(np.asarray(inv(jnp.asarray(A))), expected, atol=1e-12)
-
-
-@eqx.filter_jit
-def _lyapunov(loop, t, y):
-    def V(t, y):
-        th, dth = y.plant.theta, y.plant.dtheta
-        e = dth - loop.controller.kinematic.theta_dot_ref(ARM, t, th, y.s, y.u)
-        return 0.5 * e @ ARM.mass_matrix(th) @ e, e
-
-    (v, e), (dv, _) = jax.jvp(V, (t, y), (jnp.ones_like(t), loop(t, y)))
-    return dv, -e @ (loop.controller.kd * e)
-
-
-def test_the_lyapunov_rate_holds_with_four_joints():
-    loop = ClosedLoop(plant=RigidBodyPlant(ARM),
-                      controller=DynamicController(model=ARM, kinematic=controller(TowardsPosture(gain=1.0)), kd=KD))
-    for _ in range(5):
-        u = RNG.uniform(0.5, 5.0)
-        theta = near_path_state(u, *RNG.uniform(-0.1, 0.1, 2), seed=[0.3, 0.2, 0.6, -0.8])
-        y = LoopState(plant=JointState(jnp.asarray(theta), jnp.asarray(RNG.normal(size=4))), s=jnp.asarray(u),
-                      u=jnp.asarray(u))
-        dv, expected = (float(x) for x in _lyapunov(loop, jnp.asarray(RNG.uniform(0, 50)), y))
-        assert dv == pytest.approx(expected, rel=1e-9) and dv < 0
-
-
-@pytest.mark.slow
-def test_a_redundant_arm_follows_the_path_with_the_papers_decay():
-    loop = ClosedLoop(plant=RigidBodyPlant(ARM),
-                      controller=DynamicController(model=ARM, kinematic=controller(TowardsPosture(gain=0.5)), kd=KD))
-    state0 = initial_state(loop, offset=(0.05, 0.05), seed=[0.3, 0.2, 0.6, -0.8])
-    r = simulate(loop, state0, 60.0, 0.5)
-    assert r.status == "done", r.reason
-    V = np.asarray(r.signals.V)
-    assert np.all(np.diff(V) <= 1e-12 * V[0]) and V[0] > 1e-3
-    window = (r.t >= 15) & (r.t <= 60)
-    for j, rate in enumerate(np.asarray(KP)):
-        e = np.asarray(r.signals.e[:, j])[window]
-        use = np.abs(e) > 1e-7
-        slope = np.polyfit(r.t[window][use], np.log(np.abs(e[use])), 1)[0]
-        assert abs(slope + rate) < 1e-3 * rate, (j, slope, rate)

@@ -184,7 +184,7 @@ def test_impossible_starts_are_bad_input(tmp_path, text, key, words):
 def test_missing_file_and_unknown_name():
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario("does/not/exist.toml")
-    with pytest.raises(ScenarioError, match="bundled: erratum, overshoot, paper-linear, paper-quadratic"):
+    with pytest.raises(ScenarioError, match="bundled: erratum, overshoot, panda-helix, paper-linear, paper-quadratic, ur5-circle"):
         load_scenario("paper-linaer")
 
 

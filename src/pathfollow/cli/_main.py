@@ -20,6 +20,7 @@ import time
 from pathlib import Path
 from typing import Annotated
 
+import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
@@ -70,7 +71,7 @@ def run(
         str,
         typer.Argument(
             help="A scenario file (TOML) or a bundled name: paper-linear, paper-quadratic, overshoot, "
-            "erratum (see `pathfollow scenarios`).",
+            "erratum, panda-helix, ur5-circle (see `pathfollow scenarios`).",
             show_default=False,
         ),
     ],
@@ -94,6 +95,11 @@ def run(
         typer.Option("--progress/--no-progress", help="Progress bar of the solve (default: when stderr is a terminal).",
                      show_default=False),
     ] = None,
+    figures: Annotated[
+        bool,
+        typer.Option("--figures/--no-figures", help="Also draw run.png and run.svg: path errors (log), joints against "
+                     "their limits, torques, the null-space objective."),
+    ] = False,
 ):
     """Simulate one scenario: writes trajectory.csv, summary.json and scenario.toml.
 
@@ -111,12 +117,14 @@ def run(
       pathfollow run paper-linear --out out/paper-linear
 
       pathfollow run paper-quadratic --out out/q --set controller.kp=0.1 --set simulation.t_end=100
+
+      pathfollow run panda-helix --out out/panda --figures
     """
     with _internal_failures():
-        _run(scenario, out, set_, progress)
+        _run(scenario, out, set_, progress, figures)
 
 
-def _run(source: str, out: Path, overrides: list[str], progress: bool | None):
+def _run(source: str, out: Path, overrides: list[str], progress: bool | None, figures: bool = False):
     from ..io import summarize, write_run
     from ..scenario import ScenarioError, build, load_scenario, to_toml
     from ..simulation import simulate
@@ -133,15 +141,33 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None):
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall)
-    write_run(out, result, summary, to_toml(built.scenario))
-    _report(summary, out)
+    write_run(out, result, summary, to_toml(built.scenario), extra=_figures(built, name) if figures else None)
+    _report(summary, out, figures)
     if result.status != "done":
         err_console.print(f"stopped at t = {result.t_final:.6g} s: {result.reason}", markup=False)
     if result.exit_code:
         raise typer.Exit(result.exit_code)
 
 
-def _report(summary: dict, out: Path):
+def _figures(built, name: str):
+    """Writes run.png / run.svg of a run into the staging folder."""
+
+    def draw(stage, columns):
+        import matplotlib
+
+        from ..plots import run_figure, save
+
+        matplotlib.use("Agg")
+        model = built.loop.controller.model
+        lower, upper = (np.asarray(x) for x in model.joint_limits())
+        effort = getattr(model, "effort_limits", None)
+        save(run_figure(columns, title=f"{name}: {built.loop.n} joints", lower=lower, upper=upper,
+                        effort=None if effort is None else np.asarray(effort)), stage, "run")
+
+    return draw
+
+
+def _report(summary: dict, out: Path, figures: bool = False):
     table = Table(title=f"{summary['scenario']}: {summary['status']} at t = {summary['t_final']:.6g} s")
     table.add_column("error")
     table.add_column("final", justify="right")
@@ -155,8 +181,9 @@ def _report(summary: dict, out: Path):
     torques = ", ".join(f"{k} {v:.4g}" for k, v in summary["peak_torque"].items())
     sw = summary["t_switch"]
     out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
-    out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); wrote {out}/"
-                      "{trajectory.csv, summary.json, scenario.toml}", markup=False)
+    files = "trajectory.csv, summary.json, scenario.toml" + (", run.png, run.svg" if figures else "")
+    out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); "
+                      f"wrote {out}/{{{files}}}", markup=False)
 
 
 @app.command()

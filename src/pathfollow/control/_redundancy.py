@@ -35,14 +35,22 @@ class DampedPseudoInverse(eqx.Module):
 
 
 class AbstractSecondaryObjective(eqx.Module):
-    """z(theta): the joint velocity a redundant arm moves with in the null space of its task."""
+    """z(theta) = gain grad w(theta): the joint velocity a redundant arm moves with in the null
+    space of its task, up the objective w (`value`, written to trajectory.csv as w_nullspace)."""
 
     @abc.abstractmethod
-    def __call__(self, arm: AbstractArm, theta) -> Float[Array, " n"]: ...
+    def value(self, arm: AbstractArm, theta) -> Float[Array, ""]:
+        """The objective w(theta) that z climbs."""
+
+    def __call__(self, arm: AbstractArm, theta) -> Float[Array, " n"]:
+        return self.gain * jax.grad(lambda th: self.value(arm, th))(theta)
 
 
 class NoSecondary(AbstractSecondaryObjective):
-    """z = 0: the minimum-norm joint velocities."""
+    """z = 0: the minimum-norm joint velocities (w = 0)."""
+
+    def value(self, arm, theta):
+        return jnp.zeros((), dtype=theta.dtype)
 
     def __call__(self, arm, theta):
         return jnp.zeros_like(theta)
@@ -54,22 +62,35 @@ class AwayFromLimits(AbstractSecondaryObjective):
 
     gain: Float[Array, ""] = 1.0
 
-    def __call__(self, arm, theta):
+    def _centre_and_half_width(self, arm):
         lo, hi = arm.joint_limits()
         finite = jnp.isfinite(lo) & jnp.isfinite(hi)
-        c = jnp.where(finite, 0.5 * (lo + hi), 0.0)
-        h = jnp.where(finite, 0.5 * (hi - lo), 1.0)
+        return finite, jnp.where(finite, 0.5 * (lo + hi), 0.0), jnp.where(finite, 0.5 * (hi - lo), 1.0)
+
+    def value(self, arm, theta):
+        finite, c, h = self._centre_and_half_width(arm)
+        return -0.5 * jnp.sum(jnp.where(finite, ((theta - c) / h) ** 2, 0.0))
+
+    def __call__(self, arm, theta):
+        finite, c, h = self._centre_and_half_width(arm)
         return jnp.where(finite, -self.gain * (theta - c) / h**2, 0.0)
 
 
 class TowardsPosture(AbstractSecondaryObjective):
-    """z = -gain (theta - home), home the arm's home posture (`arm.home`, zeros if it has none)."""
+    """z = -gain (theta - home), w = -1/2 |theta - home|^2, home the arm's home posture (`arm.home`,
+    zeros if it has none)."""
 
     gain: Float[Array, ""] = 1.0
 
-    def __call__(self, arm, theta):
+    def _home(self, arm, theta):
         home = getattr(arm, "home", None)
-        return -self.gain * (theta - (jnp.zeros_like(theta) if home is None else home))
+        return jnp.zeros_like(theta) if home is None else home
+
+    def value(self, arm, theta):
+        return -0.5 * jnp.sum((theta - self._home(arm, theta)) ** 2)
+
+    def __call__(self, arm, theta):
+        return -self.gain * (theta - self._home(arm, theta))
 
 
 class Manipulability(AbstractSecondaryObjective):
@@ -77,12 +98,9 @@ class Manipulability(AbstractSecondaryObjective):
 
     gain: Float[Array, ""] = 1.0
 
-    def __call__(self, arm, theta):
-        def w(th):
-            J = arm.jacobian(th)
-            return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
-
-        return self.gain * jax.grad(w)(theta)
+    def value(self, arm, theta):
+        J = arm.jacobian(theta)
+        return jnp.sqrt(jnp.maximum(jnp.linalg.det(J @ J.T), 0.0))
 
 
 #: `[controller] nullspace` names

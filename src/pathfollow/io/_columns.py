@@ -20,7 +20,7 @@ def contract_columns(n: int) -> list[str]:
 def more_columns(n: int, frame_observables=("kappa", "det_P", "det_Pbar")) -> list[str]:
     """The columns after the contract's (some depend on the path frame: `frame_observables`)."""
     return (["q2", "q3", "q1", "u_path", "ds"] + [f"dtheta{i}_ref" for i in range(1, n + 1)]
-            + ["V", "dV_expected", "kappa_q", *frame_observables, "singularity_margin"])
+            + ["V", "dV_expected", "kappa_q", *frame_observables, "singularity_margin", "w_nullspace"])
 
 
 def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
@@ -42,6 +42,7 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     cols["V"], cols["dV_expected"], cols["kappa_q"] = sig.V, sig.dV_expected, sig.tube
     cols.update(sig.frame_observables)
     cols["singularity_margin"] = sig.singularity_margin
+    cols["w_nullspace"] = sig.w_nullspace
     return cols
 
 

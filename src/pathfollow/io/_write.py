@@ -48,11 +48,16 @@ def write_json(path: Path, data: dict) -> None:
     Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
-def write_run(out: Path, result: Result, summary: dict, scenario_toml: str) -> list[Path]:
+def write_run(out: Path, result: Result, summary: dict, scenario_toml: str, extra=None) -> list[Path]:
     """trajectory.csv (contract columns first), summary.json and scenario.toml (the resolved
-    scenario) into `out`."""
+    scenario) into `out`; `extra(stage, columns)` may write more files (figures) into the same
+    staging folder, so that they appear together or not at all."""
+    columns = trajectory_columns(result)
     with staged(out) as stage:
-        write_csv(stage / "trajectory.csv", trajectory_columns(result))
+        write_csv(stage / "trajectory.csv", columns)
         (stage / "scenario.toml").write_text(scenario_toml, encoding="utf-8")
         write_json(stage / "summary.json", summary)
-    return [Path(out) / n for n in ("trajectory.csv", "scenario.toml", "summary.json")]
+        if extra is not None:
+            extra(stage, columns)
+        names = sorted(f.name for f in stage.iterdir())
+    return [Path(out) / n for n in names]

@@ -1,5 +1,7 @@
-"""One look for every figure (matplotlib, PNG and SVG); the backend is left to the caller."""
+"""One look for every figure (matplotlib, PNG and SVG), and the figure of one run; the backend is
+left to the caller."""
 
+from ._run import run_figure
 from ._style import PANEL_COLOURS, PATH_COLOUR, RC, figure, save
 
-__all__ = ["PANEL_COLOURS", "PATH_COLOUR", "RC", "figure", "save"]
+__all__ = ["PANEL_COLOURS", "PATH_COLOUR", "RC", "figure", "run_figure", "save"]

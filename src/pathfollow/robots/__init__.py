@@ -1,9 +1,36 @@
-"""Arm models: the base class (1), (33)-(34), the paper's RTR in closed form (section 5), and a
+"""Arm models: the base class (1), (33)-(34), the paper's RTR in closed form (section 5), a
 generic arm whose dynamics come from its kinetic and potential energy by automatic
-differentiation."""
+differentiation, and any fixed-base arm of revolute and prismatic joints (`TreeArm`, its M by the
+composite-rigid-body algorithm and C theta' + D by recursive Newton-Euler) read from a URDF or
+MJCF file or a Denavit-Hartenberg table, with three bundled arms."""
 
 from ._arm import AbstractArm
-from ._energy import EnergyArm, stick_kinetic_energy
+from ._bundled import example_robot_data_file, panda, ur5, xarm7
+from ._dh import DHRow, from_dh
+from ._energy import EnergyArm, christoffel_coriolis, stick_kinetic_energy
+from ._ik import damped_least_squares
+from ._load import ArmFileError, from_mjcf, from_mjmodel, from_urdf, mujoco_model
 from ._rtr import RTR, rtr_as_sticks
+from ._tree import TreeArm
 
-__all__ = ["AbstractArm", "EnergyArm", "RTR", "rtr_as_sticks", "stick_kinetic_energy"]
+__all__ = [
+    "AbstractArm",
+    "ArmFileError",
+    "DHRow",
+    "EnergyArm",
+    "RTR",
+    "TreeArm",
+    "christoffel_coriolis",
+    "damped_least_squares",
+    "example_robot_data_file",
+    "from_dh",
+    "from_mjcf",
+    "from_mjmodel",
+    "from_urdf",
+    "mujoco_model",
+    "panda",
+    "rtr_as_sticks",
+    "stick_kinetic_energy",
+    "ur5",
+    "xarm7",
+]

@@ -20,6 +20,14 @@ def stick_kinetic_energy(mass, v_a, v_b):
     return mass / 6.0 * (jnp.dot(v_a, v_a) + jnp.dot(v_a, v_b) + jnp.dot(v_b, v_b))
 
 
+def christoffel_coriolis(mass_matrix, theta, dtheta):
+    """C(theta, theta') = sum_k c_ijk theta'_k with the Christoffel symbols of M,
+    c_ijk = (1/2)(dM_ij/dtheta_k + dM_ik/dtheta_j - dM_jk/dtheta_i): M' - 2C is skew-symmetric (2)."""
+    dM = jax.jacfwd(mass_matrix)(theta)  # dM[i, j, k] = dM_ij / dtheta_k
+    c = 0.5 * (dM + jnp.transpose(dM, (0, 2, 1)) - jnp.transpose(dM, (2, 1, 0)))
+    return c @ dtheta
+
+
 class EnergyArm(AbstractArm):
     """An arm given by p = k(theta), kinetic energy K(theta, theta') (quadratic in theta') and
     potential energy V(theta).
@@ -45,9 +53,7 @@ class EnergyArm(AbstractArm):
         return jax.hessian(lambda dq: self.kinetic(theta, dq))(zero)
 
     def coriolis(self, theta, dtheta):
-        dM = jax.jacfwd(self.mass_matrix)(theta)  # dM[i, j, k] = dM_ij / dtheta_k
-        c = 0.5 * (dM + jnp.transpose(dM, (0, 2, 1)) - jnp.transpose(dM, (2, 1, 0)))
-        return c @ dtheta
+        return christoffel_coriolis(self.mass_matrix, theta, dtheta)
 
     def gravity(self, theta):
         return jax.grad(self.potential)(theta)

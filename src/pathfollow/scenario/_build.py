@@ -6,6 +6,7 @@ from __future__ import annotations
 import dataclasses
 
 import diffrax
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
@@ -67,11 +68,20 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
         if robot.model == "dh":
             rows = [row.model_dump() for row in robot.joints]
             return robots.from_dh(rows, convention=robot.convention, gravity=robot.g)
-        bundled = getattr(robots, robot.model)
-        return bundled() if offset is None else bundled(tool_offset=offset)
+        arm = getattr(robots, robot.model)()
+        if offset is not None:
+            arm = eqx.tree_at(lambda a: a.tool_offset, arm, jnp.asarray(offset, dtype=float))
+        return arm
+    except ImportError as err:  # a bundled arm without example-robot-data installed
+        raise ScenarioError(label, "[robot] model", str(err)) from None
     except robots.ArmFileError as err:
-        key = {"end_effector": "end_effector", "locked": "locked"}.get(getattr(err, "element", ""), "file")
-        raise ScenarioError(label, f"[robot] {key if robot.model in ('urdf', 'mjcf') else 'model'}", str(err)) from None
+        element = getattr(err, "element", "")
+        key = next((k for k in ("end_effector", "locked") if element.startswith(k)), "file")
+        if robot.model == "dh":
+            key = "joints"
+        elif robot.model not in ("urdf", "mjcf"):
+            key = "model"
+        raise ScenarioError(label, f"[robot] {key}", str(err)) from None
 
 
 def make_curve(path) -> AbstractCurve:

@@ -47,6 +47,7 @@ class Signals(eqx.Module):
     dV_expected: Float[Array, ""]
     tube: Float[Array, ""]
     singularity_margin: Float[Array, ""]
+    w_nullspace: Float[Array, ""]
     frame_observables: dict
 
 
@@ -108,6 +109,7 @@ class ClosedLoop(eqx.Module):
             dV_expected=-de @ (ctrl.kd * de),
             tube=frame.tube_measure(k.point, k.q),
             singularity_margin=ctrl.model.singularity_margin(k.theta),
+            w_nullspace=ctrl.kinematic.secondary.value(ctrl.model, k.theta),
             frame_observables=frame.observables(k.point, k.q),
         )
 

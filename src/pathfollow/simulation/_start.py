@@ -10,7 +10,7 @@ import numpy as np
 from jaxtyping import Array, Bool, Float
 
 from ..geometry import arc_length, parameter_at_arc_length, project
-from ..robots._ik import damped_least_squares
+from ..robots import damped_least_squares
 from ._closed_loop import ClosedLoop
 from ._state import LoopState
 
@@ -145,6 +145,11 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
             " (damped least squares from the seed found no solution inside the joint limits; try initial.seed)")
         raise InitialStateError(key, f"the start point ({', '.join(f'{float(v):.4g}' for v in c.p)}) m is out of the "
                                      f"arm's reach{how}")
+    if not bool(c.within_limits):
+        lo, hi = (np.asarray(x) for x in loop.controller.model.joint_limits())
+        th = np.asarray(c.theta)
+        i = int(np.argmax(np.maximum(lo - th, th - hi)))
+        raise InitialStateError(key, f"joint {i + 1} starts at {th[i]:.6g}, outside its limits [{lo[i]:.6g}, {hi[i]:.6g}]")
     if not (bool(c.inside_tube) and bool(c.runner_up > c.distance * (1 + 1e-6))):
         raise InitialStateError(
             key,
@@ -155,11 +160,6 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
     if not bool(c.unique_projection):
         raise InitialStateError(key, f"the start point projects to u = {f(c.u_projected):.6g}, not to the start "
                                      f"u = {f(c.u_start):.6g}: outside the tube")
-    if not bool(c.within_limits):
-        lo, hi = (np.asarray(x) for x in loop.controller.model.joint_limits())
-        th = np.asarray(c.theta)
-        i = int(np.argmax(np.maximum(lo - th, th - hi)))
-        raise InitialStateError(key, f"joint {i + 1} starts at {th[i]:.6g}, outside its limits [{lo[i]:.6g}, {hi[i]:.6g}]")
     if not bool(c.arm_margin):
         raise InitialStateError(key, f"the arm starts at a singular configuration (margin {f(c.margin):.3g} <= "
                                      f"{f(loop.controller.singular_margin):g})")

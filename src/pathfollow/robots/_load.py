@@ -1,0 +1,409 @@
+"""A `TreeArm` from a URDF or MJCF file, read by MuJoCo's own parser and compiler.
+
+How a file is read (`mujoco_model`): MuJoCo parses it into an `mujoco.MjSpec`; before compiling,
+every geom is deleted that the dynamics do not need (URDF: all of them, since URDF inertia is the
+`<inertial>` element only; MJCF: those of bodies whose inertia is explicit, unless the compiler
+computes inertia from geoms), and with them every mesh, texture, material, skin and height field
+asset, so a missing or `package://` mesh file is no error; fixed joints are kept as bodies
+(`fusestatic` off: a URDF's tool links such as tool0 stay). A mesh that the inertia is computed
+from (MJCF without an `<inertial>`) stays, and must load. `TreeArm` is then built from the
+compiled model's arrays (`from_mjmodel`): the joints on the chain from the base to the end
+effector, in the file's order, are the arm's; every other joint is locked (`locked`, default 0)
+and its bodies' inertia added to the moving body they hang from; bodies fixed to the base, or to
+no part of the arm (a free object), do not enter.
+
+Velocity limits come from a URDF's `<limit velocity>` (MuJoCo keeps none; inf for MJCF); effort
+limits from MuJoCo's `actuatorfrcrange` (a URDF's `<limit effort>`) and from force-limited joint
+actuators; damping, friction loss and gravity compensation are not part of M, C, D and are
+left out."""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+
+import jax.numpy as jnp
+import numpy as np
+
+from ._tree import TreeArm
+
+INSTALL_HINT = "pip install pathfollow[robots]"
+
+
+class ArmFileError(ValueError):
+    """An arm file (or DH table) that cannot be read as a fixed-base arm: one line naming the
+    file, the element and what is wrong (with the valid names where there are any)."""
+
+    def __init__(self, file, element: str, message: str):
+        self.file, self.element = str(file), str(element)
+        self.message = " ".join(str(message).split())
+        super().__init__(f"{self.file}: {self.element}: {self.message}")
+
+
+def _mujoco():
+    try:
+        import mujoco
+    except ImportError as exc:  # pragma: no cover - depends on the environment
+        raise ImportError(f"reading URDF or MJCF arms needs MuJoCo: {INSTALL_HINT}") from exc
+    return mujoco
+
+
+_ELEMENT_PATTERNS = (
+    re.compile(r"Element name '([^']*)'(?:, id \d+)?(?:, line (\d+))?"),
+    re.compile(r"Element '([^']*)'(?:, line (\d+))?"),
+    re.compile(r"Line number=(\d+): XMLElement name=(\S+)"),
+    re.compile(r"Error opening file '([^']*)'()"),
+)
+
+
+def _mujoco_error(file, exc: Exception) -> ArmFileError:
+    """MuJoCo's message as one line, the element it names taken out of it."""
+    text = str(exc).strip()
+    element = "model"
+    for k, pattern in enumerate(_ELEMENT_PATTERNS):
+        m = pattern.search(text)
+        if m:
+            if k == 2:
+                element = f"<{m.group(2)}> at line {m.group(1)}"
+            elif k == 3:
+                element = f"asset file '{m.group(1)}'"
+            else:
+                element = m.group(1) or "element"
+                if m.group(2):
+                    element += f" (line {m.group(2)})"
+            if k < 2:
+                text = text[: m.start()] + text[m.end():]
+            break
+    lines = [line.strip() for line in text.splitlines() if line.strip()]
+    message = "; ".join(lines).replace(":; ", ": ") or "MuJoCo could not read it"
+    message = re.sub(r"^(Error: |XML Error: |ParseXML: )", "", message)
+    return ArmFileError(file, element, message)
+
+
+def _file_kind(path: Path, kind: str | None) -> str:
+    if kind is not None:
+        if kind not in ("urdf", "mjcf"):
+            raise ValueError(f"kind must be 'urdf' or 'mjcf', got {kind!r}")
+        return kind
+    return "urdf" if path.suffix.lower() == ".urdf" else "mjcf"
+
+
+def _strip_for_dynamics(spec, urdf: bool) -> None:
+    """Delete the geometry that M, C, D do not depend on, and every asset that reads a file."""
+    mujoco = _mujoco()
+    from_geoms = spec.compiler.inertiafromgeom
+    for body in spec.bodies:
+        needs = not urdf and body.name != "world" and (
+            from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+            or (from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO and not body.explicitinertial)
+        )
+        for geom in list(body.geoms):
+            if needs and geom.type != mujoco.mjtGeom.mjGEOM_HFIELD:
+                geom.material = ""
+            else:
+                spec.delete(geom)
+    used_meshes = {g.meshname for g in spec.geoms if g.type in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_SDF)}
+    for item in list(spec.sites) + list(spec.tendons):
+        item.material = ""
+    for mesh in list(spec.meshes):
+        if mesh.name not in used_meshes:
+            spec.delete(mesh)
+    for group in (spec.skins, spec.hfields, spec.materials, spec.textures):
+        for item in list(group):
+            spec.delete(item)
+
+
+def mujoco_model(path, kind: str | None = None):
+    """The `mujoco.MjModel` that `from_urdf` / `from_mjcf` read: the file parsed by MuJoCo,
+    geometry the dynamics do not need deleted (see the module's docstring), static bodies kept.
+    kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF)."""
+    mujoco = _mujoco()
+    path = Path(path)
+    if not path.is_file():
+        raise ArmFileError(path, "file", "no such file" if not path.exists() else "not a file")
+    urdf = _file_kind(path, kind) == "urdf"
+    try:
+        spec = mujoco.MjSpec.from_file(str(path))
+    except Exception as exc:  # MuJoCo raises ValueError with its parser's message
+        raise _mujoco_error(path, exc) from None
+    spec.compiler.fusestatic = False
+    _strip_for_dynamics(spec, urdf)
+    try:
+        return spec.compile()
+    except Exception as exc:
+        raise _mujoco_error(path, exc) from None
+
+
+# -- from the compiled model -------------------------------------------------------------------
+
+
+def _quat_to_mat(q) -> np.ndarray:
+    mujoco = _mujoco()
+    R = np.zeros(9)
+    mujoco.mju_quat2Mat(R, np.asarray(q, dtype=float))
+    return R.reshape(3, 3)
+
+
+def _rodrigues(axis, angle) -> np.ndarray:
+    K = np.array([[0.0, -axis[2], axis[1]], [axis[2], 0.0, -axis[0]], [-axis[1], axis[0], 0.0]])
+    return np.eye(3) + math.sin(angle) * K + (1.0 - math.cos(angle)) * (K @ K)
+
+
+def _joint_motion(revolute: bool, axis, anchor, q) -> tuple[np.ndarray, np.ndarray]:
+    """(R, p) of a joint displaced by q: a rotation about axis through anchor, or a slide."""
+    if revolute:
+        R = _rodrigues(axis, q)
+        return R, anchor - R @ anchor
+    return np.eye(3), axis * q
+
+
+def _compose(a, b):
+    return a[0] @ b[0], a[1] + a[0] @ b[1]
+
+
+def _names(model, obj, count) -> list[str]:
+    mujoco = _mujoco()
+    return [mujoco.mj_id2name(model, obj, i) or "" for i in range(count)]
+
+
+def from_mjmodel(
+    model,
+    end_effector: str,
+    tool_offset: Sequence[float] = (0.0, 0.0, 0.0),
+    locked: Mapping[str, float] | None = None,
+    *,
+    file: str = "<MjModel>",
+    velocity_limits: Mapping[str, float] | None = None,
+    home: Sequence[float] | None = None,
+) -> TreeArm:
+    """A `TreeArm` from a compiled `mujoco.MjModel` (`from_urdf` / `from_mjcf` call this).
+
+    end_effector: a body name, or a site name (a body wins a tie); the tool frame is that body's
+    or site's frame with `tool_offset` (m, along its axes) added. The arm's joints are the hinge
+    and slide joints on the chain from the world to that body, in the model's order (Pinocchio's
+    and MuJoCo's), less those named in `locked`; every other joint is locked at
+    `locked.get(name, 0.0)` (a joint position as in the file: MuJoCo's qpos). A free or ball
+    joint on the chain, a chain joint in an active equality constraint (a URDF mimic joint), or a
+    moving body of non-positive mass or inertia is an `ArmFileError` naming it. The home posture
+    is `home`, else the keyframe named "home", else each joint's reference position (qpos0)
+    moved into its limits. Gravity is `opt.gravity` (zero when the gravity flag is disabled)."""
+    mujoco = _mujoco()
+    locked = dict(locked or {})
+    velocity_limits = dict(velocity_limits or {})
+    bodies = _names(model, mujoco.mjtObj.mjOBJ_BODY, model.nbody)
+    joints = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    sites = _names(model, mujoco.mjtObj.mjOBJ_SITE, model.nsite)
+    unknown = sorted(set(locked) - set(joints))
+    if unknown:
+        raise ArmFileError(file, f"locked joint '{unknown[0]}'", f"no such joint; valid: {', '.join(j for j in joints if j)}")
+
+    if end_effector in bodies[1:]:
+        ee_body = bodies.index(end_effector, 1)
+        ee_frame = (np.eye(3), np.zeros(3))
+    elif end_effector in sites:
+        s = sites.index(end_effector)
+        ee_body = int(model.site_bodyid[s])
+        ee_frame = (_quat_to_mat(model.site_quat[s]), np.array(model.site_pos[s], dtype=float))
+    else:
+        valid = [b for b in bodies[1:] if b] + [s for s in sites if s]
+        raise ArmFileError(file, f"end_effector '{end_effector}'", f"no such body or site; valid: {', '.join(valid)}")
+    chain = set()
+    b = ee_body
+    while b != 0:
+        chain.add(b)
+        b = int(model.body_parentid[b])
+
+    HINGE, SLIDE = int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)
+    FREE, BALL = int(mujoco.mjtJoint.mjJNT_FREE), int(mujoco.mjtJoint.mjJNT_BALL)
+    constrained = _constrained_joints(model)
+
+    seg_of, pose_of, detached = {0: -1}, {0: (np.eye(3), np.zeros(3))}, set()
+    segs: list[dict] = []  # one per arm joint
+    last_seg_of_body: dict[int, int] = {}
+    for b in range(1, model.nbody):
+        parent = int(model.body_parentid[b])
+        if parent in detached:
+            detached.add(b)
+            continue
+        seg = seg_of[parent]
+        pose = _compose(pose_of[parent], (_quat_to_mat(model.body_quat[b]), np.array(model.body_pos[b], dtype=float)))
+        for j in range(model.body_jntadr[b], model.body_jntadr[b] + model.body_jntnum[b]):
+            jt, name = int(model.jnt_type[j]), joints[j]
+            if jt in (FREE, BALL):
+                if seg == -1 and b not in chain:  # an object of its own, not part of the arm
+                    detached.add(b)
+                    break
+                what = "a floating base (free joint)" if jt == FREE else "a ball joint"
+                message = f"{what} is not supported: a fixed-base arm has revolute (hinge) and prismatic (slide) joints only"
+                raise ArmFileError(file, f"joint '{name}'", message)
+            if jt not in (HINGE, SLIDE):  # pragma: no cover - MuJoCo has no other joint type
+                raise ArmFileError(file, f"joint '{name}'", f"unsupported joint type {int(jt)}")
+            revolute = jt == HINGE
+            axis = np.array(model.jnt_axis[j], dtype=float)
+            anchor = np.array(model.jnt_pos[j], dtype=float)
+            q0 = float(model.qpos0[model.jnt_qposadr[j]])
+            if b in chain and name not in locked:
+                if name in constrained:
+                    raise ArmFileError(
+                        file, f"joint '{name}'",
+                        f"on the chain to '{end_effector}' but coupled by an equality constraint ({constrained[name]}); "
+                        f"lock it (locked={{'{name}': value}}) or choose another end effector",
+                    )
+                placement = _compose(pose, _joint_motion(revolute, axis, anchor, -q0))  # theta = 0 is the placement
+                segs.append(dict(joint=j, name=name, body=bodies[b], parent=seg, pose=placement, axis=axis, anchor=anchor,
+                                 revolute=revolute, mass=0.0, first=np.zeros(3), second=np.zeros((3, 3))))
+                seg, pose = len(segs) - 1, (np.eye(3), np.zeros(3))
+                last_seg_of_body[b] = seg
+            else:
+                pose = _compose(pose, _joint_motion(revolute, axis, anchor, float(locked.get(name, 0.0)) - q0))
+        if b in detached:
+            continue
+        seg_of[b], pose_of[b] = seg, pose
+        if seg >= 0:  # the body's inertia, in the moving body's frame, about its origin
+            m = float(model.body_mass[b])
+            R = pose[0] @ _quat_to_mat(model.body_iquat[b])
+            c = pose[1] + pose[0] @ np.array(model.body_ipos[b], dtype=float)
+            I = R @ np.diag(model.body_inertia[b]) @ R.T
+            s = segs[seg]
+            s["mass"] += m
+            s["first"] = s["first"] + m * c
+            s["second"] = s["second"] + I + m * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+
+    if not segs:
+        raise ArmFileError(file, f"end_effector '{end_effector}'", "no unlocked hinge or slide joint between it and the base")
+    tool = _compose(pose_of[ee_body], ee_frame)  # in the last joint's body: the chain's deepest
+
+    mass, com, inertia = [], [], []
+    for k, s in enumerate(segs):
+        m = s["mass"]
+        c = s["first"] / m if m > 0 else np.zeros(3)
+        I = s["second"] - m * (np.dot(c, c) * np.eye(3) - np.outer(c, c))
+        I = 0.5 * (I + I.T)
+        if k in last_seg_of_body.values() and (m <= 0 or np.linalg.eigvalsh(I).min() <= 0):
+            message = f"a moving link needs a positive mass and a positive-definite inertia, got mass {m!r}"
+            raise ArmFileError(file, f"body '{s['body']}'", message)
+        mass.append(m)
+        com.append(c)
+        inertia.append(I)
+
+    ids = [s["joint"] for s in segs]
+    limited = np.array([bool(model.jnt_limited[j]) for j in ids])
+    rng = np.array([model.jnt_range[j] for j in ids], dtype=float)
+    lower = np.where(limited, rng[:, 0], -np.inf)
+    upper = np.where(limited, rng[:, 1], np.inf)
+    if home is None:
+        key = _names(model, mujoco.mjtObj.mjOBJ_KEY, model.nkey)
+        qpos = model.key_qpos[key.index("home")] if "home" in key else model.qpos0
+        home = np.clip([qpos[model.jnt_qposadr[j]] for j in ids], lower, upper)
+    home = np.asarray(home, dtype=float)
+    if home.shape != (len(segs),):
+        raise ValueError(f"home needs {len(segs)} joint positions, got shape {home.shape}")
+    gravity = np.array(model.opt.gravity, dtype=float)
+    if int(model.opt.disableflags) & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY):
+        gravity = np.zeros(3)
+
+    f64 = lambda x: jnp.asarray(np.asarray(x, dtype=float))
+    return TreeArm(
+        joint_names=tuple(s["name"] for s in segs),
+        joint_types=tuple("revolute" if s["revolute"] else "prismatic" for s in segs),
+        parents=tuple(s["parent"] for s in segs),
+        body_names=tuple(s["body"] for s in segs),
+        tool_body=end_effector,
+        body_pos=f64([s["pose"][1] for s in segs]),
+        body_rot=f64([s["pose"][0] for s in segs]),
+        joint_axis=f64([s["axis"] for s in segs]),
+        joint_anchor=f64([s["anchor"] for s in segs]),
+        mass=f64(mass),
+        com=f64(com),
+        inertia=f64(inertia),
+        armature=f64([model.dof_armature[model.jnt_dofadr[j]] for j in ids]),
+        tool_pos=f64(tool[1]),
+        tool_rot=f64(tool[0]),
+        tool_offset=f64(np.broadcast_to(np.asarray(tool_offset, dtype=float), (3,))),
+        gravity_vector=f64(gravity),
+        lower=f64(lower),
+        upper=f64(upper),
+        velocity_limits=f64([velocity_limits.get(s["name"], np.inf) for s in segs]),
+        effort_limits=f64(_effort_limits(model, ids)),
+        home=f64(home),
+    )
+
+
+def _constrained_joints(model) -> dict[str, str]:
+    """Joints in an active joint or tendon equality constraint -> the constraint in words."""
+    mujoco = _mujoco()
+    joints = _names(model, mujoco.mjtObj.mjOBJ_JOINT, model.njnt)
+    out: dict[str, str] = {}
+    for e in range(model.neq):
+        if not model.eq_active0[e]:
+            continue
+        kind = int(model.eq_type[e])
+        if kind == int(mujoco.mjtEq.mjEQ_JOINT):
+            a, b = int(model.eq_obj1id[e]), int(model.eq_obj2id[e])
+            if a >= 0:
+                out[joints[a]] = f"joint '{joints[a]}' follows '{joints[b]}'" if b >= 0 else f"joint '{joints[a]}' held fixed"
+            if b >= 0:
+                out[joints[b]] = f"joint '{joints[a]}' follows '{joints[b]}'"
+        elif kind == int(mujoco.mjtEq.mjEQ_TENDON):
+            for t in (int(model.eq_obj1id[e]), int(model.eq_obj2id[e])):
+                if t < 0:
+                    continue
+                for w in range(model.tendon_adr[t], model.tendon_adr[t] + model.tendon_num[t]):
+                    if int(model.wrap_type[w]) == int(mujoco.mjtWrap.mjWRAP_JOINT):
+                        out[joints[model.wrap_objid[w]]] = "a tendon equality"
+    return out
+
+
+def _effort_limits(model, ids) -> np.ndarray:
+    """The largest |force| each joint's actuation may apply: min over its actuatorfrcrange and the
+    force ranges (times gear) of force-limited actuators on it; inf where none."""
+    mujoco = _mujoco()
+    out = []
+    for j in ids:
+        limit = np.inf
+        if model.jnt_actfrclimited[j]:
+            limit = float(np.max(np.abs(model.jnt_actfrcrange[j])))
+        for a in range(model.nu):
+            on_joint = int(model.actuator_trntype[a]) == int(mujoco.mjtTrn.mjTRN_JOINT) and model.actuator_trnid[a, 0] == j
+            if on_joint and model.actuator_forcelimited[a]:
+                limit = min(limit, abs(float(model.actuator_gear[a, 0])) * float(np.max(np.abs(model.actuator_forcerange[a]))))
+        out.append(limit)
+    return np.array(out)
+
+
+# -- the files ---------------------------------------------------------------------------------
+
+
+def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None) -> TreeArm:
+    """A `TreeArm` from an MJCF (MuJoCo XML) file; see `from_mjmodel` for the arguments and
+    `mujoco_model` for how the file is read. No velocity limits (MJCF has none: inf)."""
+    model = mujoco_model(path, "mjcf")
+    return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path), home=home)
+
+
+def _urdf_velocity_limits(path: Path) -> dict[str, float]:
+    """{joint: <limit velocity>} of the URDF's joints (the one number MuJoCo does not keep)."""
+    out = {}
+    for joint in ET.parse(path).getroot().findall("joint"):
+        limit = joint.find("limit")
+        if limit is not None and limit.get("velocity") is not None and joint.get("name"):
+            try:
+                out[joint.get("name")] = float(limit.get("velocity"))
+            except ValueError:
+                message = f"velocity limit {limit.get('velocity')!r} is not a number"
+                raise ArmFileError(path, f"joint '{joint.get('name')}'", message) from None
+    return out
+
+
+def from_urdf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None) -> TreeArm:
+    """A `TreeArm` from a URDF file; end_effector is a link name. Fixed joints are merged into
+    their parent link (their mass and inertia kept, their frames available as end effectors);
+    joints off the chain to the end effector (a gripper's fingers, mimic joints among them) are
+    locked at `locked.get(name, 0.0)`. See `from_mjmodel`; `mujoco_model` for how it is read
+    (visual and collision geometry dropped, so `package://` meshes need not exist)."""
+    model = mujoco_model(path, "urdf")
+    return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path),
+                        velocity_limits=_urdf_velocity_limits(Path(path)), home=home)

@@ -1,0 +1,249 @@
+"""Any fixed-base arm of revolute and prismatic joints as a kinematic tree, its dynamics (1) by
+the composite-rigid-body algorithm (M) and the recursive Newton-Euler algorithm (C theta' + D),
+all in JAX; the loaders (`from_mjcf`, `from_urdf`, `from_dh`) build it from a file or a table."""
+
+from __future__ import annotations
+
+from typing import ClassVar
+
+import equinox as eqx
+import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
+
+from ._arm import AbstractArm
+from ._energy import christoffel_coriolis
+
+JOINT_TYPES = ("revolute", "prismatic")
+
+
+def _skew(v):
+    """[v]x for a stack of 3-vectors (..., 3) -> (..., 3, 3): [v]x w = v x w."""
+    x, y, z = v[..., 0], v[..., 1], v[..., 2]
+    o = jnp.zeros_like(x)
+    return jnp.stack([jnp.stack([o, -z, y], -1), jnp.stack([z, o, -x], -1), jnp.stack([-y, x, o], -1)], -2)
+
+
+def _mm(a, b):
+    """a @ b over the last two axes as a broadcast product and sum (small matrices: one fused
+    loop for XLA, not a matrix-multiply call)."""
+    return jnp.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
+
+
+def _mv(a, v):
+    """a @ v over the last axes, as `_mm`."""
+    return jnp.sum(a * v[..., None, :], axis=-1)
+
+
+def _motion_cross(v, m):
+    """v x m for spatial motion vectors [w; v_O] (..., 6)."""
+    w, u = v[..., :3], v[..., 3:]
+    mw, mu = m[..., :3], m[..., 3:]
+    return jnp.concatenate([jnp.cross(w, mw), jnp.cross(w, mu) + jnp.cross(u, mw)], -1)
+
+
+def _force_cross(v, f):
+    """v x* f for a spatial motion vector v = [w; v_O] and a force f = [n_O; f] (..., 6)."""
+    w, u = v[..., :3], v[..., 3:]
+    n, fl = f[..., :3], f[..., 3:]
+    return jnp.concatenate([jnp.cross(w, n) + jnp.cross(u, fl), jnp.cross(w, fl)], -1)
+
+
+class TreeArm(AbstractArm):
+    """A fixed-base arm: n bodies, each moved by one revolute or prismatic joint, in a tree whose
+    root is the fixed base (world frame: the base's frame; gravity `gravity_vector` in it).
+
+    Joint i's body frame, in its parent's body frame (the base for parent -1), is
+
+        X_i(theta_i) = (body_rot_i, body_pos_i) . J_i(theta_i),
+
+    J_i a rotation by theta_i about the unit `joint_axis_i` through the point `joint_anchor_i`
+    (revolute) or a translation by theta_i along it (prismatic), axis and anchor in the body's own
+    frame; theta = 0 is the placement (body_pos, body_rot). Body i has mass `mass_i`, centre of
+    mass `com_i` and inertia `inertia_i` about the centre of mass (3 x 3), both in its own frame;
+    `armature_i` (a rotor inertia, MuJoCo's dof_armature) adds to M_ii. The tool frame is fixed in
+    the last body: orientation `tool_rot`, origin `tool_pos + tool_rot @ tool_offset` (the end
+    effector's frame, then the offset along its axes).
+
+    p = k(theta) (33) is the tool frame's origin; J (34) is assembled from the joint axes
+    (revolute: z_i x (p - o_i), prismatic: z_i); M by the composite-rigid-body algorithm,
+    C theta' + D (`bias`) by recursive Newton-Euler with the base accelerating against gravity,
+    D = that at theta' = 0, and C from the Christoffel symbols of M (shared with `EnergyArm`), so
+    that M' - 2C is skew-symmetric (2). Spatial vectors are [angular; linear] in the base frame,
+    about its origin. Every number is an array leaf (change one with `eqx.tree_at`, vmap over
+    many); names, joint types and the tree are static."""
+
+    #: joint limits are read from the file: a run stops at them (`simulation.ClosedLoop`)
+    limited: ClassVar[bool] = True
+
+    joint_names: tuple[str, ...] = eqx.field(static=True)
+    joint_types: tuple[str, ...] = eqx.field(static=True)
+    parents: tuple[int, ...] = eqx.field(static=True)
+    body_names: tuple[str, ...] = eqx.field(static=True)
+    tool_body: str = eqx.field(static=True)
+    body_pos: Float[Array, "n 3"]
+    body_rot: Float[Array, "n 3 3"]
+    joint_axis: Float[Array, "n 3"]
+    joint_anchor: Float[Array, "n 3"]
+    mass: Float[Array, " n"]
+    com: Float[Array, "n 3"]
+    inertia: Float[Array, "n 3 3"]
+    armature: Float[Array, " n"]
+    tool_pos: Float[Array, "3"]
+    tool_rot: Float[Array, "3 3"]
+    tool_offset: Float[Array, "3"]
+    gravity_vector: Float[Array, "3"]
+    lower: Float[Array, " n"]
+    upper: Float[Array, " n"]
+    velocity_limits: Float[Array, " n"]
+    effort_limits: Float[Array, " n"]
+    home: Float[Array, " n"]
+
+    def __check_init__(self):
+        n = len(self.joint_names)
+        if not (len(self.joint_types) == len(self.parents) == len(self.body_names) == n) or n == 0:
+            raise ValueError("TreeArm needs one joint type, parent and body name per joint, and at least one joint")
+        bad = [t for t in self.joint_types if t not in JOINT_TYPES]
+        if bad:
+            raise ValueError(f"TreeArm joint types must be in {JOINT_TYPES}, got {bad}")
+        if any(not -1 <= p < i for i, p in enumerate(self.parents)):
+            raise ValueError(f"TreeArm parents must precede their children (parents[i] < i), got {self.parents}")
+
+    @property
+    def n_joints(self) -> int:
+        return len(self.joint_names)
+
+    # -- the tree, static ---------------------------------------------------------------------
+
+    def _ancestry(self) -> np.ndarray:
+        """A[i, j] = 1 where body i is body j or one of its ancestors (numpy, static)."""
+        n = self.n_joints
+        A = np.eye(n)
+        for j in range(n):
+            p = self.parents[j]
+            while p >= 0:
+                A[p, j] = 1.0
+                p = self.parents[p]
+        return A
+
+    def _revolute(self) -> np.ndarray:
+        return np.array([t == "revolute" for t in self.joint_types])
+
+    # -- kinematics -----------------------------------------------------------------------------
+
+    def _frames(self, theta):
+        """World rotation and origin of every body (n, 3, 3), (n, 3); world joint axes z and
+        anchors o (n, 3). One Python loop over the bodies at trace time."""
+        theta = jnp.asarray(theta)
+        rev = self._revolute()
+        a, c = self.joint_axis, self.joint_anchor
+        angle = jnp.where(rev, theta, 0.0)
+        K = _skew(a)
+        s, co = jnp.sin(angle)[:, None, None], jnp.cos(angle)[:, None, None]
+        R_loc = jnp.eye(3) + s * K + (1.0 - co) * _mm(K, K)  # Rodrigues; the identity where prismatic
+        p_loc = jnp.where(rev[:, None], c - _mv(R_loc, c), a * theta[:, None])
+        R, p, z, o = [], [], [], []
+        for i, par in enumerate(self.parents):
+            if par < 0:
+                R_pre, p_pre = self.body_rot[i], self.body_pos[i]
+            else:
+                R_pre = _mm(R[par], self.body_rot[i])
+                p_pre = p[par] + _mv(R[par], self.body_pos[i])
+            R.append(_mm(R_pre, R_loc[i]))
+            p.append(p_pre + _mv(R_pre, p_loc[i]))
+            z.append(_mv(R_pre, a[i]))
+            o.append(p_pre + _mv(R_pre, c[i]))
+        return jnp.stack(R), jnp.stack(p), jnp.stack(z), jnp.stack(o)
+
+    def _tool(self, R_last, p_last):
+        R = _mm(R_last, self.tool_rot)
+        return R, p_last + _mv(R_last, self.tool_pos) + _mv(R, self.tool_offset)
+
+    def tool_pose(self, theta) -> tuple[Float[Array, "3 3"], Float[Array, "3"]]:
+        """(R, p): orientation and origin of the tool frame in the base frame."""
+        R, p, _, _ = self._frames(theta)
+        return self._tool(R[-1], p[-1])
+
+    def fk(self, theta):
+        """p = k(theta) (33): the tool frame's origin."""
+        return self.tool_pose(theta)[1]
+
+    def _columns(self, z, o, p_tool):
+        """Linear and angular velocity of the tool point per unit joint rate (n, 3) each."""
+        rev = self._revolute()[:, None]
+        on_path = jnp.asarray(self._ancestry()[:, -1])[:, None]  # joints that move the tool's body
+        lin = jnp.where(rev, jnp.cross(z, p_tool - o), z) * on_path
+        ang = jnp.where(rev, z, 0.0) * on_path
+        return lin, ang
+
+    def geometric_jacobian(self, theta) -> Float[Array, "6 n"]:
+        """[v; w] = J_g theta': the tool point's linear velocity over the angular velocity, both in
+        base axes (Pinocchio's LOCAL_WORLD_ALIGNED); from the joint axes, no differentiation."""
+        R, p, z, o = self._frames(theta)
+        _, p_tool = self._tool(R[-1], p[-1])
+        lin, ang = self._columns(z, o, p_tool)
+        return jnp.concatenate([lin.T, ang.T], 0)
+
+    def jacobian(self, theta):
+        """J = dk/dtheta (34) in closed form: column i is z_i x (p - o_i) for a revolute joint
+        (axis z_i through o_i), z_i for a prismatic one."""
+        R, p, z, o = self._frames(theta)
+        _, p_tool = self._tool(R[-1], p[-1])
+        return self._columns(z, o, p_tool)[0].T
+
+    def joint_limits(self):
+        """(lower, upper) position limits from the file; -inf, inf where a joint is unlimited."""
+        return self.lower, self.upper
+
+    # -- dynamics -------------------------------------------------------------------------------
+
+    def _spatial(self, theta):
+        """Motion subspaces S (n, 6) and spatial inertias I (n, 6, 6), in base axes about the
+        base's origin."""
+        R, p, z, o = self._frames(theta)
+        rev = self._revolute()[:, None]
+        S = jnp.concatenate([jnp.where(rev, z, 0.0), jnp.where(rev, jnp.cross(o, z), z)], -1)
+        c = p + jnp.einsum("nij,nj->ni", R, self.com)
+        Ic = jnp.einsum("nij,njk,nlk->nil", R, self.inertia, R)
+        m = self.mass[:, None, None]
+        C = _skew(c)
+        top = jnp.concatenate([Ic + m * (C @ jnp.swapaxes(C, -1, -2)), m * C], -1)
+        bottom = jnp.concatenate([m * jnp.swapaxes(C, -1, -2), m * jnp.eye(3)], -1)
+        return S, jnp.concatenate([top, bottom], -2)
+
+    def mass_matrix(self, theta):
+        """M(theta) by the composite-rigid-body algorithm: M_ij = S_i . I^c_j S_j for body i an
+        ancestor of body j (I^c_j: the spatial inertia of j's subtree), plus the armature."""
+        S, I = self._spatial(theta)
+        A = self._ancestry()
+        Ic = jnp.einsum("ij,jab->iab", jnp.asarray(A), I)  # subtree of i: the bodies j with A[i, j]
+        F = jnp.einsum("jab,jb->ja", Ic, S)
+        upper = jnp.asarray(A) * (S @ F.T)
+        return upper + upper.T - jnp.diag(jnp.diag(upper)) + jnp.diag(self.armature)
+
+    def _rnea(self, theta, dtheta):
+        """Inverse dynamics at theta'' = 0: C(theta, theta') theta' + D(theta)."""
+        S, I = self._spatial(theta)
+        A = jnp.asarray(self._ancestry())
+        a0 = jnp.concatenate([jnp.zeros(3), -self.gravity_vector])  # the base accelerates against gravity
+        Sd = S * dtheta[:, None]
+        v = A.T @ Sd  # v_i = sum over the joints j on i's path of S_j theta'_j
+        acc = a0 + A.T @ _motion_cross(v, Sd)  # a_i = a0 + sum_j (v_j x S_j) theta'_j
+        Iv = jnp.einsum("nab,nb->na", I, v)
+        f = jnp.einsum("nab,nb->na", I, acc) + _force_cross(v, Iv)
+        return jnp.sum(S * (A @ f), -1)  # tau_i = S_i . (sum of the forces of i's subtree)
+
+    def bias(self, theta, dtheta):
+        """C(theta, theta') theta' + D(theta) by recursive Newton-Euler (the torque at zero
+        acceleration)."""
+        return self._rnea(jnp.asarray(theta), jnp.asarray(dtheta))
+
+    def gravity(self, theta):
+        """D(theta): recursive Newton-Euler at theta' = 0."""
+        theta = jnp.asarray(theta)
+        return self._rnea(theta, jnp.zeros_like(theta))
+
+    def coriolis(self, theta, dtheta):
+        """C(theta, theta') from the Christoffel symbols of the composite-rigid-body M (the same
+        code as `EnergyArm.coriolis`): M' = C + C^T (2)."""
+        return christoffel_coriolis(self.mass_matrix, theta, dtheta)
