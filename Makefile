@@ -3,7 +3,8 @@
 # make test:    install if needed, then the whole test suite (under 6 minutes on 2 cores)
 # make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
 # make lint:    ruff over src, tests, bench and examples
-# make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md
+# make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md,
+#               and a 7-joint arm against Pinocchio, writes bench/RESULTS-arms.md
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
@@ -37,3 +38,4 @@ clean:
 
 bench: install
 	$(BIN)/python bench/run.py
+	$(BIN)/python bench/arm.py
