@@ -12,11 +12,15 @@ binding's overhead; we report that as it is. Agreement of ours with Pinocchio is
 
 from __future__ import annotations
 
+import os
+
+os.environ.setdefault("EQX_ON_ERROR", "nan")  # as the command line: no host callbacks in compiled code
+
 import platform
 import time
 from pathlib import Path
 
-import jax
+import jax  # noqa: E402
 import jax.numpy as jnp
 import numpy as np
 import pinocchio as pin
@@ -94,9 +98,12 @@ def main():
     rows.append(("M (CRBA)", ours_per_state(lambda a, b: arm.mass_matrix(a)), pin_per_state(pin_M)))
     rows.append(("C θ̇ + D (RNEA)", ours_per_state(lambda a, b: arm.bias(a, b)), pin_per_state(pin_b)))
     rows.append(("J (tool position)", ours_per_state(lambda a, b: arm.jacobian(a)), pin_per_state(pin_J)))
+    pin_three = lambda i: (pin_M(i), pin_b(i), pin_J(i))  # noqa: E731
     rows.append(("M + bias + J", ours_per_state(lambda a, b: (arm.mass_matrix(a), arm.bias(a, b), arm.jacobian(a))),
-                 pin_per_state(pin_all)))
+                 pin_per_state(pin_three)))
     rows.append(("C (the matrix)", ours_per_state(lambda a, b: arm.coriolis(a, b)), pin_per_state(pin_C)))
+    pin_Cv = lambda i: pin.computeCoriolisMatrix(model, data, q[i], v[i]) @ v[i]  # noqa: E731
+    rows.append(("C v (what (37) uses)", ours_per_state(lambda a, b: arm.coriolis_times(a, b, b)), pin_per_state(pin_Cv)))
 
     # the whole closed-loop right-hand side of panda-helix at states near its start
     built = build(*load_scenario("panda-helix"))
@@ -127,8 +134,9 @@ def main():
         ratio = "" if b is None else f"{a / b:.2f}"
         lines.append(f"| {name} | {a * 1e6:.2f} | {'—' if b is None else f'{b * 1e6:.2f}'} | {ratio} |")
     lines += ["", "C is the Christoffel matrix from a forward-mode Jacobian of M (n directions of CRBA); Pinocchio "
-              "computes it by its own recursion. The closed-loop RHS has no Pinocchio counterpart here (it is ours "
-              "end to end).", ""]
+              "computes it by its own recursion. Law (37) needs only C θ̇_ref, which we compute from two directional "
+              "derivatives and one gradient of M (`robots.christoffel_coriolis_times`). The closed-loop RHS has no "
+              "Pinocchio counterpart here (it is ours end to end).", ""]
     (BENCH / "RESULTS-arms.md").write_text("\n".join(lines), encoding="utf-8")
     print("\n".join(lines))
 

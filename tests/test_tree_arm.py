@@ -512,3 +512,18 @@ def test_bundled_arms_without_example_robot_data(monkeypatch):
     monkeypatch.setattr(importlib.metadata, "distribution", missing)
     with pytest.raises(ImportError, match=r"pip install pathfollow\[robots\]"):
         ur5()
+
+
+def test_coriolis_times_a_vector_is_the_christoffel_matrix_times_it():
+    """C v by two jvps and a gradient of M (what (37) uses) = the Christoffel C, times v."""
+    from pathfollow.robots import rtr_as_sticks
+
+    rng = np.random.default_rng(37)
+    for arm in (panda(), rtr_as_sticks()):
+        n = arm.n_joints
+        both = jax.jit(lambda th, dth, v, arm=arm: (arm.coriolis(th, dth) @ v, arm.coriolis_times(th, dth, v)))
+        for _ in range(5):
+            th, dth, v = (jnp.asarray(rng.normal(size=n)) for _ in range(3))
+            full, fast = (np.asarray(x) for x in both(th, dth, v))
+            np.testing.assert_allclose(fast, full, rtol=1e-12, atol=1e-12 * np.abs(full).max())
+            assert np.abs(full).max() > 1e-3

@@ -44,7 +44,7 @@ class DynamicController(eqx.Module):
         m = self.model
         return (
             m.mass_matrix(theta) @ dref
-            + m.coriolis(theta, dtheta) @ ref
+            + m.coriolis_times(theta, dtheta, ref)
             + m.gravity(theta)
             - self.kd * (dtheta - ref)
         )

@@ -7,7 +7,7 @@ MJCF file or a Denavit-Hartenberg table, with three bundled arms."""
 from ._arm import AbstractArm
 from ._bundled import example_robot_data_file, panda, ur5, xarm7
 from ._dh import DHRow, from_dh
-from ._energy import EnergyArm, christoffel_coriolis, stick_kinetic_energy
+from ._energy import EnergyArm, christoffel_coriolis, christoffel_coriolis_times, stick_kinetic_energy
 from ._ik import damped_least_squares
 from ._load import ArmFileError, from_mjcf, from_mjmodel, from_urdf, mujoco_model
 from ._rtr import RTR, rtr_as_sticks
@@ -21,6 +21,7 @@ __all__ = [
     "RTR",
     "TreeArm",
     "christoffel_coriolis",
+    "christoffel_coriolis_times",
     "damped_least_squares",
     "example_robot_data_file",
     "from_dh",

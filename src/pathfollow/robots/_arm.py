@@ -38,6 +38,11 @@ class AbstractArm(eqx.Module):
     def coriolis(self, theta, dtheta) -> Float[Array, "n n"]:
         """C(theta, theta') with dM/dt = C + C^T (2)."""
 
+    def coriolis_times(self, theta, dtheta, v) -> Float[Array, " n"]:
+        """C(theta, theta') v, the term of (37); arms whose C comes from derivatives of M compute
+        it without forming C."""
+        return self.coriolis(theta, dtheta) @ v
+
     @abc.abstractmethod
     def gravity(self, theta) -> Float[Array, " n"]:
         """Gravity vector D(theta)."""

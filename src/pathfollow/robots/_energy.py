@@ -28,6 +28,16 @@ def christoffel_coriolis(mass_matrix, theta, dtheta):
     return c @ dtheta
 
 
+def christoffel_coriolis_times(mass_matrix, theta, dtheta, v):
+    """C(theta, theta') v without the Christoffel tensor: with c_ijk as in `christoffel_coriolis`,
+    C v = (1/2)(M' v + (d_v M) theta' - grad_theta(v^T M theta')), M' and d_v M directional
+    derivatives of M along theta' and v - two jvps and one gradient of M instead of n."""
+    _, dM_dtheta = jax.jvp(mass_matrix, (theta,), (dtheta,))
+    _, dM_v = jax.jvp(mass_matrix, (theta,), (v,))
+    grad = jax.grad(lambda th: v @ mass_matrix(th) @ dtheta)(theta)
+    return 0.5 * (dM_dtheta @ v + dM_v @ dtheta - grad)
+
+
 class EnergyArm(AbstractArm):
     """An arm given by p = k(theta), kinetic energy K(theta, theta') (quadratic in theta') and
     potential energy V(theta).
@@ -54,6 +64,9 @@ class EnergyArm(AbstractArm):
 
     def coriolis(self, theta, dtheta):
         return christoffel_coriolis(self.mass_matrix, theta, dtheta)
+
+    def coriolis_times(self, theta, dtheta, v):
+        return christoffel_coriolis_times(self.mass_matrix, theta, dtheta, v)
 
     def gravity(self, theta):
         return jax.grad(self.potential)(theta)

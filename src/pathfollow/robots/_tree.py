@@ -12,7 +12,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ._arm import AbstractArm
-from ._energy import christoffel_coriolis
+from ._energy import christoffel_coriolis, christoffel_coriolis_times
 
 JOINT_TYPES = ("revolute", "prismatic")
 
@@ -247,3 +247,7 @@ class TreeArm(AbstractArm):
         """C(theta, theta') from the Christoffel symbols of the composite-rigid-body M (the same
         code as `EnergyArm.coriolis`): M' = C + C^T (2)."""
         return christoffel_coriolis(self.mass_matrix, theta, dtheta)
+
+    def coriolis_times(self, theta, dtheta, v):
+        """C(theta, theta') v by two jvps and a gradient of the CRBA M (`christoffel_coriolis_times`)."""
+        return christoffel_coriolis_times(self.mass_matrix, theta, dtheta, v)
