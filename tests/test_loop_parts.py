@@ -96,7 +96,7 @@ def test_the_plant_steps_under_a_held_torque():
 
 def test_every_outcome_has_a_kind_and_a_complete_message():
     values = {"singular_margin": 0.01, "tube": 0.9, "kappa_min": 1e-6, "q2_switch": 1e-3, "max_steps": 50, "u_zero": 0.5,
-              "limit_margin": 1e-3}
+              "limit_margin": 1e-3, "length": 1.5}
     assert set(KINDS) == {name for name in RESULTS._name_to_item}
     for name, kind in KINDS.items():
         text = describe(code_of(name), values)

@@ -2,11 +2,13 @@
 defaults, --set overrides and the resolved-scenario round trip."""
 
 import math
+from pathlib import Path
 
 import jax.numpy as jnp
 import numpy as np
 import pytest
 
+import pathfollow.scenario
 from pathfollow.scenario import (
     ExpressionError,
     Scenario,
@@ -125,7 +127,7 @@ BAD = [
     ("[reference]\ns_d = \"gamma(t)\"\n", "[reference] s_d", "not allowed"),
     ("[path]\ntype = \"parametric\"\nx = \"cos(u)\"\ny = \"sin(u)\"\n", "[path] z", "x, y and z"),
     ("[path]\ntype = \"parametric\"\nx = \"cos(u)\"\ny = \"sin(u)\"\nz = \"os.system(u)\"\n", "[path] z", "not allowed"),
-    ("[path]\nradius = 1\nx = \"u\"\n", "[path] x", "not used with helix"),
+    ("[path]\nradius = 1\nx = \"u\"\n", "[path] x", "not used with type = \"helix\""),
     ("[reference]\ns_d = \"quadratic\"\nrate = 1\n", "[reference] rate", "not used"),
     ("[initial]\noffset = [0.1, 0.1]\ntheta = [0, 0, 1]\n", "[initial] offset, theta", "one of"),
     ("[initial]\nelbow = \"sideways\"\n", "[initial] elbow", "up"),
@@ -184,8 +186,11 @@ def test_impossible_starts_are_bad_input(tmp_path, text, key, words):
 def test_missing_file_and_unknown_name():
     with pytest.raises(ScenarioError, match="no such scenario file"):
         load_scenario("does/not/exist.toml")
-    with pytest.raises(ScenarioError, match="bundled: erratum, overshoot, panda-helix, paper-linear, paper-quadratic, ur5-circle"):
+    with pytest.raises(ScenarioError) as info:
         load_scenario("paper-linaer")
+    listed = str(info.value).split("bundled: ")[1].split(", ")
+    assert listed == sorted(p.stem for p in Path(pathfollow.scenario.__file__).parent.joinpath("bundled").glob("*.toml"))
+    assert {"paper-linear", "line", "waypoints", "panda-helix"} <= set(listed)
 
 
 def test_bad_set_syntax():

@@ -9,6 +9,7 @@ import importlib.metadata
 import importlib.resources
 import math
 import time
+import warnings
 
 import equinox as eqx
 import jax
@@ -22,6 +23,7 @@ from pathfollow.robots import (
     RTR,
     ArmFileError,
     DHRow,
+    MissingMeshWarning,
     TreeArm,
     example_robot_data_file,
     from_dh,
@@ -29,6 +31,7 @@ from pathfollow.robots import (
     from_urdf,
     mujoco_model,
     panda,
+    resolve_mesh,
     ur5,
     xarm7,
 )
@@ -416,11 +419,34 @@ def expect(call, path, element, *words):
 
 def test_a_good_small_file_reads(tmp_path):
     """The fixtures of the bad cases are one change away from good: this one reads (a missing
-    mesh on a body with an explicit inertia is no error)."""
+    mesh on a body with an explicit inertia is no error, only a warning)."""
     arm = from_urdf(write(tmp_path, "good.urdf", urdf(GOOD_JOINTS)), "l2", tool_offset=(0, 0, 0.2))
     assert arm.joint_names == ("j1", "j2") and np.allclose(arm.fk(jnp.zeros(2)), [0, 0, 0.4])
-    arm = from_mjcf(write(tmp_path, "good.xml", MJCF.format(j1='<joint name="j1" type="slide" axis="0 0 1"/>')), "tip")
+    path = write(tmp_path, "good.xml", MJCF.format(j1='<joint name="j1" type="slide" axis="0 0 1"/>'))
+    with pytest.warns(MissingMeshWarning, match="mesh 'missing': no/such/mesh.stl not found"):
+        arm = from_mjcf(path, "tip")
     assert arm.joint_types == ("prismatic", "revolute") and np.allclose(arm.fk(jnp.zeros(2)), [0, 0, 0.5])
+
+
+def test_a_missing_mesh_is_one_warning_line_and_present_ones_are_found(tmp_path):
+    """A URDF naming a mesh that is not there reads, with one warning naming the file and the
+    mesh; the bundled Panda's package:// meshes all resolve (no warning)."""
+    link = ('<link name="l1">' + INERTIAL.format(m=1.0, i=0.01)
+            + '<collision><geometry><mesh filename="package://nowhere/meshes/l1.stl"/></geometry></collision></link>')
+    text = f'<robot name="m"><link name="base"/>{link}<link name="l2">{INERTIAL.format(m=1.0, i=0.01)}</link>{GOOD_JOINTS}</robot>'
+    path = write(tmp_path, "mesh.urdf", text)
+    with pytest.warns(MissingMeshWarning) as record:
+        from_urdf(path, "l2")
+    assert len(record) == 1
+    message = str(record[0].message)
+    assert "\n" not in message and message.startswith(f"{path}: mesh ") and "package://nowhere/meshes/l1.stl" in message
+    panda_file = example_robot_data_file("panda_description/urdf/panda.urdf")
+    found = resolve_mesh(panda_file, "package://example-robot-data/robots/panda_description/meshes/collision/link0.stl")
+    assert found is not None and found.is_file() and found.name == "link0.stl"
+    assert resolve_mesh(panda_file, "package://example-robot-data/robots/panda_description/meshes/none.stl") is None
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", MissingMeshWarning)
+        panda()
 
 
 def test_missing_file(tmp_path):

@@ -7,6 +7,7 @@ file and key, nothing written); 3 stopped by an event (results written, reason i
 from __future__ import annotations
 
 import os
+import warnings
 
 # Equinox's runtime checks default to host callbacks, and JAX does not store executables with host
 # callbacks in the persistent compilation cache; as NaN the checks keep the solve cacheable (a
@@ -43,6 +44,10 @@ out_console = Console(soft_wrap=True)
 err_console = Console(stderr=True, highlight=False, soft_wrap=True)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None):
+    # a warning is one line on stderr too (e.g. a mesh the dynamics do not need is missing)
+    err_console.print(f"warning: {message}", markup=False)
+
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT):
     # one line, no markup interpretation, no wrapping
@@ -53,16 +58,18 @@ def _fail(message: str, code: int = EXIT_BAD_INPUT):
 @contextlib.contextmanager
 def _internal_failures():
     """Anything but a deliberate exit is an internal failure: one line, exit 1
-    (PATHFOLLOW_DEBUG=1 shows the traceback instead)."""
-    try:
-        yield
-    except typer.Exit:
-        raise
-    except Exception as err:
-        if os.environ.get("PATHFOLLOW_DEBUG"):
+    (PATHFOLLOW_DEBUG=1 shows the traceback instead). Warnings are one `warning:` line each."""
+    with warnings.catch_warnings():
+        warnings.showwarning = _show_warning
+        try:
+            yield
+        except typer.Exit:
             raise
-        _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
-              EXIT_INTERNAL)
+        except Exception as err:
+            if os.environ.get("PATHFOLLOW_DEBUG"):
+                raise
+            _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
+                  EXIT_INTERNAL)
 
 
 @app.command()
@@ -140,7 +147,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     result = simulate(built.loop, built.state0, progress=progress, **built.simulate_kwargs())
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
-    summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall)
+    summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop)
     write_run(out, result, summary, to_toml(built.scenario), extra=_figures(built, name) if figures else None)
     _report(summary, out, figures)
     if result.status != "done":
@@ -163,8 +170,25 @@ def _figures(built, name: str):
         effort = getattr(model, "effort_limits", None)
         save(run_figure(columns, title=f"{name}: {built.loop.n} joints", lower=lower, upper=upper,
                         effort=None if effort is None else np.asarray(effort)), stage, "run")
+        if built.loop.frame.name == "rotation-minimizing":
+            save(_frames(built, columns, name), stage, "frames")
 
     return draw
+
+
+def _frames(built, columns, name: str):
+    """frames.png: the Frenet frame and the rotation-minimizing frame along the path the run visited."""
+    import jax
+    import jax.numpy as jnp
+
+    from ..geometry import FrenetFrame
+    from ..plots import frames_figure
+
+    frame = built.loop.frame
+    u = jnp.linspace(float(np.min(columns["u_path"])), float(np.max(columns["u_path"])), 400)
+    transported = jax.vmap(lambda v: frame.point(v, frame.init_state(v)))(u)
+    frenet = jax.vmap(FrenetFrame(curve=frame.curve).point)(u)
+    return frames_figure(frenet, transported, np.asarray(u), title=f"{name}: Serret-Frenet and rotation-minimizing frames")
 
 
 def _report(summary: dict, out: Path, figures: bool = False):

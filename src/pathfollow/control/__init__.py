@@ -1,8 +1,19 @@
 """Desired motions xi_d(t) = (s_d(t), q2d, q3d), the two control laws - the kinematic controller
-(36) and the dynamic controller (37) - and redundancy resolution for arms with n > 3 joints."""
+(36) and the dynamic controller (37) - redundancy resolution for arms with n > 3 joints, and the
+tool's orientation along the path for arms with n >= 6 joints."""
 
 from ._dynamic import DynamicController
 from ._kinematic import FORMULATIONS, NEAR_PATH, KinematicController
+from ._orientation import (
+    ORIENTATIONS,
+    AbstractOrientationTask,
+    FreeOrientation,
+    PathOrientation,
+    path_angular_velocity,
+    so3_exp,
+    so3_log,
+    tool_rotation_from_rpy,
+)
 from ._redundancy import (
     SECONDARY,
     AbstractSecondaryObjective,
@@ -12,8 +23,9 @@ from ._redundancy import (
     NoSecondary,
     TowardsPosture,
 )
-from ._reference import Expression, Linear, Quadratic, Reference
+from ._reference import Expression, Linear, Profile, Quadratic, Reference
 
-__all__ = ["FORMULATIONS", "NEAR_PATH", "SECONDARY", "AbstractSecondaryObjective", "AwayFromLimits",
-           "DampedPseudoInverse", "DynamicController", "Expression", "KinematicController", "Linear", "Manipulability",
-           "NoSecondary", "Quadratic", "Reference", "TowardsPosture"]
+__all__ = ["FORMULATIONS", "NEAR_PATH", "ORIENTATIONS", "SECONDARY", "AbstractOrientationTask", "AbstractSecondaryObjective",
+           "AwayFromLimits", "DampedPseudoInverse", "DynamicController", "Expression", "FreeOrientation", "KinematicController",
+           "Linear", "Manipulability", "NoSecondary", "PathOrientation", "Profile", "Quadratic", "Reference", "TowardsPosture",
+           "path_angular_velocity", "so3_exp", "so3_log", "tool_rotation_from_rpy"]

@@ -11,6 +11,7 @@ from jaxtyping import Array, Float
 
 from ..geometry import AbstractPathFrame, FrenetFrame, paper_drift, paper_matrix
 from ..robots import AbstractArm
+from ._orientation import AbstractOrientationTask, FreeOrientation
 from ._redundancy import AbstractSecondaryObjective, DampedPseudoInverse, NoSecondary
 from ._reference import Reference
 
@@ -31,6 +32,11 @@ class KinematicController(eqx.Module):
     theta'_ref = A^+ v + (I - A^+ A) z, A = Pbar J, with the damped pseudo-inverse `inverse` and the
     secondary objective z = `secondary`(arm, theta); with n = 3 it is the exact solve above.
 
+    `orientation` adds rows to the task (consistent form only): `FreeOrientation()` (default) none,
+    `PathOrientation(tool_rotation, ko)` the tool's angular velocity, A = [Pbar J; J_omega] (6 x n),
+    v = [xi'_d - K_p e_xi; omega_ref] (`control._orientation`: the orientation error decays as
+    exp(-ko t)); with n = 6 the exact solve, with n > 6 the pseudo-inverse and null space as above.
+
     The arguments (arm, t, theta, s, u, frame_state) are the controller's arm model, time, joints,
     arc length of the foot point, the curve parameter there and the frame's own state."""
 
@@ -42,6 +48,7 @@ class KinematicController(eqx.Module):
     q2_switch: Float[Array, ""] = 1e-3
     secondary: AbstractSecondaryObjective = NoSecondary()
     inverse: DampedPseudoInverse = DampedPseudoInverse()
+    orientation: AbstractOrientationTask = FreeOrientation()
 
     def __check_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -51,6 +58,9 @@ class KinematicController(eqx.Module):
         if self.formulation == "paper" and not isinstance(self.frame, FrenetFrame):
             raise ValueError("formulation 'paper' needs the Serret-Frenet frame (the paper's P, R are Frenet's); "
                              "use formulation 'consistent' with this frame")
+        if self.formulation == "paper" and not isinstance(self.orientation, FreeOrientation):
+            raise ValueError(f"formulation 'paper' is a 3-D position task only; orientation = '{self.orientation.name}' "
+                             "needs formulation 'consistent'")
 
     def path_state(self, arm: AbstractArm, t, theta, s, u, frame_state=None):
         """(point, p, q, e_xi, v) with v = xi'_d - K_p e_xi, the commanded rate of xi."""
@@ -69,7 +79,10 @@ class KinematicController(eqx.Module):
             raise ValueError(f"a 3-D position task needs at least 3 joints; the arm has {J.shape[1]}")
         if self.formulation == "consistent":
             A = self.frame.coordinate_matrix(point, q) @ J
-            if J.shape[1] == 3:
+            J_o, v_o = self.orientation.rows(arm, theta, point, v[0])
+            if J_o.shape[0]:
+                A, v = jnp.concatenate([A, J_o]), jnp.concatenate([v, v_o])
+            if J.shape[1] == A.shape[0]:
                 return jnp.linalg.solve(A, v)
             A_pinv = self.inverse(A)
             z = self.secondary(arm, theta)
@@ -78,6 +91,11 @@ class KinematicController(eqx.Module):
             raise ValueError("formulation 'paper' needs a non-redundant arm (3 joints); use 'consistent'")
         R = paper_drift(point, q, point.T * v[0])
         return jnp.linalg.solve(J, jnp.linalg.solve(paper_matrix(point, q), v - R))
+
+    def orientation_error(self, arm: AbstractArm, theta, u, frame_state=None):
+        """e_R (world frame, rad) of the orientation task at the foot point u (zeros for FreeOrientation);
+        its norm is the angle between the tool's rotation and the desired one."""
+        return self.orientation.error(arm, theta, self.frame.point(u, frame_state))
 
     def mode_conditions(self) -> list[tuple[str, Callable]]:
         """(name, g(q) -> real): the edges of the band |q2| < q2_switch in the paper's form,

@@ -7,6 +7,8 @@ from collections.abc import Callable
 import equinox as eqx
 import jax
 import jax.numpy as jnp
+import numpy as np
+from jaxtyping import Array, Float
 
 
 class Linear(eqx.Module):
@@ -39,12 +41,63 @@ class Expression(eqx.Module):
         return jnp.asarray(self.function(t), dtype=float) + 0.0 * t
 
 
+class Profile(eqx.Module):
+    """s_d(t) from s0 to s1 starting and ending at rest: a trapezoidal velocity profile (constant
+    acceleration a_max, cruise at v_max, constant deceleration a_max; a triangle when the distance
+    is too short to reach v_max). s_d, s_d' are continuous, s_d'' is piecewise constant: its jumps
+    (`switching_times`) are given to the step-size controller as step points. After `t_final`
+    s_d = s1; the run ends completed once |e| < `tolerance` [m] there."""
+
+    s0: Float[Array, ""]
+    s1: Float[Array, ""]
+    v_max: Float[Array, ""]
+    a_max: Float[Array, ""]
+    tolerance: Float[Array, ""] = 1e-6
+
+    def __check_init__(self):
+        for name in ("v_max", "a_max"):
+            value = getattr(self, name)
+            if isinstance(value, int | float | np.ndarray | np.floating) and not float(value) > 0:
+                raise ValueError(f"{name} must be > 0 (m/s, m/s^2), got {float(value):g}")
+
+    def _times(self):
+        """(t_a, t_c, peak speed): acceleration time, cruise time, the speed reached."""
+        d = jnp.abs(self.s1 - self.s0)
+        full = d >= self.v_max**2 / self.a_max
+        t_a = jnp.where(full, self.v_max / self.a_max, jnp.sqrt(d / self.a_max))
+        t_c = jnp.where(full, d / self.v_max - self.v_max / self.a_max, 0.0)
+        return t_a, t_c, self.a_max * t_a
+
+    @property
+    def t_final(self):
+        """When s_d reaches s1 (and stays)."""
+        t_a, t_c, _ = self._times()
+        return 2 * t_a + t_c
+
+    def switching_times(self) -> list[float]:
+        """The times where s_d'' jumps (host floats, for the solver's step points)."""
+        t_a, t_c, _ = (float(x) for x in self._times())
+        return sorted({t_a, t_a + t_c, 2 * t_a + t_c} - {0.0})
+
+    def __call__(self, t):
+        t_a, t_c, v = self._times()
+        t_f, a = 2 * t_a + t_c, self.a_max
+        d = jnp.abs(self.s1 - self.s0)
+        tt = jnp.clip(t, 0.0, t_f)
+        covered = jnp.where(tt < t_a, 0.5 * a * tt**2,
+                            jnp.where(tt < t_a + t_c, 0.5 * a * t_a**2 + v * (tt - t_a), d - 0.5 * a * (t_f - tt) ** 2))
+        return self.s0 + jnp.sign(self.s1 - self.s0) * covered
+
+
 class Reference(eqx.Module):
-    """xi_d(t) and its time derivative; q2d, q3d are constant offsets from the path (usually 0)."""
+    """xi_d(t) and its time derivative; q2d, q3d are constant offsets from the path (usually 0).
+    `s_end`: the arc length where an open path ends (None: no end; `simulation.prepared` fills it
+    in from the curve): a run whose s_d passes it stops there."""
 
     s_d: Callable
     q2d: float = 0.0
     q3d: float = 0.0
+    s_end: Float[Array, ""] | None = None
 
     def xi_d(self, t):
         return jnp.stack([jnp.asarray(self.s_d(t), dtype=float), self.q2d + 0.0 * t, self.q3d + 0.0 * t])

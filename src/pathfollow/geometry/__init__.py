@@ -5,20 +5,32 @@ from ._arclength import arc_length, parameter_at_arc_length
 from ._curve import AbstractCurve, FrenetSerret
 from ._frames import ZERO_BAND, AbstractPathFrame, FrenetFrame, PathPoint, frame_range
 from ._helix import Helix
+from ._line import Line
 from ._paper_form import paper_drift, paper_matrix
 from ._parametric import ParametricCurve
 from ._projection import Projection, project
+from ._rotation_minimizing import RotationMinimizingFrame
+from ._segments import ArcMove, LineMove, Segments
+from ._spline import SmoothingSpline, Spline, Waypoints
 
 __all__ = [
     "ZERO_BAND",
     "AbstractCurve",
     "AbstractPathFrame",
+    "ArcMove",
     "FrenetFrame",
     "FrenetSerret",
     "Helix",
+    "Line",
+    "LineMove",
     "ParametricCurve",
     "PathPoint",
     "Projection",
+    "RotationMinimizingFrame",
+    "Segments",
+    "SmoothingSpline",
+    "Spline",
+    "Waypoints",
     "arc_length",
     "frame_range",
     "paper_drift",

@@ -45,10 +45,20 @@ class AbstractCurve(eqx.Module):
 
     #: True where u is the arc length s (|r'(u)| = 1), as for `Helix`.
     arc_length_parametrised = False
+    #: True for a closed path (r is periodic in u over `domain()`).
+    closed = False
 
     @abc.abstractmethod
     def position(self, u: Float[Array, ""]) -> Float[Array, "3"]:
         """The point r(u)."""
+
+    def domain(self) -> tuple[float, float] | None:
+        """(u_lo, u_hi) of a bounded path (one period of a closed one); None: unbounded."""
+        return None
+
+    def length(self) -> float | None:
+        """The path length L over `domain()` (one lap of a closed path); None: unbounded."""
+        return None
 
     def derivatives(self, u):
         """r(u), r'(u), r''(u), r'''(u) by nested forward-mode differentiation."""

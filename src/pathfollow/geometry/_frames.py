@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import abc
 from collections.abc import Callable
+from typing import ClassVar
 
 import equinox as eqx
 import jax.numpy as jnp
@@ -51,6 +52,8 @@ class AbstractPathFrame(eqx.Module):
 
     curve: eqx.AbstractVar[AbstractCurve]
     tube: eqx.AbstractVar[Float[Array, ""]]
+    #: what `[path] frame` calls it, and summary.json
+    name: ClassVar[str] = ""
 
     # -- the frame itself -------------------------------------------------------------------------
     def init_state(self, u):
@@ -124,6 +127,7 @@ class FrenetFrame(AbstractPathFrame):
     located zero of the curvature: `zeros` are those zeros (NaN entries are padding), located
     by `prepare` on the range a run can reach."""
 
+    name: ClassVar[str] = "frenet"
     curve: AbstractCurve
     tube: Float[Array, ""] = 0.9
     kappa_min: Float[Array, ""] = 1e-6

@@ -9,6 +9,7 @@ from ..simulation import Result
 
 ERRORS = ("e_s", "e_2", "e_3")
 POSITION = ("x", "y", "z")
+FOOT = ("r_x", "r_y", "r_z")
 
 
 def contract_columns(n: int) -> list[str]:
@@ -19,7 +20,7 @@ def contract_columns(n: int) -> list[str]:
 
 def more_columns(n: int, frame_observables=("kappa", "det_P", "det_Pbar")) -> list[str]:
     """The columns after the contract's (some depend on the path frame: `frame_observables`)."""
-    return (["q2", "q3", "q1", "u_path", "ds"] + [f"dtheta{i}_ref" for i in range(1, n + 1)]
+    return (["q2", "q3", "q1", *FOOT, "u_path", "ds"] + [f"dtheta{i}_ref" for i in range(1, n + 1)]
             + ["V", "dV_expected", "kappa_q", *frame_observables, "singularity_margin", "w_nullspace"])
 
 
@@ -36,6 +37,7 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     cols.update({name: k.p[:, j] for j, name in enumerate(POSITION)})
     cols.update({f"u{i + 1}": sig.torque[:, i] for i in range(n)})
     cols["q2"], cols["q3"], cols["q1"] = k.q[:, 1], k.q[:, 2], k.q[:, 0]
+    cols.update({name: k.point.r[:, j] for j, name in enumerate(FOOT)})
     cols["u_path"] = result.states.u
     cols["ds"] = sig.ds
     cols.update({f"dtheta{i + 1}_ref": sig.theta_dot_ref[:, i] for i in range(n)})
@@ -43,6 +45,8 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     cols.update(sig.frame_observables)
     cols["singularity_margin"] = sig.singularity_margin
     cols["w_nullspace"] = sig.w_nullspace
+    if sig.e_rot is not None:  # an orientation task
+        cols["e_rot"] = sig.e_rot
     return cols
 
 

@@ -27,7 +27,24 @@ def versions() -> dict:
     }
 
 
-def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | None = None) -> dict:
+def describe_path(loop) -> dict:
+    """The path and the reference of a loop, for summary.json: the curve's type, the frame in
+    use, the path's length L [m] (None: unbounded), whether it is closed, and s_d's kind with its
+    numbers (a profile: v_max, a_max, its end time t_final and the tolerance of arrival)."""
+    frame, curve = loop.frame, loop.frame.curve
+    length = curve.length()
+    s_d = loop.controller.kinematic.reference.s_d
+    reference = {"s_d": type(s_d).__name__.lower()}
+    for key in ("rate", "c0", "c1", "c2", "s0", "s1", "v_max", "a_max", "tolerance", "t_final"):
+        value = getattr(s_d, key, None)
+        if value is not None and np.ndim(value) == 0:
+            reference[key] = float(np.asarray(value))
+    return {"path": {"type": type(curve).__name__, "frame": frame.name, "closed": bool(curve.closed),
+                     "length": None if length is None else float(np.asarray(length))},
+            "reference": reference}
+
+
+def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | None = None, loop=None) -> dict:
     r, cols = result, trajectory_columns(result)
     n = r.signals.torque.shape[1]
     final = lambda k: float(cols[k][-1])  # noqa: E731
@@ -56,6 +73,8 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
         "solver": dict(r.stats, solver=r.solver),
         "versions": versions(),
     }
+    if loop is not None:
+        summary.update(describe_path(loop))
     if wall_s is not None:
         summary["wall_s"] = wall_s
     return summary

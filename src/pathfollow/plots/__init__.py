@@ -1,7 +1,7 @@
 """One look for every figure (matplotlib, PNG and SVG), and the figure of one run; the backend is
 left to the caller."""
 
-from ._run import run_figure
+from ._run import frames_figure, run_figure
 from ._style import PANEL_COLOURS, PATH_COLOUR, RC, figure, save
 
-__all__ = ["PANEL_COLOURS", "PATH_COLOUR", "RC", "figure", "run_figure", "save"]
+__all__ = ["PANEL_COLOURS", "PATH_COLOUR", "RC", "figure", "frames_figure", "run_figure", "save"]

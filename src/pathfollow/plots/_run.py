@@ -1,5 +1,6 @@
-"""The figure of one run: path errors (log scale), joint positions against their limits, joint
-torques (against their limits where known) and the null-space objective - from trajectory columns."""
+"""The figure of one run: path errors (log scale), the path and the end-effector's trace in 3-D,
+joint positions against their limits, joint torques (against their limits where known) and the
+null-space objective - from trajectory columns; and the two frames along a path (`frames_figure`)."""
 
 from __future__ import annotations
 
@@ -11,25 +12,40 @@ _ERRORS = (("e_s", "$|e_s|$"), ("e_2", "$|e_2|$"), ("e_3", "$|e_3|$"))
 
 
 def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort=None):
-    """Four panels: a |e_s|, |e_2|, |e_3| [m] (log); b each joint's position as a fraction of its
-    range (0 and 1 are the limits; the raw value where a joint has none); c torques [N m, N];
-    d the null-space objective w_nullspace. `lower`, `upper`, `effort`: the model's limits."""
+    """Five panels: a |e_s|, |e_2|, |e_3| [m] (log; with an orientation task also e_rot [rad]);
+    b the path (the foot point's trace r) and the end-effector's trace p in 3-D; c each joint's
+    position as a fraction of its range (0 and 1 are the limits; the raw value where a joint has
+    none); d torques [N m, N]; e the null-space objective w_nullspace. `lower`, `upper`, `effort`:
+    the model's limits."""
     import matplotlib.pyplot as plt
 
     t = columns["t"]
     n = sum(1 for k in columns if k.startswith("theta") and k[5:].isdigit())
     colours = [plt.get_cmap("tab10")(i % 10) for i in range(n)]
     with plt.rc_context(RC):
-        fig = figure(figsize=(13, 7.5))
-        ax = fig.add_subplot(2, 2, 1)
+        fig = figure(figsize=(17, 8))
+        ax = fig.add_subplot(2, 3, 1)
         for (key, label), colour in zip(_ERRORS, PANEL_COLOURS):
             e = np.abs(np.asarray(columns[key], dtype=float))
             ax.semilogy(t, np.where(e > 0, e, np.nan), color=colour, lw=1.3, label=label)
+        if "e_rot" in columns:
+            e = np.abs(np.asarray(columns["e_rot"], dtype=float))
+            ax.semilogy(t, np.where(e > 0, e, np.nan), color="#7d3c98", lw=1.3, ls="--", label="$e_{rot}$ [rad]")
         ax.set_xlabel("$t$ [s]")
-        ax.set_ylabel("path error [m]")
+        ax.set_ylabel("path error [m]" + (", orientation error [rad]" if "e_rot" in columns else ""))
         ax.set_title("a – path errors")
         ax.legend()
-        ax = fig.add_subplot(2, 2, 2)
+        ax = fig.add_subplot(2, 3, 2, projection="3d")
+        if "r_x" in columns:
+            ax.plot(columns["r_x"], columns["r_y"], columns["r_z"], color="k", lw=1.0, ls="--", label="path $r(s)$")
+        ax.plot(columns["x"], columns["y"], columns["z"], color=PANEL_COLOURS[0], lw=1.3, label="end-effector $p$")
+        ax.scatter([columns["x"][0]], [columns["y"][0]], [columns["z"][0]], color=PANEL_COLOURS[0], s=12)
+        ax.set_xlabel("$x$ [m]")
+        ax.set_ylabel("$y$ [m]")
+        ax.set_zlabel("$z$ [m]")
+        ax.set_title("b – path and end-effector trace")
+        ax.legend(fontsize=8, loc="upper left")
+        ax = fig.add_subplot(2, 3, 3)
         limited = lower is not None and upper is not None and bool(np.any(np.isfinite(lower) & np.isfinite(upper)))
         for i in range(n):
             q = np.asarray(columns[f"theta{i + 1}"])
@@ -43,9 +59,9 @@ def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort
         else:
             ax.set_ylabel("joint position [rad, m]")
         ax.set_xlabel("$t$ [s]")
-        ax.set_title("b – joints against their limits (dashed)" if limited else "b – joints")
+        ax.set_title("c – joints against their limits (dashed)" if limited else "c – joints")
         ax.legend(ncol=4, fontsize=8, loc="best")
-        ax = fig.add_subplot(2, 2, 3)
+        ax = fig.add_subplot(2, 3, 4)
         for i in range(n):
             ax.plot(t, columns[f"u{i + 1}"], color=colours[i], lw=1.1, label=f"$u_{{{i + 1}}}$")
             if effort is not None and np.isfinite(effort[i]):
@@ -53,13 +69,60 @@ def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort
                 ax.axhline(-float(effort[i]), color=colours[i], lw=0.6, ls=":")
         ax.set_xlabel("$t$ [s]")
         ax.set_ylabel("torque [N·m] (force [N] for prismatic joints)")
-        ax.set_title("c – joint torques (dotted: effort limits)" if effort is not None else "c – joint torques")
+        ax.set_title("d – joint torques (dotted: effort limits)" if effort is not None else "d – joint torques")
         ax.legend(ncol=4, fontsize=8, loc="best")
-        ax = fig.add_subplot(2, 2, 4)
+        ax = fig.add_subplot(2, 3, 5)
         ax.plot(t, columns["w_nullspace"], color="#7d3c98", lw=1.3)
         ax.set_xlabel("$t$ [s]")
         ax.set_ylabel("$w(\\theta)$")
-        ax.set_title("d – null-space objective (0 without redundancy)")
+        ax.set_title("e – null-space objective (0 without redundancy)")
+        if title:
+            fig.suptitle(title)
+        fig.tight_layout()
+    return fig
+
+
+def frames_figure(frenet_points, transported_points, u, *, title: str = ""):
+    """The Serret-Frenet frame and a transported (rotation-minimizing) frame along a path, from two
+    `PathPoint`s batched over the curve parameters u: a the path with both frames' N1 every few
+    samples (where kappa = 0 the Frenet normal does not exist and flips across it); b the
+    curvature kappa and the angle between the two N1 [deg]: the rotation-minimizing frame turns
+    smoothly through a zero of kappa, the Frenet frame jumps by 180 deg."""
+    import matplotlib.pyplot as plt
+
+    f, g = frenet_points, transported_points
+    r, n_f, n_g = (np.asarray(x) for x in (f.r, f.N1, g.N1))
+    kappa = np.hypot(np.asarray(g.k1), np.asarray(g.k2))
+    exists = np.linalg.norm(n_f, axis=1) > 0.5
+    cos = np.clip(np.sum(n_f * n_g, axis=1), -1.0, 1.0)
+    angle = np.where(exists, np.degrees(np.arccos(cos)), np.nan)
+    with plt.rc_context(RC):
+        fig = figure(figsize=(13, 5.5))
+        ax = fig.add_subplot(1, 2, 1, projection="3d")
+        ax.plot(r[:, 0], r[:, 1], r[:, 2], color="k", lw=1.2, label="path")
+        every = max(1, len(u) // 40)
+        scale = 0.15 * float(np.max(np.ptp(r, axis=0)))
+        for normals, colour, label in ((np.where(exists[:, None], n_f, np.nan), PANEL_COLOURS[0], "Frenet $N$"),
+                                       (n_g, PANEL_COLOURS[1], "rotation-minimizing $N_1$")):
+            k = slice(None, None, every)
+            ax.quiver(r[k, 0], r[k, 1], r[k, 2], normals[k, 0], normals[k, 1], normals[k, 2], length=scale,
+                      color=colour, lw=0.9, label=label)
+        ax.set_xlabel("$x$ [m]")
+        ax.set_ylabel("$y$ [m]")
+        ax.set_zlabel("$z$ [m]")
+        ax.set_title("a – the two frames' normals along the path")
+        ax.legend(fontsize=8, loc="upper left")
+        ax = fig.add_subplot(1, 2, 2)
+        ax.plot(u, kappa, color="k", lw=1.3, label="$\\kappa$ [1/m]")
+        ax.set_xlabel("curve parameter $u$")
+        ax.set_ylabel("$\\kappa$ [1/m]")
+        twin = ax.twinx()
+        twin.plot(u, angle, color=PANEL_COLOURS[0], lw=1.3, label="angle(Frenet $N$, $N_1$) [deg]")
+        twin.set_ylabel("angle between the normals [deg]")
+        twin.set_ylim(-5, 185)
+        ax.set_title("b – curvature, and where the Frenet frame flips")
+        lines = ax.get_lines() + twin.get_lines()
+        ax.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="upper right")
         if title:
             fig.suptitle(title)
         fig.tight_layout()

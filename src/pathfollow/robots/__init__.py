@@ -9,7 +9,7 @@ from ._bundled import example_robot_data_file, panda, ur5, xarm7
 from ._dh import DHRow, from_dh
 from ._energy import EnergyArm, christoffel_coriolis, christoffel_coriolis_times, stick_kinetic_energy
 from ._ik import damped_least_squares
-from ._load import ArmFileError, from_mjcf, from_mjmodel, from_urdf, mujoco_model
+from ._load import ArmFileError, MissingMeshWarning, from_mjcf, from_mjmodel, from_urdf, mujoco_model, resolve_mesh
 from ._rtr import RTR, rtr_as_sticks
 from ._tree import TreeArm
 
@@ -18,6 +18,7 @@ __all__ = [
     "ArmFileError",
     "DHRow",
     "EnergyArm",
+    "MissingMeshWarning",
     "RTR",
     "TreeArm",
     "christoffel_coriolis",
@@ -30,6 +31,7 @@ __all__ = [
     "from_urdf",
     "mujoco_model",
     "panda",
+    "resolve_mesh",
     "rtr_as_sticks",
     "stick_kinetic_energy",
     "ur5",

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import math
 import re
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
@@ -31,6 +32,12 @@ import numpy as np
 from ._tree import TreeArm
 
 INSTALL_HINT = "pip install pathfollow[robots]"
+
+
+class MissingMeshWarning(UserWarning):
+    """A mesh that an arm file names and that cannot be found: the dynamics do not need it (URDF
+    inertia is explicit), a 3-D view cannot show it. One line naming the file, the mesh and where
+    it was looked for."""
 
 
 class ArmFileError(ValueError):
@@ -116,6 +123,35 @@ def _strip_for_dynamics(spec, urdf: bool) -> None:
             spec.delete(item)
 
 
+def resolve_mesh(model_file, filename: str, meshdir: str = "") -> Path | None:
+    """The file a mesh reference of `model_file` names, or None where it does not exist.
+    `package://<package>/<rest>` is looked up under the model file's ancestors: an ancestor
+    named <package> (a ROS package's folder, or example-robot-data's share/<package>) or one that
+    holds a folder <package>; `file://` paths are absolute; other paths are relative to the model
+    file's folder and the compiler's `meshdir`."""
+    model_file = Path(model_file).resolve()
+    if filename.startswith("package://"):
+        package, _, rest = filename[len("package://"):].partition("/")
+        for folder in model_file.parents:
+            for root in (folder, folder / package) if folder.name != package else (folder,):
+                if root.name == package and (root / rest).is_file():
+                    return root / rest
+        return None
+    if filename.startswith("file://"):
+        candidate = Path(filename[len("file://"):])
+    else:
+        candidate = model_file.parent / meshdir / filename
+    return candidate if candidate.is_file() else None
+
+
+def _warn_missing_meshes(path: Path, spec) -> None:
+    """One `MissingMeshWarning` per mesh the file names that cannot be found."""
+    for mesh in spec.meshes:
+        if mesh.file and resolve_mesh(path, mesh.file, spec.meshdir) is None:
+            warnings.warn(MissingMeshWarning(f"{path}: mesh {mesh.name!r}: {mesh.file} not found; the dynamics do not "
+                                             "need it, a 3-D view will not show it"), stacklevel=3)
+
+
 def mujoco_model(path, kind: str | None = None):
     """The `mujoco.MjModel` that `from_urdf` / `from_mjcf` read: the file parsed by MuJoCo,
     geometry the dynamics do not need deleted (see the module's docstring), static bodies kept.
@@ -130,6 +166,7 @@ def mujoco_model(path, kind: str | None = None):
     except Exception as exc:  # MuJoCo raises ValueError with its parser's message
         raise _mujoco_error(path, exc) from None
     spec.compiler.fusestatic = False
+    _warn_missing_meshes(path, spec)
     _strip_for_dynamics(spec, urdf)
     try:
         return spec.compile()

@@ -3,6 +3,7 @@ path frame, reference, controllers, closed loop, numerical choices and the check
 
 from __future__ import annotations
 
+import csv
 import dataclasses
 
 import diffrax
@@ -12,14 +13,30 @@ import numpy as np
 
 from ..control import (
     SECONDARY,
+    AbstractOrientationTask,
     DampedPseudoInverse,
     DynamicController,
     Expression,
+    FreeOrientation,
     KinematicController,
+    PathOrientation,
+    Profile,
     Quadratic,
     Reference,
+    tool_rotation_from_rpy,
 )
-from ..geometry import AbstractCurve, FrenetFrame, Helix, ParametricCurve
+from ..geometry import (
+    AbstractCurve,
+    AbstractPathFrame,
+    FrenetFrame,
+    Helix,
+    Line,
+    ParametricCurve,
+    RotationMinimizingFrame,
+    Segments,
+    SmoothingSpline,
+    Waypoints,
+)
 from ..plants import RigidBodyPlant
 from ..robots import RTR, AbstractArm
 from ..simulation import ClosedLoop, InitialStateError, LoopState, default_solver, default_stepsize_controller, initial_state
@@ -84,27 +101,111 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
         raise ScenarioError(label, f"[robot] {key}", str(err)) from None
 
 
-def make_curve(path) -> AbstractCurve:
+def read_points(file: str, label: str) -> np.ndarray:
+    """The x, y, z columns of a CSV file (a header naming them; other columns are ignored) as an
+    N x 3 array [m]; a missing, empty or non-numeric file is a ScenarioError naming [path] file."""
+    def bad(message):
+        return ScenarioError(label, "[path] file", f"{file}: {message}")
+
+    try:
+        with open(file, newline="") as handle:
+            rows = [row for row in csv.reader(handle) if row and any(cell.strip() for cell in row)]
+    except FileNotFoundError:
+        raise bad("no such file") from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise bad(f"cannot read it ({err})") from None
+    if not rows:
+        raise bad("is empty; write a header x,y,z and one point per line")
+    header = [cell.strip().lower() for cell in rows[0]]
+    if not {"x", "y", "z"} <= set(header):
+        raise bad(f"the first line must name the columns x, y, z (got {', '.join(rows[0])})")
+    columns = [header.index(k) for k in ("x", "y", "z")]
+    points = []
+    for line, row in enumerate(rows[1:], start=2):
+        try:
+            point = [float(row[c]) for c in columns]
+        except (IndexError, ValueError):
+            raise bad(f"line {line}: x, y, z must be numbers, got {','.join(row)}") from None
+        if not all(np.isfinite(point)):
+            raise bad(f"line {line}: x, y, z must be finite (NaN or inf found)")
+        points.append(point)
+    if not points:
+        raise bad("has a header but no points")
+    return np.asarray(points, dtype=float)
+
+
+def make_curve(path, label: str = "scenario") -> AbstractCurve:
+    """[path] as a curve; bad geometry (repeated points, a collinear arc, a corner without blend,
+    ...) is a ScenarioError naming the key."""
     if path.type == "helix":
         return Helix(radius=_num(path.radius), rise=_num(path.rise))
-    return ParametricCurve(
-        x=parse_expression(path.x, "u"), y=parse_expression(path.y, "u"), z=parse_expression(path.z, "u")
-    )
+    if path.type == "parametric":
+        return ParametricCurve(
+            x=parse_expression(path.x, "u"), y=parse_expression(path.y, "u"), z=parse_expression(path.z, "u")
+        )
+    key = {"line": "end", "waypoints": "points", "segments": "move", "points": "file"}[path.type]
+    try:
+        if path.type == "line":
+            return Line(path.start, path.end)
+        if path.type == "waypoints":
+            return Waypoints(path.points, closed=path.closed)
+        if path.type == "segments":
+            moves = [m.model_dump(exclude_none=True) for m in path.move]
+            return Segments(path.start, moves, blend=path.blend)
+        return SmoothingSpline(read_points(path.file, label), path.tolerance)
+    except ValueError as err:
+        if isinstance(err, ScenarioError):
+            raise
+        raise ScenarioError(label, f"[path] {key}", str(err)) from None
 
 
-def make_frame(path, simulation) -> FrenetFrame:
-    return FrenetFrame(curve=make_curve(path), tube=_num(simulation.tube), kappa_min=_num(simulation.kappa_min))
+def make_frame(path, simulation, label: str = "scenario") -> AbstractPathFrame:
+    curve = make_curve(path, label)
+    if path.frame == "frenet":
+        return FrenetFrame(curve=curve, tube=_num(simulation.tube), kappa_min=_num(simulation.kappa_min))
+    try:
+        return RotationMinimizingFrame(curve=curve, tube=_num(simulation.tube), u_ref=_num(path_start(path)),
+                                       normal=None if path.normal is None else jnp.asarray(path.normal, dtype=float))
+    except ValueError as err:
+        raise ScenarioError(label, "[path] normal", str(err)) from None
 
 
-def make_reference(ref) -> Reference:
+def make_reference(ref, s0: float = 0.0, curve: AbstractCurve | None = None, label: str = "scenario") -> Reference:
+    """[reference] as xi_d(t); a profile runs from the start's s0 to the end of the (open) path."""
     if ref.s_d == "linear":
         # as a quadratic with c2 = 0, so that linear and quadratic cases batch together
         s_d = Quadratic(c0=_num(0.0), c1=_num(ref.rate), c2=_num(0.0))
     elif ref.s_d == "quadratic":
         s_d = Quadratic(c0=_num(ref.c0), c1=_num(ref.c1), c2=_num(ref.c2))
+    elif ref.s_d == "profile":
+        length = None if curve is None else curve.length()
+        if length is None or curve.closed:
+            raise ScenarioError(label, "[reference] s_d", '"profile" runs to the end of an open path (type line, '
+                                "waypoints, segments or points); this path has no end: use linear or an expression")
+        if not 0.0 <= s0 < length:
+            raise ScenarioError(label, "[initial] s0", f"must lie on the path, in [0, {length:.6g}) m, for a profile")
+        s_d = Profile(s0=_num(s0), s1=_num(length), v_max=_num(ref.v_max), a_max=_num(ref.a_max),
+                      tolerance=_num(ref.tolerance))
     else:
         s_d = Expression(function=parse_expression(ref.s_d, "t"), text=ref.s_d)
     return Reference(s_d=s_d, q2d=_num(ref.q2d), q3d=_num(ref.q3d))
+
+
+def make_orientation(task, ctl, model: AbstractArm, label: str) -> AbstractOrientationTask:
+    """[task] as the orientation rows of (36): none, or the tool held relative to the path frame."""
+    if task.orientation == "free":
+        return FreeOrientation()
+    R = np.asarray(task.tool_rotation, dtype=float)
+    try:
+        R = R if R.shape == (3, 3) else np.asarray(tool_rotation_from_rpy(*R))
+        orientation = PathOrientation(tool_rotation=jnp.asarray(R), ko=_num(ctl.ko))
+    except ValueError as err:
+        raise ScenarioError(label, "[task] tool_rotation", str(err)) from None
+    try:
+        orientation.check(model)
+    except ValueError as err:
+        raise ScenarioError(label, "[task] orientation", str(err)) from None
+    return orientation
 
 
 def make_redundancy(ctl, n: int) -> dict:
@@ -152,15 +253,17 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
                                    f'the arm has {arm.n_joints}: use "consistent"')
     scenario = resolve(scenario, arm.n_joints, label)
     ctl = scenario.controller
-    reference = make_reference(scenario.reference)
+    frame = make_frame(scenario.path, sim, label)
+    reference = make_reference(scenario.reference, scenario.initial.s0, frame.curve, label)
     for t in (0.0, sim.t_end):
         xi, dxi = reference.xi_d_and_rate(t)
         if not (np.all(np.isfinite(np.asarray(xi))) and np.all(np.isfinite(np.asarray(dxi)))):
             raise ScenarioError(label, "[reference] s_d", f"s_d or its rate is not finite at t = {t:g} s")
-    kinematic = KinematicController(frame=make_frame(scenario.path, sim), reference=reference, kp=jnp.asarray(ctl.kp),
+    model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant, label)
+    orientation = make_orientation(scenario.task, ctl, model, label)
+    kinematic = KinematicController(frame=frame, orientation=orientation, reference=reference, kp=jnp.asarray(ctl.kp),
                                     formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
                                     **make_redundancy(ctl, arm.n_joints))
-    model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant, label)
     controller = DynamicController(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
                                    singular_margin=_num(sim.singular_margin), limit_margin=_num(sim.limit_margin))
     return scenario, ClosedLoop(plant=RigidBodyPlant(arm), controller=controller)
@@ -173,9 +276,17 @@ def start_arguments(scenario: Scenario) -> dict:
                 elbow=ini.elbow, seed=ini.seed)
 
 
+def path_start(path) -> float:
+    """The curve parameter where s = 0: [path] u0 of a parametric curve, the start of a bounded
+    path, else 0."""
+    if path.type == "parametric":
+        return path.u0
+    return 0.0
+
+
 def path_u0(scenario: Scenario) -> float:
     """The curve parameter where s = 0."""
-    return scenario.path.u0 if scenario.path.type == "parametric" else 0.0
+    return path_start(scenario.path)
 
 
 def build(scenario: Scenario, label: str) -> Built:

@@ -25,8 +25,9 @@ class ScenarioError(ValueError):
 
 #: Setting one of these with --set clears the listed keys (unless they are set too).
 KIND_KEYS = {
-    "path.type": ("radius", "rise", "x", "y", "z", "u0"),
-    "reference.s_d": ("rate", "c0", "c1", "c2"),
+    "path.type": ("radius", "rise", "x", "y", "z", "u0", "start", "end", "points", "closed", "move", "blend", "file",
+                  "tolerance", "frame"),
+    "reference.s_d": ("rate", "c0", "c1", "c2", "v_max", "a_max", "tolerance"),
     "initial.theta": ("offset",),
     "initial.offset": ("theta",),
     "robot.model": ("variant", "l2", "l3", "m2", "m3", "g", "file", "end_effector", "tool_offset", "locked",
@@ -118,7 +119,7 @@ def _message(err: dict) -> tuple[str, str]:
 
 def load_scenario(source: str, overrides: list[str] = ()) -> tuple[Scenario, str]:
     """Read, override and validate; raises ScenarioError with a one-line message. A relative
-    `[robot] file` is made absolute, relative to the scenario file's folder."""
+    `[robot] file` or `[path] file` is made absolute, relative to the scenario file's folder."""
     data, label, base = _read(source)
     if overrides:
         label_set = f"{label} (with --set)"
@@ -130,9 +131,11 @@ def load_scenario(source: str, overrides: list[str] = ()) -> tuple[Scenario, str
         first = err.errors(include_url=False)[0]
         key, msg = _message(first)
         raise ScenarioError(label, key, msg) from None
-    robot = scenario.robot
+    robot, path = scenario.robot, scenario.path
     if robot.file is not None and not Path(robot.file).is_absolute():
         scenario = scenario.model_copy(update={"robot": robot.model_copy(update={"file": str(base / robot.file)})})
+    if path.file is not None and not Path(path.file).is_absolute():
+        scenario = scenario.model_copy(update={"path": path.model_copy(update={"file": str(base / path.file)})})
     return scenario, label
 
 

@@ -121,16 +121,60 @@ class Robot(Section):
         return self
 
 
-class Path(Section):
-    """[path]: type "helix" (radius, rise) or "parametric" (x, y, z in u; u0 where s = 0)."""
+class Move(Section):
+    """[[path.move]]: kind "line" (to) or "arc" (via, to: the circle through the move's start, via
+    and to), points in m."""
 
-    type: Literal["helix", "parametric"] = "helix"
+    kind: Literal["line", "arc"]
+    to: Triple
+    via: Triple | None = None
+
+    @model_validator(mode="after")
+    def _via(self):
+        if self.kind == "arc" and self.via is None:
+            raise ValueError('via: an arc move needs via = [x, y, z] (a point on the arc between its ends)')
+        if self.kind == "line" and self.via is not None:
+            raise ValueError('via: not used with kind = "line"')
+        return self
+
+
+PATH_KEYS = {
+    "helix": ("radius", "rise"),
+    "parametric": ("x", "y", "z", "u0"),
+    "line": ("start", "end"),
+    "waypoints": ("points", "closed"),
+    "segments": ("start", "move", "blend"),
+    "points": ("file", "tolerance"),
+}
+FRAMES = ("frenet", "rotation-minimizing")
+
+
+class Path(Section):
+    """[path]: type "helix" (radius, rise), "parametric" (x, y, z in u; u0 where s = 0), "line"
+    (start, end), "waypoints" (points, closed: an interpolating quintic spline), "segments" (start,
+    [[path.move]] line and arc moves, blend: the radius that rounds each corner) or "points"
+    (file: a CSV of x, y, z columns relative to the scenario file, tolerance: a smoothing spline
+    within that distance of every point). frame: "frenet" (the paper's; default for helix and
+    parametric) or "rotation-minimizing" (exists where the curvature vanishes; default for the
+    others), normal: the rotation-minimizing frame's N1 at s = 0 (its component normal to T)."""
+
+    type: Literal["helix", "parametric", "line", "waypoints", "segments", "points"] = "helix"
+    frame: Literal["frenet", "rotation-minimizing"] | None = None
+    normal: Triple | None = None
     radius: Positive | None = None
     rise: float | None = None
     x: str | None = None
     y: str | None = None
     z: str | None = None
     u0: float | None = None
+    start: Triple | None = None
+    end: Triple | None = None
+    points: list[Triple] | None = None
+    closed: bool | None = None
+    move: list[Move] | None = None
+    blend: Annotated[float, Field(ge=0)] | None = None
+    file: str | None = None
+    tolerance: Positive | None = None
 
     @field_validator("x", "y", "z", mode="before")
     @classmethod
@@ -139,29 +183,50 @@ class Path(Section):
 
     @model_validator(mode="after")
     def _by_type(self):
-        helix_keys, param_keys = ("radius", "rise"), ("x", "y", "z", "u0")
+        for other, keys in PATH_KEYS.items():
+            if other != self.type:
+                _forbid(self, tuple(k for k in keys if k not in PATH_KEYS[self.type]), f'type = "{self.type}"')
         if self.type == "helix":
-            _forbid(self, param_keys, "helix")
             self.radius = 1.0 if self.radius is None else self.radius
             self.rise = 1.0 if self.rise is None else self.rise
-        else:
-            _forbid(self, helix_keys, "parametric")
+        elif self.type == "parametric":
             for k in ("x", "y", "z"):
                 if getattr(self, k) is None:
                     raise ValueError(f"{k}: a parametric path needs x, y and z as expressions in u")
                 _parse(getattr(self, k), "u", k)
             self.u0 = 0.0 if self.u0 is None else self.u0
+        else:
+            needs = {"line": ("start", "end"), "waypoints": ("points",), "segments": ("start", "move"),
+                     "points": ("file",)}[self.type]
+            for k in needs:
+                if getattr(self, k) is None:
+                    raise ValueError(f"{k}: type = \"{self.type}\" needs {' and '.join(needs)}")
+            if self.type == "waypoints":
+                self.closed = bool(self.closed)
+            if self.type == "segments":
+                self.blend = 0.0 if self.blend is None else self.blend
+            if self.type == "points":
+                self.tolerance = 1e-4 if self.tolerance is None else self.tolerance
+        if self.frame is None:
+            self.frame = "frenet" if self.type in ("helix", "parametric") else "rotation-minimizing"
+        if self.normal is not None and self.frame != "rotation-minimizing":
+            raise ValueError('normal: only for frame = "rotation-minimizing" (the Frenet normal is the curvature\'s)')
         return self
 
 
 class Reference(Section):
-    """[reference]: s_d = "linear" (rate), "quadratic" (c0 c1 c2) or an expression in t; q2d, q3d."""
+    """[reference]: s_d = "linear" (rate), "quadratic" (c0 c1 c2), "profile" (from the start to the
+    end of an open path at rest: v_max [m/s], a_max [m/s^2], trapezoidal; the run ends completed
+    once |e| < tolerance [m] after it) or an expression in t; q2d, q3d."""
 
     s_d: str = "linear"
     rate: float | None = None
     c0: float | None = None
     c1: float | None = None
     c2: float | None = None
+    v_max: float | None = None
+    a_max: float | None = None
+    tolerance: Positive | None = None
     q2d: float = 0.0
     q3d: float = 0.0
 
@@ -171,17 +236,46 @@ class Reference(Section):
 
     @model_validator(mode="after")
     def _by_kind(self):
+        profile_keys = ("v_max", "a_max", "tolerance")
         if self.s_d == "linear":
-            _forbid(self, ("c0", "c1", "c2"), 's_d = "linear"')
+            _forbid(self, ("c0", "c1", "c2") + profile_keys, 's_d = "linear"')
             self.rate = 0.1 if self.rate is None else self.rate
         elif self.s_d == "quadratic":
-            _forbid(self, ("rate",), 's_d = "quadratic"')
+            _forbid(self, ("rate",) + profile_keys, 's_d = "quadratic"')
             self.c0 = 0.0 if self.c0 is None else self.c0
             self.c1 = 0.1 if self.c1 is None else self.c1
             self.c2 = -0.0001 if self.c2 is None else self.c2
+        elif self.s_d == "profile":
+            _forbid(self, ("rate", "c0", "c1", "c2"), 's_d = "profile"')
+            for k in ("v_max", "a_max"):
+                value = getattr(self, k)
+                if value is None:
+                    raise ValueError(f'{k}: s_d = "profile" needs v_max [m/s] and a_max [m/s^2]')
+                if not value > 0:
+                    raise ValueError(f"{k}: must be > 0, got {value:g}")
+            self.tolerance = 1e-6 if self.tolerance is None else self.tolerance
         else:
-            _forbid(self, ("rate", "c0", "c1", "c2"), "an s_d expression")
+            _forbid(self, ("rate", "c0", "c1", "c2") + profile_keys, "an s_d expression")
             _parse(self.s_d, "t", "s_d")
+        return self
+
+
+class Task(Section):
+    """[task]: orientation "free" (default: the 3-D position task of (36)) or "path": the tool held
+    at a fixed rotation relative to the path frame at the foot point, tool_rotation = [roll, pitch,
+    yaw] (rad, R = Rz(yaw) Ry(pitch) Rx(roll) about the axes T, N1, N2, as in URDF) or a 3x3
+    matrix whose columns are the tool's axes in (T, N1, N2); the error decays at [controller] ko.
+    Needs an arm with at least 6 joints."""
+
+    orientation: Literal["free", "path"] = "free"
+    tool_rotation: Triple | Annotated[list[Triple], Field(min_length=3, max_length=3)] | None = None
+
+    @model_validator(mode="after")
+    def _rotation(self):
+        if self.orientation == "free" and self.tool_rotation is not None:
+            raise ValueError('tool_rotation: only with orientation = "path"')
+        if self.orientation == "path" and self.tool_rotation is None:
+            self.tool_rotation = [0.0, 0.0, 0.0]
         return self
 
 
@@ -195,7 +289,8 @@ class Controller(Section):
     secondary objective moved in the task's null space ("joint-limits", the default for n > 3,
     "posture", "manipulability" or "none") with its nullspace_gain [1/s], and the damped
     pseudo-inverse's damping (lambda_max) and damping_threshold (the smallest singular value of
-    Pbar J below which damping starts)."""
+    Pbar J below which damping starts); ko [1/s], the rate at which the tool's orientation error
+    decays with [task] orientation = "path"."""
 
     formulation: Literal["consistent", "paper"] = "consistent"
     kp: Triple = [0.05, 0.05, 0.05]
@@ -207,6 +302,7 @@ class Controller(Section):
     nullspace_gain: Positive = 1.0
     damping: Annotated[float, Field(ge=0)] = 1e-2
     damping_threshold: Positive = 1e-2
+    ko: Annotated[float, Field(gt=0)] = 1.0
 
     _kp = field_validator("kp", mode="before")(classmethod(lambda cls, v: _gain(v, 3)))
     _kd = field_validator("kd", mode="before")(classmethod(lambda cls, v: _gain(v, None)))
@@ -271,6 +367,7 @@ class Scenario(Section):
     robot: Robot = Field(default_factory=Robot)
     path: Path = Field(default_factory=Path)
     reference: Reference = Field(default_factory=Reference)
+    task: Task = Field(default_factory=Task)
     controller: Controller = Field(default_factory=Controller)
     initial: Initial = Field(default_factory=Initial)
     simulation: Simulation = Field(default_factory=Simulation)

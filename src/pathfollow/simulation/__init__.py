@@ -15,6 +15,9 @@ from ._solve import (
     simulate,
     simulate_batch,
     stack,
+    step_points,
+    with_path_end,
+    with_step_points,
 )
 from ._start import InitialStateError, StartCheck, check_start, initial_state
 from ._state import LoopState
@@ -50,4 +53,7 @@ __all__ = [
     "simulate",
     "simulate_batch",
     "stack",
+    "step_points",
+    "with_path_end",
+    "with_step_points",
 ]

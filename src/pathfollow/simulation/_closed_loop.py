@@ -12,7 +12,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..control import DynamicController
+from ..control import DynamicController, FreeOrientation, Profile
 from ..geometry import AbstractPathFrame, PathPoint
 from ..plants import AbstractPlant
 from ._state import LoopState
@@ -49,6 +49,7 @@ class Signals(eqx.Module):
     singularity_margin: Float[Array, ""]
     w_nullspace: Float[Array, ""]
     frame_observables: dict
+    e_rot: Float[Array, ""] | None  # the tool's orientation error |e_R| [rad] (None: no orientation task)
 
 
 class ClosedLoop(eqx.Module):
@@ -111,6 +112,8 @@ class ClosedLoop(eqx.Module):
             singularity_margin=ctrl.model.singularity_margin(k.theta),
             w_nullspace=ctrl.kinematic.secondary.value(ctrl.model, k.theta),
             frame_observables=frame.observables(k.point, k.q),
+            e_rot=None if isinstance(ctrl.kinematic.orientation, FreeOrientation) else jnp.linalg.norm(
+                ctrl.kinematic.orientation.error(ctrl.model, k.theta, k.point)),
         )
 
     def __call__(self, t, state: LoopState, args=None) -> LoopState:
@@ -122,7 +125,7 @@ class ClosedLoop(eqx.Module):
     # -- events and modes -------------------------------------------------------------------------
     def stop_conditions(self, u_start) -> list[tuple[str, Callable, dict]]:
         """(name, g(t, state) -> real, values) for each condition that ends a run or switches the
-        controller's mode; g > 0 while the run may go on; `values` are quoted by the outcome's
+        controller's mode; g > 0 while the run may go on (or a boolean, True where it must end); `values` are quoted by the outcome's
         message. `u_start` is the start's curve parameter."""
         ctrl, frame = self.controller, self.frame
 
@@ -140,11 +143,33 @@ class ClosedLoop(eqx.Module):
             vmax = getattr(ctrl.model, "velocity_limits", None)
             if vmax is not None:
                 conds.append(("velocity_limit", on_kinematics(lambda k, s: jnp.min(vmax - jnp.abs(k.dtheta))), {}))
+        conds += self._end_conditions()
         for name, g, values in frame.stop_conditions(u_start):
             conds.append((name, on_kinematics(lambda k, s, g=g: g(k.point, s.u)), values))
         for name, g in ctrl.kinematic.mode_conditions():
             conds.append((name, on_kinematics(lambda k, s, g=g: g(k.q)), {}))
         return conds
+
+    def _end_conditions(self) -> list[tuple[str, Callable, dict]]:
+        """The end of the path: with a `Profile` reference the run ends completed once s_d has come
+        to rest and |e| < its tolerance; any other s_d stops when it passes the reference's
+        `s_end` (the end of an open path, where the foot point would leave it)."""
+        reference = self.controller.kinematic.reference
+        if isinstance(reference.s_d, Profile):
+            profile = reference.s_d
+
+            def arrived(t, y, args=None, **kw):
+                # a boolean condition: the run ends at the end of the first step where it holds
+                # (|e| ~ 1e-6 changes too slowly against rounding for a root-find to 1e-12 s)
+                k = self.kinematics(y)
+                e = jnp.stack([y.s, k.q[1], k.q[2]]) - reference.xi_d(t)
+                return (t >= profile.t_final) & (jnp.linalg.norm(e) < profile.tolerance)
+
+            return [("completed", arrived, {})]
+        if reference.s_end is None:
+            return []
+        s_end = reference.s_end
+        return [("path_end", lambda t, y, args=None, **kw: s_end - reference.xi_d(t)[0], {"length": s_end})]
 
     def switched(self) -> ClosedLoop:
         """The loop after a mode switch of its controller."""

@@ -39,6 +39,10 @@ class RESULTS(eqx.Enumeration):
         "|q2| fell below q2_switch: the paper's form (29)-(32) is singular on the path "
         "(det P = -1/(kappa q2)), and near_path = \"stop\""
     )
+    path_end = (
+        "the reference s_d reached the end of the path (L = {length:g} m), where the foot point would "
+        "leave it; use s_d = \"profile\" to arrive there at rest, or a shorter t_end"
+    )
     max_steps = "the ODE solver took more than max_steps = {max_steps} steps (a discontinuity or stiffness?)"
     solver_failed = "the ODE solver failed (non-finite values?) - check the expressions and the limits"
     invalid_start = (
@@ -68,6 +72,7 @@ KINDS: dict[str, Kind] = {
     "joint_limit": Kind("stopped", "joint_limit", EXIT_STOPPED),
     "velocity_limit": Kind("stopped", "velocity_limit", EXIT_STOPPED),
     "paper_singular": Kind("stopped", "paper_singular", EXIT_STOPPED),
+    "path_end": Kind("stopped", "path_end", EXIT_STOPPED),
     "max_steps": Kind("stopped", "solver", EXIT_STOPPED),
     "solver_failed": Kind("stopped", "solver", EXIT_STOPPED),
     "invalid_start": Kind("invalid", "initial", EXIT_BAD_INPUT),

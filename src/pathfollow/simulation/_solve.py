@@ -16,6 +16,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
+from ..control import Profile
 from ..geometry import frame_range
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
@@ -46,10 +47,28 @@ def _numerics(solver, stepsize_controller, root_finder):
             default_root_finder() if root_finder is None else root_finder)
 
 
+def with_step_points(stepsize_controller, loops) -> diffrax.AbstractStepSizeController:
+    """The controller, told to step exactly onto the times where a reference's s_d'' jumps (a
+    `Profile`'s switching times), so that no step straddles a jump of the torque."""
+    times = sorted({t for l in loops for t in step_points(l)})
+    if not times:
+        return stepsize_controller
+    return diffrax.ClipStepSizeController(stepsize_controller, jump_ts=jnp.asarray(times, dtype=float))
+
+
+def step_points(loop: ClosedLoop) -> list[float]:
+    """Times where the loop's vector field is discontinuous (host floats)."""
+    s_d = loop.controller.kinematic.reference.s_d
+    return s_d.switching_times() if isinstance(s_d, Profile) else []
+
+
 def describe_solver(solver, stepsize_controller) -> str:
     """The numerical choices in words, for summary.json and the report."""
     text = f"{type(solver).__name__} (diffrax)"
     c = stepsize_controller
+    clipped = isinstance(c, diffrax.ClipStepSizeController)
+    if clipped:
+        c = c.controller
     if isinstance(c, diffrax.PIDController):
         p, i, d = (float(np.asarray(x)) for x in (c.pcoeff, c.icoeff, c.dcoeff))
         kind = "I" if p == 0 and d == 0 else ("PI" if d == 0 else "PID")
@@ -58,6 +77,8 @@ def describe_solver(solver, stepsize_controller) -> str:
                  f"atol = {float(np.asarray(c.atol)):g}")
     else:
         text += f", {type(c).__name__}"
+    if clipped:
+        text += ", stepping onto the reference's switching times"
     return text
 
 
@@ -181,8 +202,9 @@ def output_times(t_end: float, output_dt: float) -> np.ndarray:
 
 
 def prepared(loop: ClosedLoop, state0: LoopState, ts, margin: float = 1.0) -> ClosedLoop:
-    """The loop with its frame prepared for the u-range the foot point can reach: s_d over the
-    horizon and the start's s, widened by the start's distance from the path and `margin` metres."""
+    """The loop with its frame prepared for the u-range the foot point can reach (s_d over the
+    horizon and the start's s, widened by the start's distance from the path and `margin` metres)
+    and its reference told where an open path ends (`with_path_end`)."""
     frame = loop.frame
     s_d = np.asarray(jax.vmap(lambda t: loop.controller.kinematic.reference.xi_d(t)[0])(jnp.asarray(ts)))
     theta, _ = loop.plant.measure(state0.plant)
@@ -190,7 +212,19 @@ def prepared(loop: ClosedLoop, state0: LoopState, ts, margin: float = 1.0) -> Cl
     offset = float(np.linalg.norm(np.asarray(loop.controller.model.fk(theta) - frame.curve.position(u0))))
     lo, hi = frame_range(frame, u0, min(float(s_d.min()), s0) - margin - offset - s0,
                          max(float(s_d.max()), s0) + margin + offset - s0)
-    return eqx.tree_at(lambda l: l.controller.kinematic.frame, loop, frame.prepare(lo, hi))
+    loop = eqx.tree_at(lambda l: l.controller.kinematic.frame, loop, frame.prepare(lo, hi))
+    return with_path_end(loop)
+
+
+def with_path_end(loop: ClosedLoop) -> ClosedLoop:
+    """The loop whose reference knows where an open, bounded path ends (s_end = L, s measured from
+    the path's start), unless it already does."""
+    reference, curve = loop.controller.kinematic.reference, loop.frame.curve
+    length = curve.length()
+    if reference.s_end is not None or length is None or curve.closed:
+        return loop
+    return eqx.tree_at(lambda l: l.controller.kinematic.reference.s_end, loop, jnp.asarray(float(length)),
+                       is_leaf=lambda x: x is None)
 
 
 def simulate(
@@ -212,6 +246,7 @@ def simulate(
     switched loop, and `Result.t_switch` records when. Defaults: `default_solver()`,
     `default_stepsize_controller()`, `default_root_finder()`."""
     solver, stepsize_controller, root_finder = _numerics(solver, stepsize_controller, root_finder)
+    stepsize_controller = with_step_points(stepsize_controller, [loop])
     ts = jnp.asarray(output_times(t_end, output_dt))
     state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
     current = prepared(loop, state0, ts)
@@ -239,7 +274,7 @@ def _result(loop, phases, t_switch, solver_text, max_steps) -> Result:
     t = np.concatenate([ph.t for ph in phases])
     states = jax.tree.map(cat, *[ph.states for ph in phases])
     signals = jax.tree.map(cat, *[ph.signals for ph in phases])
-    if last.ended_by != "completed" and (len(t) == 0 or t[-1] < last.t_final):
+    if len(t) == 0 or t[-1] < last.t_final:  # stopped, or arrived before t_end
         final = _tree_np(_signals(loop, jnp.asarray(last.t_final), last.state_final))
         t = np.append(t, last.t_final)
         states = jax.tree.map(lambda a, b: np.concatenate([a, np.asarray(b)[None]]), states, last.state_final)
@@ -281,6 +316,7 @@ def simulate_batch(
     if any(name == "switch" for l in loops for name, _ in l.controller.kinematic.mode_conditions()):
         raise ValueError("simulate_batch runs loops without mode switches (formulation 'consistent', or the "
                          "paper's with near_path = 'stop'); use simulate for the paper's hand-over")
+    stepsize_controller = with_step_points(stepsize_controller, loops)
     ts = jnp.asarray(output_times(t_end, output_dt))
     states0 = [jax.tree.map(lambda x: jnp.asarray(x, dtype=float), s) for s in states0]
     loops = [prepared(l, s, ts) for l, s in zip(loops, states0)]

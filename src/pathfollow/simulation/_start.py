@@ -128,11 +128,14 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
     if not bool(c.regular):
         raise InitialStateError("path", f"the curve is not regular at the start (|r'(u)| = {f(c.speed):.3g} at u = {f(c.state.u):g})")
     if not bool(c.frame_exists):
-        raise InitialStateError(
-            "path",
-            f"the curvature is {f(c.curvature):.3g} 1/m at the start (u = {f(c.state.u):g}): "
-            "the Serret-Frenet frame does not exist where kappa = 0; choose a curved path or another s0",
-        )
+        if loop.frame.name == "frenet":
+            raise InitialStateError(
+                "path",
+                f"the curvature is {f(c.curvature):.3g} 1/m at the start (u = {f(c.state.u):g}): the Serret-Frenet "
+                'frame does not exist where kappa = 0; choose a curved path, another s0 or frame = "rotation-minimizing"',
+            )
+        raise InitialStateError("path", f"the {loop.frame.name or 'path'} frame does not exist at the start "
+                                        f"(u = {f(c.state.u):g}): check [path] normal")
     if theta is None and not bool(c.inside_tube):
         q2, q3 = (float(v) for v in offset)
         raise InitialStateError(

@@ -19,7 +19,7 @@ ARM_KEYS = ("l2", "l3", "m2", "m3", "g")
 class Key:
     """A sweepable key: `apply(case, value)` sets it in a case (a dict of loop, start and
     numerics); `needs` is what the base scenario must be ("any", "linear", "quadratic", "helix",
-    "rtr")."""
+    "rtr", "frenet")."""
 
     apply: Callable
     needs: str = "any"
@@ -83,7 +83,7 @@ def sweepable_keys(n_joints: int) -> dict[str, Key]:
         "simulation.atol": Key(_item("atol")),
         "simulation.singular_margin": Key(_at(lambda l: l.controller.singular_margin)),
         "simulation.tube": Key(_at(lambda l: _frame(l).tube)),
-        "simulation.kappa_min": Key(_at(lambda l: _frame(l).kappa_min)),
+        "simulation.kappa_min": Key(_at(lambda l: _frame(l).kappa_min), "frenet"),
     }
 
 

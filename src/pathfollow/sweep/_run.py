@@ -9,6 +9,7 @@ import functools
 import tomllib
 from collections.abc import Callable
 
+import diffrax
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -29,6 +30,7 @@ from ..simulation import (
     output_times,
     prepared,
     run_metrics,
+    step_points,
 )
 from ._grid import GridError, GridSpec, cases_from_specs
 from ._keys import override_for, sweepable_keys
@@ -53,6 +55,7 @@ class Template(eqx.Module):
     u0: float = eqx.field(static=True)
     elbow: str = eqx.field(static=True)
     offset_start: bool = eqx.field(static=True)
+    step_points: tuple[float, ...] = eqx.field(static=True, default=())  # the base reference's (a profile's)
 
 
 def make_template(scenario: Scenario, label: str) -> Template:
@@ -60,12 +63,14 @@ def make_template(scenario: Scenario, label: str) -> Template:
     ini, sim = b.scenario.initial, b.scenario.simulation
     ts = jnp.asarray(output_times(sim.t_end, max(sim.output_dt, sim.t_end / 1000)))
     f = lambda x: jnp.asarray(float(x))  # noqa: E731
+    loop = prepared(b.loop, b.state0, ts, margin=10.0)
     return Template(
-        loop=prepared(b.loop, b.state0, ts, margin=10.0), state0=b.state0, rtol=f(sim.rtol), atol=f(sim.atol),
+        loop=loop, state0=b.state0, rtol=f(sim.rtol), atol=f(sim.atol),
         s0=f(ini.s0), offset=jnp.asarray(ini.offset if ini.offset is not None else [0.0, 0.0], dtype=float),
         theta=jnp.asarray(b.state0.plant.theta), dtheta=jnp.asarray(ini.dtheta, dtype=float),
         seed=None if ini.seed is None else jnp.asarray(ini.seed, dtype=float),
         u0=float(path_u0(b.scenario)), elbow=ini.elbow, offset_start=ini.theta is None,
+        step_points=tuple(step_points(loop)),
     )
 
 
@@ -98,6 +103,8 @@ def run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: floa
         case = _case(tpl, nums)
         state0, ok = _start(tpl, case)
         controller = default_stepsize_controller(rtol=case["rtol"], atol=case["atol"])
+        if tpl.step_points:
+            controller = diffrax.ClipStepSizeController(controller, jump_ts=jnp.asarray(tpl.step_points))
         m, kept = run_metrics(case["loop"], state0, t_end, ts, solver, controller, root_finder, max_steps, tol, keep)
         m["outcome"] = jnp.where(ok, m["outcome"], code_of("invalid_start"))
         return m, kept
@@ -138,6 +145,8 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
             raise GridError(f"--grid {spec.key}: needs reference.s_d = \"{needs}\" (the scenario has {scenario.reference.s_d!r})")
         if needs == "helix" and scenario.path.type != "helix":
             raise GridError(f"--grid {spec.key}: needs path.type = \"helix\"")
+        if needs == "frenet" and scenario.path.frame != "frenet":
+            raise GridError(f"--grid {spec.key}: needs path.frame = \"frenet\" (the scenario has {scenario.path.frame!r})")
         if needs == "rtr" and scenario.robot.model != "rtr":
             raise GridError(f"--grid {spec.key}: needs robot.model = \"rtr\" (the scenario has {scenario.robot.model!r})")
         if spec.key.startswith("initial.offset") and scenario.initial.theta is not None:
