@@ -4,6 +4,7 @@ defaults, --set overrides and the resolved-scenario round trip."""
 import math
 from pathlib import Path
 
+import jax
 import jax.numpy as jnp
 import numpy as np
 import pytest
@@ -208,3 +209,47 @@ def test_a_start_from_joint_angles_projects_onto_the_path():
     p = np.asarray(built.loop.controller.model.fk(jnp.asarray(theta)))
     assert abs(float(frame.T @ (p - frame.r))) < 1e-12  # (7)
     assert s0 == pytest.approx(u0) and 0 < s0 < 2
+
+
+def _points_scenario(tmp_path, csv_text, extra=""):
+    (tmp_path / "seam.csv").write_text(csv_text)
+    f = tmp_path / "points.toml"
+    f.write_text(f'[path]\ntype = "points"\nfile = "seam.csv"\n{extra}')
+    return str(f)
+
+
+@pytest.mark.parametrize(("csv_text", "words"), [
+    ("", "is empty"),
+    ("a,b,c\n1,2,3\n", "must name the columns x, y, z"),
+    ("x,y,z\n", "no points"),
+    ("x,y,z\n1,2,3\n1,two,3\n", "line 3: x, y, z must be numbers"),
+    ("x,y,z\n1,2,3\n1,nan,3\n", "line 3: x, y, z must be finite"),
+    ("x,y,z\n1,2,3\n1,2,3\n2,2,3\n", "repeats"),
+])
+def test_a_bad_points_file_names_the_file_and_the_line(tmp_path, csv_text, words):
+    from pathfollow.scenario import make_curve
+
+    scenario, label = load_scenario(_points_scenario(tmp_path, csv_text))
+    with pytest.raises(ScenarioError) as info:
+        make_curve(scenario.path, label)
+    msg = str(info.value)
+    assert "\n" not in msg and "[path]" in msg and words in msg, msg
+    assert csv_text == "" or "seam.csv" in msg or "repeats" in msg, msg
+
+
+def test_a_points_file_is_read_relative_to_the_scenario_and_smoothed_within_tolerance(tmp_path):
+    from pathfollow.scenario import make_curve
+
+    u = np.linspace(0.0, 2.0, 40)
+    rng = np.random.default_rng(0)
+    pts = np.stack([0.5 + 0.3 * np.cos(u), 0.3 * np.sin(u), 0.2 + 0.05 * u], axis=1) + 2e-5 * rng.standard_normal((40, 3))
+    text = "x,y,z,comment\n" + "".join(f"{float(a)!r},{float(b)!r},{float(c)!r},p{i}\n" for i, (a, b, c) in enumerate(pts))
+    scenario, label = load_scenario(_points_scenario(tmp_path, text, "tolerance = 1e-4\n"))
+    assert scenario.path.frame == "rotation-minimizing" and scenario.path.file == str(tmp_path / "seam.csv")
+    curve = make_curve(scenario.path, label)
+    lo, hi = curve.domain()
+    dense = np.asarray(jax.vmap(curve.position)(jnp.linspace(lo, hi, 20001)))
+    nearest = np.min(np.linalg.norm(pts[:, None, :] - dense[None, :, :], axis=2), axis=1)
+    assert nearest.max() < 1e-4 + 1e-6
+    with pytest.raises(ScenarioError, match=r"\[path\] file: .*no such file"):
+        make_curve(scenario.path.model_copy(update={"file": str(tmp_path / "none.csv")}), label)
