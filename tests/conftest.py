@@ -1,0 +1,15 @@
+"""Settings of the test session, before any test module imports JAX or equinox.
+
+- EQX_ON_ERROR=nan, as the command line sets it: equinox's runtime checks become NaNs (which
+  the solver reports as `solver_failed`) instead of host callbacks inside every compiled solve.
+  Without callbacks the solves compile and run faster, and can be cached on disk.
+- JAX's persistent compilation cache under .pytest_cache/jax: the two xdist workers share
+  compiled solves of the same structure (a cold cache in CI; later local runs reuse it).
+Both are defaults: a variable already set in the environment wins."""
+
+import os
+from pathlib import Path
+
+os.environ.setdefault("EQX_ON_ERROR", "nan")
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).resolve().parent.parent / ".pytest_cache" / "jax"))
+os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
