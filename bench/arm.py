@@ -133,10 +133,12 @@ def main():
     for name, a, b in rows:
         ratio = "" if b is None else f"{a / b:.2f}"
         lines.append(f"| {name} | {a * 1e6:.2f} | {'—' if b is None else f'{b * 1e6:.2f}'} | {ratio} |")
-    lines += ["", "C is the Christoffel matrix from a forward-mode Jacobian of M (n directions of CRBA); Pinocchio "
-              "computes it by its own recursion. Law (37) needs only C θ̇_ref, which we compute from two directional "
-              "derivatives and one gradient of M (`robots.christoffel_coriolis_times`). The closed-loop RHS has no "
-              "Pinocchio counterpart here (it is ours end to end).", ""]
+    lines += ["", "C is the Christoffel C(θ, θ̇). Its bilinear form B(a, b) = C(θ, a) b is symmetric (Γ_ijk = Γ_ikj), "
+              "so C(θ, θ̇) v = (h(θ̇ + v) − h(θ̇ − v)) / 4 with h(x) = C(θ, x) x, the RNEA without gravity: C v "
+              "(what (37) needs: C θ̇_ref) is two RNEA passes, the matrix 2n of them (`TreeArm._polarized`); "
+              "Pinocchio computes C by its own recursion, in one pass. The closed-loop RHS has no Pinocchio "
+              "counterpart here (it is ours end to end: the redundancy resolution and its jvp for θ̈_ref "
+              "dominate it).", ""]
     (BENCH / "RESULTS-arms.md").write_text("\n".join(lines), encoding="utf-8")
     print("\n".join(lines))
 

@@ -107,7 +107,8 @@ def test_a_closed_waypoint_loop_followed_to_a_micrometre():
 
 def test_the_panda_welds_a_seam_holding_the_torch_down():
     """Lines and an arc with blends, a trapezoidal profile and the 6-D task on 7 joints: the run
-    arrives (completed before t_end), no joint limit is reached, and after convergence the torch
+    arrives (completed before t_end), no joint limit is reached, the start is placed on the torch's
+    desired rotation too (6-D inverse kinematics), and after convergence the torch
     (the tool's z axis, from the arm's own forward kinematics) points straight down and its x axis
     along the seam's tangent to 1e-6 rad, with the path errors below 1e-6 m."""
     import jax
@@ -130,5 +131,5 @@ def test_the_panda_welds_a_seam_holding_the_torch_down():
     along = np.arccos(np.clip(np.sum(R[late, :, 0] * tangent[late], axis=1), -1, 1))
     assert down.max() < 1e-6 and along.max() < 1e-6
     e_rot = np.asarray(r.signals.e_rot)
-    assert e_rot[0] > 0.1 and e_rot[late].max() < 1e-6
+    assert e_rot[0] < 1e-9 and e_rot.max() > 1e-6 and e_rot[late].max() < 1e-6  # starts on R_d; the transient moves it
     assert np.max(np.abs(np.asarray(r.signals.e)[late])) < 1e-5 and np.max(np.abs(np.asarray(r.signals.e)[-1])) < 1e-6

@@ -25,6 +25,7 @@ from pathfollow.robots import (
     DHRow,
     MissingMeshWarning,
     TreeArm,
+    christoffel_coriolis,
     example_robot_data_file,
     from_dh,
     from_mjcf,
@@ -541,15 +542,41 @@ def test_bundled_arms_without_example_robot_data(monkeypatch):
 
 
 def test_coriolis_times_a_vector_is_the_christoffel_matrix_times_it():
-    """C v by two jvps and a gradient of M (what (37) uses) = the Christoffel C, times v."""
+    """C v (what (37) uses) and the C matrix - the TreeArm's by polarization of the RNEA, the
+    EnergyArm's by two jvps and a gradient of M - equal the Christoffel C of the CRBA M by
+    derivatives of M (`christoffel_coriolis`, an independent path), times v."""
     from pathfollow.robots import rtr_as_sticks
 
     rng = np.random.default_rng(37)
     for arm in (panda(), rtr_as_sticks()):
         n = arm.n_joints
-        both = jax.jit(lambda th, dth, v, arm=arm: (arm.coriolis(th, dth) @ v, arm.coriolis_times(th, dth, v)))
+        both = jax.jit(lambda th, dth, v, arm=arm: (christoffel_coriolis(arm.mass_matrix, th, dth), arm.coriolis(th, dth),
+                                                    arm.coriolis_times(th, dth, v)))
         for _ in range(5):
             th, dth, v = (jnp.asarray(rng.normal(size=n)) for _ in range(3))
-            full, fast = (np.asarray(x) for x in both(th, dth, v))
+            C_ref, C, fast = (np.asarray(x) for x in both(th, dth, v))
+            full = C_ref @ np.asarray(v)
+            np.testing.assert_allclose(C, C_ref, rtol=1e-12, atol=1e-12 * np.abs(C_ref).max())
             np.testing.assert_allclose(fast, full, rtol=1e-12, atol=1e-12 * np.abs(full).max())
             assert np.abs(full).max() > 1e-3
+
+
+def test_pose_inverse_kinematics_reaches_a_position_and_a_rotation():
+    """Damped least squares on the 6-D pose (the start of an orientation task): from home, poses
+    the Panda can take (its own forward kinematics at random joints near home) are reached to
+    1e-9 m and 1e-9 rad (the angle of R^T R*, from scipy), inside the limits."""
+    from scipy.spatial.transform import Rotation
+
+    from pathfollow.robots import damped_least_squares
+
+    arm = panda()
+    rng = np.random.default_rng(8)
+    solve = jax.jit(lambda p, R: damped_least_squares(arm, p, arm.home, rotation=R))
+    for _ in range(3):
+        target = np.asarray(arm.home) + rng.uniform(-0.3, 0.3, size=7)
+        R_star, p_star = (np.asarray(x) for x in arm.tool_pose(jnp.asarray(target)))
+        theta, ok = solve(jnp.asarray(p_star), jnp.asarray(R_star))
+        R, p = (np.asarray(x) for x in arm.tool_pose(theta))
+        assert bool(ok)
+        assert np.linalg.norm(p - p_star) < 1e-9
+        assert Rotation.from_matrix(R.T @ R_star).magnitude() < 1e-9

@@ -7,12 +7,12 @@ from __future__ import annotations
 from typing import ClassVar
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
 from ._arm import AbstractArm
-from ._energy import christoffel_coriolis, christoffel_coriolis_times
 
 JOINT_TYPES = ("revolute", "prismatic")
 
@@ -224,14 +224,28 @@ class TreeArm(AbstractArm):
     def _rnea(self, theta, dtheta):
         """Inverse dynamics at theta'' = 0: C(theta, theta') theta' + D(theta)."""
         S, I = self._spatial(theta)
+        return self._rnea_at(S, I, dtheta, jnp.concatenate([jnp.zeros(3), -self.gravity_vector]))
+
+    def _rnea_at(self, S, I, dtheta, a0):
+        """The recursive Newton-Euler pass for given S, I and a base acceleration a0 (gravity:
+        the base accelerates against it; zeros: the velocity product C(theta, theta') theta' alone)."""
         A = jnp.asarray(self._ancestry())
-        a0 = jnp.concatenate([jnp.zeros(3), -self.gravity_vector])  # the base accelerates against gravity
         Sd = S * dtheta[:, None]
         v = A.T @ Sd  # v_i = sum over the joints j on i's path of S_j theta'_j
         acc = a0 + A.T @ _motion_cross(v, Sd)  # a_i = a0 + sum_j (v_j x S_j) theta'_j
         Iv = jnp.einsum("nab,nb->na", I, v)
         f = jnp.einsum("nab,nb->na", I, acc) + _force_cross(v, Iv)
         return jnp.sum(S * (A @ f), -1)  # tau_i = S_i . (sum of the forces of i's subtree)
+
+    def _polarized(self, theta, dtheta, vs):
+        """C(theta, theta') v for each row v of vs, with the Christoffel C: the bilinear form
+        B(a, b) = C(theta, a) b is symmetric (Gamma_ijk = Gamma_ikj), so by polarization
+        B(theta', v) = (h(theta' + v) - h(theta' - v)) / 4 with h(x) = C(theta, x) x, the RNEA
+        without gravity - two passes per v, no derivative of M."""
+        S, I = self._spatial(theta)
+        zero = jnp.zeros(6, dtype=S.dtype)
+        h = jax.vmap(lambda x: self._rnea_at(S, I, x, zero))
+        return 0.25 * (h(dtheta + vs) - h(dtheta - vs))
 
     def bias(self, theta, dtheta):
         """C(theta, theta') theta' + D(theta) by recursive Newton-Euler (the torque at zero
@@ -244,10 +258,12 @@ class TreeArm(AbstractArm):
         return self._rnea(theta, jnp.zeros_like(theta))
 
     def coriolis(self, theta, dtheta):
-        """C(theta, theta') from the Christoffel symbols of the composite-rigid-body M (the same
-        code as `EnergyArm.coriolis`): M' = C + C^T (2)."""
-        return christoffel_coriolis(self.mass_matrix, theta, dtheta)
+        """C(theta, theta') of the Christoffel symbols of M (M' = C + C^T (2)): column k is
+        C(theta, theta') e_k, by polarization of the RNEA's velocity product (`_polarized`)."""
+        theta, dtheta = jnp.asarray(theta), jnp.asarray(dtheta)
+        return self._polarized(theta, dtheta, jnp.eye(theta.shape[0], dtype=dtheta.dtype)).T
 
     def coriolis_times(self, theta, dtheta, v):
-        """C(theta, theta') v by two jvps and a gradient of the CRBA M (`christoffel_coriolis_times`)."""
-        return christoffel_coriolis_times(self.mass_matrix, theta, dtheta, v)
+        """C(theta, theta') v (what (37) needs) by two RNEA passes (`_polarized`)."""
+        theta, dtheta = jnp.asarray(theta), jnp.asarray(dtheta)
+        return self._polarized(theta, dtheta, jnp.asarray(v)[None])[0]

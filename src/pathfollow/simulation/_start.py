@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float
 
+from ..control import FreeOrientation
 from ..geometry import arc_length, parameter_at_arc_length, project
 from ..robots import damped_least_squares
 from ._closed_loop import ClosedLoop
@@ -64,7 +65,8 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     With `offset` = (q2, q3) the end-effector starts at r(s0) + q2 N1(s0) + q3 N2(s0), the arm
     placed by the model's closed-form inverse kinematics on the `elbow` branch where it has one
     (the RTR), else by damped least squares from `seed` (default: the model's home posture, or
-    zeros); with `theta` it starts there and s0 only centres the projection search (+-
+    zeros) - with an orientation task on the tool's rotation too, the desired one at r(s0); with
+    `theta` it starts there and s0 only centres the projection search (+-
     search_window in u). u0 is the curve parameter where s = 0; theta' = `dtheta` (zero if None)."""
     frame, ctrl = loop.frame, loop.controller
     model, curve = ctrl.model, frame.curve
@@ -78,7 +80,10 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
         else:
             home = getattr(model, "home", None)
             start = seed if seed is not None else (jnp.zeros(loop.n) if home is None else home)
-            th, reachable = damped_least_squares(model, p, start)
+            orientation = ctrl.kinematic.orientation
+            # with an orientation task the tool also starts at its desired rotation there
+            rotation = None if isinstance(orientation, FreeOrientation) else orientation.desired(start_point)
+            th, reachable = damped_least_squares(model, p, start, rotation=rotation)
     else:
         th = jnp.asarray(theta, dtype=float)
         p, reachable = model.fk(th), jnp.asarray(True)
