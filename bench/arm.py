@@ -17,6 +17,7 @@ import os
 os.environ.setdefault("EQX_ON_ERROR", "nan")  # as the command line: no host callbacks in compiled code
 
 import platform
+import sys
 import time
 from pathlib import Path
 
@@ -145,3 +146,7 @@ def main():
 
 if __name__ == "__main__":
     main()
+    # the interpreter's shutdown sometimes hangs here (XLA's and Pinocchio's threads at exit), after
+    # the results are written: leave at once
+    sys.stdout.flush()
+    os._exit(0)
