@@ -11,6 +11,13 @@ from ._style import PANEL_COLOURS, RC, figure
 _ERRORS = (("e_s", "$|e_s|$"), ("e_2", "$|e_2|$"), ("e_3", "$|e_3|$"))
 
 
+def _true_aspect(ax, points):
+    """Equal scales on the three axes of a 3-D panel (a flat axis keeps a fifth of the largest)."""
+    ranges = np.ptp(np.asarray(points, dtype=float), axis=0)
+    ax.set_box_aspect(np.maximum(ranges, 0.2 * max(float(ranges.max()), 1e-12)))
+    ax.locator_params(nbins=4)
+
+
 def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort=None):
     """Five panels: a |e_s|, |e_2|, |e_3| [m] (log; with an orientation task also e_rot [rad]);
     b the path (the foot point's trace r) and the end-effector's trace p in 3-D; c each joint's
@@ -40,6 +47,7 @@ def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort
             ax.plot(columns["r_x"], columns["r_y"], columns["r_z"], color="k", lw=1.0, ls="--", label="path $r(s)$")
         ax.plot(columns["x"], columns["y"], columns["z"], color=PANEL_COLOURS[0], lw=1.3, label="end-effector $p$")
         ax.scatter([columns["x"][0]], [columns["y"][0]], [columns["z"][0]], color=PANEL_COLOURS[0], s=12)
+        _true_aspect(ax, np.stack([columns["x"], columns["y"], columns["z"]], axis=1))
         ax.set_xlabel("$x$ [m]")
         ax.set_ylabel("$y$ [m]")
         ax.set_zlabel("$z$ [m]")
@@ -84,42 +92,42 @@ def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort
 
 def frames_figure(frenet_points, transported_points, u, *, title: str = ""):
     """The Serret-Frenet frame and a transported (rotation-minimizing) frame along a path, from two
-    `PathPoint`s batched over the curve parameters u: a the path with both frames' N1 every few
-    samples (where kappa = 0 the Frenet normal does not exist and flips across it); b the
-    curvature kappa and the angle between the two N1 [deg]: the rotation-minimizing frame turns
-    smoothly through a zero of kappa, the Frenet frame jumps by 180 deg."""
+    `PathPoint`s batched over the curve parameters u: a the path with both frames' first normal
+    every few samples (where kappa = 0 the Frenet normal does not exist); b the curvature kappa and
+    the angle of the Frenet N in the transported frame's normal plane, atan2((N, N2), (N, N1)) [deg]:
+    it turns smoothly with the torsion and jumps by 180 deg where the Frenet frame flips."""
     import matplotlib.pyplot as plt
 
     f, g = frenet_points, transported_points
-    r, n_f, n_g = (np.asarray(x) for x in (f.r, f.N1, g.N1))
+    r, n_f, n1, n2 = (np.asarray(x) for x in (f.r, f.N1, g.N1, g.N2))
     kappa = np.hypot(np.asarray(g.k1), np.asarray(g.k2))
     exists = np.linalg.norm(n_f, axis=1) > 0.5
-    cos = np.clip(np.sum(n_f * n_g, axis=1), -1.0, 1.0)
-    angle = np.where(exists, np.degrees(np.arccos(cos)), np.nan)
+    angle = np.where(exists, np.degrees(np.arctan2(np.sum(n_f * n2, axis=1), np.sum(n_f * n1, axis=1))), np.nan)
     with plt.rc_context(RC):
         fig = figure(figsize=(13, 5.5))
         ax = fig.add_subplot(1, 2, 1, projection="3d")
         ax.plot(r[:, 0], r[:, 1], r[:, 2], color="k", lw=1.2, label="path")
-        every = max(1, len(u) // 40)
-        scale = 0.15 * float(np.max(np.ptp(r, axis=0)))
-        for normals, colour, label in ((np.where(exists[:, None], n_f, np.nan), PANEL_COLOURS[0], "Frenet $N$"),
-                                       (n_g, PANEL_COLOURS[1], "rotation-minimizing $N_1$")):
-            k = slice(None, None, every)
-            ax.quiver(r[k, 0], r[k, 1], r[k, 2], normals[k, 0], normals[k, 1], normals[k, 2], length=scale,
-                      color=colour, lw=0.9, label=label)
+        every = max(1, len(u) // 30)
+        scale = 0.06 * float(np.max(np.ptp(r, axis=0)))
+        k = slice(None, None, every)
+        for normals, colour, label in ((n_f, PANEL_COLOURS[0], "Frenet $N$"), (n1, PANEL_COLOURS[1], "rotation-minimizing $N_1$")):
+            keep = exists[k] if normals is n_f else np.ones(len(r[k]), bool)
+            ax.quiver(*r[k][keep].T, *normals[k][keep].T, length=scale, color=colour, lw=1.0, label=label)
+        _true_aspect(ax, r)
         ax.set_xlabel("$x$ [m]")
         ax.set_ylabel("$y$ [m]")
         ax.set_zlabel("$z$ [m]")
-        ax.set_title("a – the two frames' normals along the path")
+        ax.set_title("a – the two frames' first normals along the path")
         ax.legend(fontsize=8, loc="upper left")
         ax = fig.add_subplot(1, 2, 2)
         ax.plot(u, kappa, color="k", lw=1.3, label="$\\kappa$ [1/m]")
         ax.set_xlabel("curve parameter $u$")
         ax.set_ylabel("$\\kappa$ [1/m]")
         twin = ax.twinx()
-        twin.plot(u, angle, color=PANEL_COLOURS[0], lw=1.3, label="angle(Frenet $N$, $N_1$) [deg]")
-        twin.set_ylabel("angle between the normals [deg]")
-        twin.set_ylim(-5, 185)
+        twin.plot(u, angle, color=PANEL_COLOURS[0], lw=1.3, label="angle of Frenet $N$ from $N_1$ [deg]")
+        twin.set_ylabel("angle of the Frenet normal in $(N_1, N_2)$ [deg]")
+        twin.set_ylim(-185, 185)
+        twin.set_yticks([-180, -90, 0, 90, 180])
         ax.set_title("b – curvature, and where the Frenet frame flips")
         lines = ax.get_lines() + twin.get_lines()
         ax.legend(lines, [line.get_label() for line in lines], fontsize=8, loc="upper right")
