@@ -138,6 +138,29 @@ BAD = [
     ("[controller]\nkd = true\n", "[controller] kd", "number"),
     ("kp = 1\n", "kp", "unknown"),
     ("[controller\nkp = 1\n", None, "TOML syntax error"),
+    # paths, their end, the orientation task (issue 9)
+    ('[path]\ntype = "line"\nstart = [1, 0, 0]\nend = [1, 0, 0]\n', "[path] end", "coincide"),
+    ('[path]\ntype = "line"\nstart = [1, 0, 0]\n', "[path] end", "needs start and end"),
+    ('[path]\ntype = "waypoints"\npoints = [[1, 0, 0]]\n', "[path] points", "at least 2"),
+    ('[path]\ntype = "waypoints"\nclosed = true\npoints = [[1, 0, 0], [0, 1, 0], [-1, 0, 0]]\n', "[path] points", "4"),
+    ('[path]\ntype = "waypoints"\npoints = [[1, 0, 0], [1, 0, 0], [0, 1, 0]]\n', "[path] points", "repeats"),
+    ('[path]\ntype = "segments"\nstart = [1.2, 0, 0]\nmove = [{kind = "line", to = [1.2, 0.5, 0]}, '
+     '{kind = "line", to = [1.2, 0.5, 0.5]}]\n', "[path] move", "blend"),
+    ('[path]\ntype = "segments"\nstart = [1.2, 0, 0]\nmove = [{kind = "arc", via = [1.2, 0.5, 0], to = [1.2, 1, 0]}]\n',
+     "[path] move", "collinear"),
+    ('[path]\ntype = "segments"\nstart = [1.2, 0, 0]\nblend = 0.4\nmove = [{kind = "line", to = [1.2, 0.5, 0]}, '
+     '{kind = "line", to = [1.2, 0.5, 0.5]}]\n', "[path] move", "half"),
+    ('[path]\ntype = "segments"\nstart = [1.2, 0, 0]\nmove = [{kind = "arc", to = [1.2, 1, 0]}]\n', "[path] move", "via"),
+    ('[path]\ntype = "line"\nstart = [1.2, 0, 0]\nend = [1.2, 1, 0]\nframe = "frenet"\n', "[path]", "rotation-minimizing"),
+    ('[path]\nnormal = [0, 0, 1]\n', "[path] normal", "rotation-minimizing"),
+    ('[path]\ntype = "line"\nstart = [1.2, 0, 0]\nend = [1.2, 0, 1]\nnormal = [0, 0, 1]\n', "[path] normal", "parallel"),
+    ('[task]\norientation = "path"\n', "[task] orientation", "at least 6 joints"),
+    ('[task]\ntool_rotation = [0, 0, 0]\n', "[task] tool_rotation", "orientation"),
+    ('[reference]\ns_d = "profile"\nv_max = 0\na_max = 1\n', "[reference] v_max", "> 0"),
+    ('[reference]\ns_d = "profile"\nv_max = 0.1\n', "[reference] a_max", "a_max"),
+    ('[reference]\ns_d = "profile"\nv_max = 0.1\na_max = 0.1\n', "[reference] s_d", "no end"),
+    ('[path]\ntype = "line"\nstart = [1.2, 0, 0]\nend = [1.2, 1, 0]\n[reference]\ns_d = "profile"\nv_max = 0.1\n'
+     'a_max = -1\n', "[reference] a_max", "> 0"),
 ]
 
 

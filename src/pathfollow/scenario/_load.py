@@ -89,12 +89,17 @@ def apply_overrides(data: dict, overrides: list[str], label: str) -> dict:
     return data
 
 
-def _key(loc, sections=("robot", "path", "reference", "controller", "initial", "simulation")) -> str:
-    names = [str(x) for x in loc if not isinstance(x, int)]
-    index = "".join(f"[{x}]" for x in loc if isinstance(x, int))
+def _key(loc, sections=("robot", "path", "reference", "task", "controller", "initial", "simulation")) -> str:
+    """`[section] key[i].sub` for a pydantic location (indices stay beside the list they index)."""
+    names: list[str] = []
+    for x in loc:
+        if isinstance(x, int) and names:
+            names[-1] += f"[{x}]"
+        else:
+            names.append(str(x))
     if names and names[0] in sections:
-        return f"[{names[0]}]" + (" " + ".".join(names[1:]) if len(names) > 1 else "") + index
-    return (".".join(names) or "(top level)") + index
+        return f"[{names[0]}]" + (" " + ".".join(names[1:]) if len(names) > 1 else "")
+    return ".".join(names) or "(top level)"
 
 
 def _message(err: dict) -> tuple[str, str]:
