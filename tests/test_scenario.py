@@ -276,3 +276,29 @@ def test_a_points_file_is_read_relative_to_the_scenario_and_smoothed_within_tole
     assert nearest.max() < 1e-4 + 1e-6
     with pytest.raises(ScenarioError, match=r"\[path\] file: .*no such file"):
         make_curve(scenario.path.model_copy(update={"file": str(tmp_path / "none.csv")}), label)
+
+
+@pytest.mark.parametrize(("text", "key", "words"), [
+    ("[plant]\ntorque_limit = [10, -1, 10]\n", "[plant] torque_limit", "> 0"),
+    ("[plant]\ntorque_limit = [10, 10]\n", "[plant] torque_limit", "3 entries"),
+    ('[plant]\ntorque_limit = "model"\n', "[plant] torque_limit", "effort limits"),
+    ("[plant]\npayload = {mass = 1.0}\n", "[plant] payload", "mass_scale"),
+    ("[plant]\npayload = {mass = -1.0}\n", "[plant] payload.mass", "greater than or equal to 0"),
+    ("[plant]\nmass_scale = 0\n", "[plant] mass_scale", "> 0"),
+    ('[plant]\nengine = "bullet"\n', "[plant] engine", "jax"),
+])
+def test_bad_plant_keys_name_the_key(tmp_path, text, key, words):
+    f = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        build(*load_scenario(f))
+    msg = str(info.value)
+    assert "\n" not in msg and f": {key}" in msg and words in msg, msg
+
+
+def test_the_plant_can_differ_from_the_model():
+    """[plant] mass_scale changes the simulated arm only; torque_limit is the plant's clip."""
+    b = build(*load_scenario("paper-linear", ["plant.mass_scale=[1, 1.2, 0.8]", "plant.torque_limit=[100, 300, 50]"]))
+    plant_arm, model = b.loop.plant.arm, b.loop.controller.model
+    assert float(plant_arm.m2) == pytest.approx(1.2 * float(model.m2)) and float(plant_arm.m3) == pytest.approx(0.8 * float(model.m3))
+    u = jnp.array([500.0, -500.0, 10.0])
+    np.testing.assert_array_equal(np.asarray(b.loop.plant.actuate(u)), [100.0, -300.0, 10.0])

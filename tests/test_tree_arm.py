@@ -580,3 +580,26 @@ def test_pose_inverse_kinematics_reaches_a_position_and_a_rotation():
         assert bool(ok)
         assert np.linalg.norm(p - p_star) < 1e-9
         assert Rotation.from_matrix(R.T @ R_star).magnitude() < 1e-9
+
+
+def test_a_payload_adds_a_point_mass_at_the_tool():
+    """with_payload merges a point mass into the last body; independently, a point mass m at the
+    tool point + com adds m J_c^T J_c to M and -m J_c^T g to D (J_c: that point's Jacobian, from
+    the arm's own Jacobian with the tool offset moved there). mass_scale scales M's link terms."""
+    arm = panda()
+    com = jnp.asarray([0.01, -0.02, 0.05])
+    heavy = arm.with_payload(0.7, com)
+    shifted = eqx.tree_at(lambda a: a.tool_offset, arm, arm.tool_offset + com)
+    rng = np.random.default_rng(3)
+    lo, hi = (np.asarray(x) for x in arm.joint_limits())
+    f = jax.jit(lambda th: (heavy.mass_matrix(th), arm.mass_matrix(th), shifted.jacobian(th), heavy.gravity(th), arm.gravity(th)))
+    for _ in range(3):
+        th = jnp.asarray(rng.uniform(lo, hi))
+        M1, M0, Jc, D1, D0 = (np.asarray(x) for x in f(th))
+        np.testing.assert_allclose(M1, M0 + 0.7 * Jc.T @ Jc, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(D1, D0 - 0.7 * Jc.T @ np.asarray(arm.gravity_vector), rtol=0, atol=1e-11)
+    assert float(heavy.mass[-1]) == pytest.approx(float(arm.mass[-1]) + 0.7)
+    doubled = arm.with_mass_scale(2.0)
+    th = jnp.asarray(arm.home)
+    np.testing.assert_allclose(np.asarray(doubled.mass_matrix(th)) - np.diag(np.asarray(arm.armature)),
+                               2 * (np.asarray(arm.mass_matrix(th)) - np.diag(np.asarray(arm.armature))), rtol=1e-12)

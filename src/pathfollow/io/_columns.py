@@ -47,6 +47,8 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     cols["w_nullspace"] = sig.w_nullspace
     if sig.e_rot is not None:  # an orientation task
         cols["e_rot"] = sig.e_rot
+    if sig.saturated is not None:  # a plant with torque limits: 1 where joint i received less than commanded
+        cols.update({f"saturated{i + 1}": np.asarray(sig.saturated[:, i], dtype=np.int8) for i in range(n)})
     return cols
 
 

@@ -73,6 +73,12 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
         "solver": dict(r.stats, solver=r.solver),
         "versions": versions(),
     }
+    if r.signals.saturated is not None:  # the fraction of the run's time each joint was saturated
+        sat, t = np.asarray(r.signals.saturated, dtype=float), np.asarray(r.t)
+        span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
+        summary["saturated_fraction"] = {
+            f"u{i + 1}": float(np.sum(0.5 * (sat[1:, i] + sat[:-1, i]) * np.diff(t)) / span) if span > 0 else 0.0
+            for i in range(n)}
     if loop is not None:
         summary.update(describe_path(loop))
     if wall_s is not None:

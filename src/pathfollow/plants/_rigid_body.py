@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import equinox as eqx
+import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ..robots import AbstractArm
@@ -19,9 +20,16 @@ class JointState(eqx.Module):
 class RigidBodyPlant(AbstractPlant):
     """The arm of `arm` simulated by its own equations of motion (1): state (theta, theta'),
     measured exactly. Give it a different arm than the controller's model to simulate a model
-    error."""
+    error (e.g. `TreeArm.with_payload`). `torque_limit` (one per joint, > 0; None: none): the
+    received torque is the commanded one clipped to [-limit, limit]."""
 
     arm: AbstractArm
+    torque_limit: Float[Array, " n"] | None = None
+
+    def actuate(self, torque):
+        if self.torque_limit is None:
+            return torque
+        return jnp.clip(torque, -self.torque_limit, self.torque_limit)
 
     @property
     def n_joints(self) -> int:

@@ -159,6 +159,29 @@ class TreeArm(AbstractArm):
         R = _mm(R_last, self.tool_rot)
         return R, p_last + _mv(R_last, self.tool_pos) + _mv(R, self.tool_offset)
 
+    def with_payload(self, mass, com=(0.0, 0.0, 0.0)) -> TreeArm:
+        """This arm carrying a point mass `mass` [kg] at `com` [m] in the tool frame (from the tool
+        point, along the tool's axes): merged into the last body's mass, centre of mass and
+        inertia (parallel-axis theorem) - e.g. the plant's arm with a payload its controller does
+        not know."""
+        m0, c0, I0 = self.mass[-1], self.com[-1], self.inertia[-1]
+        mp = jnp.asarray(mass, dtype=float)
+        cp = self.tool_pos + _mv(self.tool_rot, self.tool_offset + jnp.asarray(com, dtype=float))
+        m = m0 + mp
+        c = (m0 * c0 + mp * cp) / m
+
+        def shift(d):
+            return jnp.dot(d, d) * jnp.eye(3) - jnp.outer(d, d)
+
+        inertia = I0 + m0 * shift(c0 - c) + mp * shift(cp - c)
+        return eqx.tree_at(lambda a: (a.mass, a.com, a.inertia), self,
+                           (self.mass.at[-1].set(m), self.com.at[-1].set(c), self.inertia.at[-1].set(inertia)))
+
+    def with_mass_scale(self, scale) -> TreeArm:
+        """This arm with each body's mass and inertia multiplied by scale[i] (centres of mass kept)."""
+        scale = jnp.broadcast_to(jnp.asarray(scale, dtype=float), self.mass.shape)
+        return eqx.tree_at(lambda a: (a.mass, a.inertia), self, (self.mass * scale, self.inertia * scale[:, None, None]))
+
     def tool_pose(self, theta) -> tuple[Float[Array, "3 3"], Float[Array, "3"]]:
         """(R, p): orientation and origin of the tool frame in the base frame."""
         R, p, _, _ = self._frames(theta)

@@ -218,6 +218,35 @@ def make_redundancy(ctl, n: int) -> dict:
                 inverse=DampedPseudoInverse(threshold=_num(ctl.damping_threshold), max_damping=_num(ctl.damping)))
 
 
+def make_plant(plant, arm: AbstractArm, label: str) -> RigidBodyPlant:
+    """[plant] as the simulated arm: the robot's arm, with a payload or scaled masses where given
+    (a model error the controller does not know), and its torque limit."""
+    n, simulated = arm.n_joints, arm
+    if plant.mass_scale is not None:
+        scale = per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
+        if isinstance(arm, RTR):
+            simulated = eqx.tree_at(lambda a: (a.m2, a.m3), arm, (arm.m2 * scale[1], arm.m3 * scale[2]))
+        elif hasattr(arm, "with_mass_scale"):
+            simulated = arm.with_mass_scale(jnp.asarray(scale))
+        else:
+            raise ScenarioError(label, "[plant] mass_scale", f"not supported for {type(arm).__name__}")
+    if plant.payload is not None:
+        if not hasattr(simulated, "with_payload"):
+            raise ScenarioError(label, "[plant] payload", 'needs an arm from a file, a DH table or a bundled arm (the RTR: '
+                                                         "use mass_scale)")
+        simulated = simulated.with_payload(_num(plant.payload.mass), jnp.asarray(plant.payload.com, dtype=float))
+    limit = None
+    if plant.torque_limit == "model":
+        effort = getattr(arm, "effort_limits", None)
+        if effort is None or not np.all(np.isfinite(np.asarray(effort))):
+            raise ScenarioError(label, "[plant] torque_limit", '"model": the arm gives no (finite) effort limits; '
+                                                              "give one number per joint")
+        limit = jnp.asarray(effort, dtype=float)
+    elif plant.torque_limit is not None:
+        limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit", label), dtype=float)
+    return RigidBodyPlant(simulated, torque_limit=limit)
+
+
 def per_joint(values: list[float], n: int, key: str, label: str) -> list[float]:
     """One number for every joint, or n numbers; anything else names the key."""
     if len(values) == 1:
@@ -266,7 +295,7 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
                                     **make_redundancy(ctl, arm.n_joints))
     controller = DynamicController(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
                                    singular_margin=_num(sim.singular_margin), limit_margin=_num(sim.limit_margin))
-    return scenario, ClosedLoop(plant=RigidBodyPlant(arm), controller=controller)
+    return scenario, ClosedLoop(plant=make_plant(scenario.plant, arm, label), controller=controller)
 
 
 def start_arguments(scenario: Scenario) -> dict:

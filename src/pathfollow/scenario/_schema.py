@@ -260,6 +260,38 @@ class Reference(Section):
         return self
 
 
+class Payload(Section):
+    """A point mass the plant's arm carries and its controller does not know: mass [kg] at com [m]
+    in the tool frame (from the tool point, along the tool's axes)."""
+
+    mass: Annotated[float, Field(ge=0)]
+    com: Triple = [0.0, 0.0, 0.0]
+
+
+class Plant(Section):
+    """[plant]: the simulated arm where it differs from the controller's model. torque_limit: the
+    received torque is clipped to +-limit (one number for every joint, one per joint, or "model":
+    the arm file's effort limits; absent: no limit); payload = {mass, com} on the tool (file arms);
+    mass_scale: each link's mass and inertia times this (one number, or one per joint)."""
+
+    engine: Literal["jax"] = "jax"
+    torque_limit: PerJoint | Literal["model"] | None = None
+    payload: Payload | None = None
+    mass_scale: PerJoint | None = None
+
+    @field_validator("torque_limit", "mass_scale", mode="before")
+    @classmethod
+    def _number_is_every_joint(cls, v):
+        return v if v is None or isinstance(v, str) else _gain(v, None)
+
+    @field_validator("torque_limit", "mass_scale")
+    @classmethod
+    def _positive(cls, v):
+        if isinstance(v, list) and not all(x > 0 for x in v):
+            raise ValueError("every entry must be > 0")
+        return v
+
+
 class Task(Section):
     """[task]: orientation "free" (default: the 3-D position task of (36)) or "path": the tool held
     at a fixed rotation relative to the path frame at the foot point, tool_rotation = [roll, pitch,
@@ -368,6 +400,7 @@ class Scenario(Section):
     path: Path = Field(default_factory=Path)
     reference: Reference = Field(default_factory=Reference)
     task: Task = Field(default_factory=Task)
+    plant: Plant = Field(default_factory=Plant)
     controller: Controller = Field(default_factory=Controller)
     initial: Initial = Field(default_factory=Initial)
     simulation: Simulation = Field(default_factory=Simulation)

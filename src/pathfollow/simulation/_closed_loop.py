@@ -50,6 +50,7 @@ class Signals(eqx.Module):
     w_nullspace: Float[Array, ""]
     frame_observables: dict
     e_rot: Float[Array, ""] | None  # the tool's orientation error |e_R| [rad] (None: no orientation task)
+    saturated: Array | None  # per joint: the plant received less than commanded (None: no torque limit)
 
 
 class ClosedLoop(eqx.Module):
@@ -93,6 +94,8 @@ class ClosedLoop(eqx.Module):
         """Stages 1-4: `actuation`, then energy (39), (40) and the margins."""
         k, (ds, du, dframe), ref, dref, torque = self.actuation(t, state)
         ctrl, frame = self.controller, self.frame
+        limit = getattr(self.plant, "torque_limit", None)
+        saturated = None if limit is None else jnp.abs(ctrl.law(k.theta, k.dtheta, ref, dref)) > limit
         de = k.dtheta - ref
         xi_d = ctrl.kinematic.reference.xi_d(t)
         e = jnp.stack([state.s, k.q[1], k.q[2]]) - xi_d
@@ -114,6 +117,7 @@ class ClosedLoop(eqx.Module):
             frame_observables=frame.observables(k.point, k.q),
             e_rot=None if isinstance(ctrl.kinematic.orientation, FreeOrientation) else jnp.linalg.norm(
                 ctrl.kinematic.orientation.error(ctrl.model, k.theta, k.point)),
+            saturated=saturated,
         )
 
     def __call__(self, t, state: LoopState, args=None) -> LoopState:
