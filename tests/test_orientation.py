@@ -315,3 +315,20 @@ def test_arms_that_cannot_carry_the_task_are_errors():
     J, v = FreeOrientation().rows(RTR(), jnp.zeros(3), frame.point(jnp.zeros(())), 0.1)
     assert J.shape == (0, 3) and v.shape == (0,)
     assert KinematicController(frame=frame, reference=kin.reference, kp=kin.kp).orientation == FreeOrientation()
+
+
+@pytest.mark.slow  # a 6-joint arm's compile
+def test_a_wrist_singularity_is_a_singularity_of_the_six_row_task():
+    """The UR5 with its wrist straight (theta5 = 0: the axes of joints 4 and 6 align) keeps full
+    rank in the position rows but not in the 6-row task: the orientation task's margin is ~0
+    there, the free task's is the position margin, and away from it both are clear of zero."""
+    arm = ur5()
+    task = PathOrientation(tool_rotation=jnp.eye(3), ko=1.0)
+    home = jnp.asarray(arm.home)
+    straight = home.at[4].set(0.0)
+    margins = jax.jit(lambda th: (task.singularity_margin(arm, th), FreeOrientation().singularity_margin(arm, th),
+                                  arm.singularity_margin(th)))
+    six, free, position = (float(x) for x in margins(straight))
+    assert six < 1e-12 and free == position and position > 0.05
+    six_home, _, _ = (float(x) for x in margins(home))
+    assert six_home > 0.05

@@ -169,6 +169,11 @@ class AbstractOrientationTask(eqx.Module):
     def error(self, arm: AbstractArm, theta, point: PathPoint) -> Float[Array, "3"]:
         """The orientation error e_R (world frame, rad; zeros where the task has none)."""
 
+    def singularity_margin(self, arm: AbstractArm, theta) -> Float[Array, ""]:
+        """The distance of the whole task from a singularity (the `singular` stop): the arm's
+        position margin where the task has no rows of its own."""
+        return arm.singularity_margin(theta)
+
 
 class FreeOrientation(AbstractOrientationTask):
     """No orientation task: the tool turns freely (the 3-D position task of (36) alone)."""
@@ -228,6 +233,15 @@ class PathOrientation(AbstractOrientationTask):
         self.check(arm)
         R, _ = arm.tool_pose(theta)
         return so3_log(R @ self.desired(point).T)
+
+    def singularity_margin(self, arm, theta):
+        """min(the arm's position margin, sigma_min / sigma_max of the 6 x n geometric Jacobian with
+        its linear rows divided by the tool point's distance from the base, at least 0.1 m) - so
+        that a wrist singularity, where the angular rows lose rank, stops the run too."""
+        J = arm.geometric_jacobian(theta)
+        length = jnp.maximum(jnp.linalg.norm(arm.fk(theta)), 0.1)
+        sv = jnp.linalg.svd(jnp.concatenate([J[:3] / length, J[3:]]), compute_uv=False)
+        return jnp.minimum(arm.singularity_margin(theta), sv[-1] / sv[0])
 
     def rows(self, arm, theta, point, ds_commanded):
         self.check(arm)

@@ -112,7 +112,7 @@ class ClosedLoop(eqx.Module):
             V=0.5 * de @ ctrl.model.mass_matrix(k.theta) @ de,
             dV_expected=-de @ (ctrl.kd * de),
             tube=frame.tube_measure(k.point, k.q),
-            singularity_margin=ctrl.model.singularity_margin(k.theta),
+            singularity_margin=ctrl.kinematic.orientation.singularity_margin(ctrl.model, k.theta),
             w_nullspace=ctrl.kinematic.secondary.value(ctrl.model, k.theta),
             frame_observables=frame.observables(k.point, k.q),
             e_rot=None if isinstance(ctrl.kinematic.orientation, FreeOrientation) else jnp.linalg.norm(
@@ -137,7 +137,8 @@ class ClosedLoop(eqx.Module):
             return lambda t, y, args=None, **kw: f(self.kinematics(y), y)
 
         conds = [
-            ("singular", on_kinematics(lambda k, s: ctrl.model.singularity_margin(k.theta) - ctrl.singular_margin), {}),
+            ("singular", on_kinematics(lambda k, s: ctrl.kinematic.orientation.singularity_margin(ctrl.model, k.theta)
+                                       - ctrl.singular_margin), {}),
             ("tube", on_kinematics(lambda k, s: frame.tube - frame.tube_measure(k.point, k.q)), {}),
         ]
         if getattr(type(ctrl.model), "limited", False):  # an arm with joint limits (static)
