@@ -302,3 +302,17 @@ def test_the_plant_can_differ_from_the_model():
     assert float(plant_arm.m2) == pytest.approx(1.2 * float(model.m2)) and float(plant_arm.m3) == pytest.approx(0.8 * float(model.m3))
     u = jnp.array([500.0, -500.0, 10.0])
     np.testing.assert_array_equal(np.asarray(b.loop.plant.actuate(u)), [100.0, -300.0, 10.0])
+
+
+@pytest.mark.parametrize(("text", "words"), [
+    ("[control]\nperiod = 0\n", "greater than 0"),
+    ("[control]\nperiod = 400\n", "must not exceed t_end"),
+    ("[control]\nperiod = 0.03\n", "multiple"),
+    ('[control]\nperiod = 0.01\n[controller]\nformulation = "paper"\n', "mode switch"),
+])
+def test_bad_control_periods_name_the_key(tmp_path, text, words):
+    f = write(tmp_path, text)
+    with pytest.raises(ScenarioError) as info:
+        build(*load_scenario(f))
+    msg = str(info.value)
+    assert "\n" not in msg and ": [control] period" in msg and words in msg, msg

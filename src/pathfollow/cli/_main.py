@@ -134,7 +134,6 @@ def run(
 def _run(source: str, out: Path, overrides: list[str], progress: bool | None, figures: bool = False):
     from ..io import summarize, write_run
     from ..scenario import ScenarioError, build, load_scenario, to_toml
-    from ..simulation import simulate
 
     if out.exists() and not out.is_dir():
         _fail(f"--out {out}: exists and is not a directory")
@@ -144,7 +143,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     except ScenarioError as err:
         _fail(str(err))
     start = time.perf_counter()
-    result = simulate(built.loop, built.state0, progress=progress, **built.simulate_kwargs())
+    result = built.simulate(progress=progress)
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop)

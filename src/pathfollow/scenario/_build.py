@@ -39,7 +39,17 @@ from ..geometry import (
 )
 from ..plants import RigidBodyPlant
 from ..robots import RTR, AbstractArm
-from ..simulation import ClosedLoop, InitialStateError, LoopState, default_solver, default_stepsize_controller, initial_state
+from ..simulation import (
+    ClosedLoop,
+    InitialStateError,
+    LoopState,
+    Result,
+    default_solver,
+    default_stepsize_controller,
+    initial_state,
+    simulate,
+    simulate_sampled,
+)
 from ._expressions import parse_expression
 from ._load import ScenarioError
 from ._schema import Scenario
@@ -57,9 +67,18 @@ class Built:
     stepsize_controller: diffrax.AbstractStepSizeController
 
     def simulate_kwargs(self) -> dict:
+        """The keyword arguments of `simulation.simulate` (the continuous loop)."""
         sim = self.scenario.simulation
         return dict(t_end=sim.t_end, output_dt=sim.output_dt, solver=self.solver,
                     stepsize_controller=self.stepsize_controller, max_steps=sim.max_steps)
+
+    def simulate(self, progress: bool | None = False) -> Result:
+        """The run: `simulation.simulate` (continuous), or `simulate_sampled` with [control] period."""
+        control, sim = self.scenario.control, self.scenario.simulation
+        if control.period is None:
+            return simulate(self.loop, self.state0, progress=progress, **self.simulate_kwargs())
+        return simulate_sampled(self.loop, self.state0, sim.t_end, sim.output_dt, period=control.period,
+                                substeps=control.substeps)
 
 
 def _num(x) -> jnp.ndarray:
@@ -318,10 +337,26 @@ def path_u0(scenario: Scenario) -> float:
     return path_start(scenario.path)
 
 
+def check_control(scenario: Scenario, label: str) -> None:
+    """[control] period against the horizon, the output step and the controller's modes."""
+    period, sim = scenario.control.period, scenario.simulation
+    if period is None:
+        return
+    if period > sim.t_end:
+        raise ScenarioError(label, "[control] period", f"must not exceed t_end = {sim.t_end:g} s")
+    ratio = sim.output_dt / period
+    if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0):
+        raise ScenarioError(label, "[control] period", f"output_dt = {sim.output_dt:g} s must be a multiple of it")
+    if scenario.controller.formulation == "paper" and scenario.controller.near_path == "switch":
+        raise ScenarioError(label, "[control] period", 'sampled control has no mode switch: use formulation = '
+                                                       '"consistent" (or near_path = "stop")')
+
+
 def build(scenario: Scenario, label: str) -> Built:
     """Raises ScenarioError (naming `label` and the key) for scenarios that cannot be simulated."""
     scenario, loop = build_loop(scenario, label)
     sim = scenario.simulation
+    check_control(scenario, label)
     u0 = path_u0(scenario)
     try:
         r0 = np.asarray(loop.frame.curve.position(jnp.asarray(u0)))

@@ -89,7 +89,7 @@ def apply_overrides(data: dict, overrides: list[str], label: str) -> dict:
     return data
 
 
-def _key(loc, sections=("robot", "path", "reference", "task", "plant", "controller", "initial", "simulation")) -> str:
+def _key(loc, sections=("robot", "path", "reference", "task", "plant", "control", "controller", "initial", "simulation")) -> str:
     """`[section] key[i].sub` for a pydantic location (indices stay beside the list they index)."""
     names: list[str] = []
     for x in loc:

@@ -292,6 +292,15 @@ class Plant(Section):
         return v
 
 
+class Control(Section):
+    """[control]: period [s]: the controller is evaluated every period and its torque held in
+    between (zero-order hold), the plant integrated by `substeps` RK4 steps per period; absent:
+    the continuous loop (the controller at every instant, an adaptive solver)."""
+
+    period: Positive | None = None
+    substeps: Annotated[int, Field(ge=1, le=10_000)] = 10
+
+
 class Task(Section):
     """[task]: orientation "free" (default: the 3-D position task of (36)) or "path": the tool held
     at a fixed rotation relative to the path frame at the foot point, tool_rotation = [roll, pitch,
@@ -401,6 +410,7 @@ class Scenario(Section):
     reference: Reference = Field(default_factory=Reference)
     task: Task = Field(default_factory=Task)
     plant: Plant = Field(default_factory=Plant)
+    control: Control = Field(default_factory=Control)
     controller: Controller = Field(default_factory=Controller)
     initial: Initial = Field(default_factory=Initial)
     simulation: Simulation = Field(default_factory=Simulation)

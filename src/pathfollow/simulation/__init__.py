@@ -5,6 +5,7 @@ from ._closed_loop import ClosedLoop, Kinematics, Signals
 from ._metrics import run_metrics
 from ._outcome import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED, KINDS, RESULTS, Kind, code_of, describe, kind_of, name_of
 from ._result import Result
+from ._sampled import DEFAULT_SUBSTEPS, describe_sampled, held_step, held_torque_field, sampled_period, simulate_sampled
 from ._solve import (
     default_root_finder,
     default_solver,
@@ -23,6 +24,7 @@ from ._start import InitialStateError, StartCheck, check_start, initial_state
 from ._state import LoopState
 
 __all__ = [
+    "DEFAULT_SUBSTEPS",
     "EXIT_BAD_INPUT",
     "EXIT_DONE",
     "EXIT_INTERNAL",
@@ -43,15 +45,20 @@ __all__ = [
     "default_solver",
     "default_stepsize_controller",
     "describe",
+    "describe_sampled",
     "describe_solver",
+    "held_step",
+    "held_torque_field",
     "initial_state",
     "kind_of",
     "name_of",
     "output_times",
     "prepared",
     "run_metrics",
+    "sampled_period",
     "simulate",
     "simulate_batch",
+    "simulate_sampled",
     "stack",
     "step_points",
     "with_path_end",

@@ -134,6 +134,9 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
     scenario, label = load_scenario(source, list(overrides))
     if scenario.controller.formulation != "consistent":
         raise GridError("a sweep runs formulation 'consistent'; set controller.formulation=consistent")
+    if scenario.control.period is not None:
+        raise GridError("a sweep runs the continuous loop; [control] period (sampled control) is for `pathfollow run` "
+                        "only so far: leave it out")
     resolved, loop = build_loop(scenario, label)
     keys = sweepable_keys(loop.n)
     kind = {"linear": "linear", "quadratic": "quadratic"}.get(scenario.reference.s_d, "expression")

@@ -1,0 +1,188 @@
+"""Sampled control on the plant: the controller is evaluated every `period` seconds at the sample
+time t_k from the state there, and its torque is held (zero-order hold) while the plant - and with
+it the foot point (s, u) and the frame's own state - is integrated to t_{k+1}. Each period is a
+fixed-step classical RK4 of `substeps` steps (h = period / substeps) on the held-torque vector
+field; the whole run is one `jax.lax.scan` (over the output rows, each a `fori_loop` over its
+periods) inside `eqx.filter_jit`, no Python loop over time. The stop
+conditions are evaluated at the samples only, so a run stops at a sample."""
+
+from __future__ import annotations
+
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ._closed_loop import ClosedLoop
+from ._outcome import code_of, describe
+from ._result import Result
+from ._solve import prepared
+from ._state import LoopState
+
+#: RK4 steps per period unless told otherwise
+DEFAULT_SUBSTEPS = 10
+
+
+def held_torque_field(loop: ClosedLoop, t, state: LoopState, torque) -> LoopState:
+    """d(state)/dt with the plant's torque held: the plant's `vector_field` at `torque`, and the
+    foot point's rates (s', u') and the frame state's rate from the measured joint velocities, as
+    in `ClosedLoop.actuation` (the controller is not evaluated here)."""
+    k = loop.kinematics(state)
+    frame = loop.frame
+    ds, du = frame.path_rates(k.point, k.q, loop.controller.model.jacobian(k.theta) @ k.dtheta)
+    return LoopState(plant=loop.plant.vector_field(t, state.plant, torque), s=ds, u=du,
+                     frame=frame.state_rate(k.point, state.frame, du), controller=None)
+
+
+def held_step(loop: ClosedLoop, t, state: LoopState, torque, dt, substeps: int) -> LoopState:
+    """The loop's state after `dt` with `torque` held: `substeps` classical RK4 steps of
+    h = dt / substeps on `held_torque_field` (the plant part is what `AbstractPlant.step` does)."""
+    h = dt / substeps
+    add = lambda y, k, c: jax.tree.map(lambda a, b: a + c * b, y, k)  # noqa: E731
+    f = lambda ti, y: held_torque_field(loop, ti, y, torque)  # noqa: E731
+
+    def rk4(i, y):
+        ti = t + i * h
+        k1 = f(ti, y)
+        k2 = f(ti + h / 2, add(y, k1, h / 2))
+        k3 = f(ti + h / 2, add(y, k2, h / 2))
+        k4 = f(ti + h, add(y, k3, h))
+        k = jax.tree.map(lambda a, b, c, d: (a + 2 * b + 2 * c + d) / 6, k1, k2, k3, k4)
+        return add(y, k, h)
+
+    return jax.lax.fori_loop(0, substeps, rk4, state)
+
+
+def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int):
+    """One sample and period: the torque computed at (t, state) and the state at t + period
+    with that torque held. Returns (torque, next state)."""
+    torque = loop.actuation(t, state)[-1]
+    return torque, held_step(loop, t, state, torque, period, substeps)
+
+
+def _fired(conds, t, state, g_prev):
+    """One flag per condition (in `conds`' order): a real condition fires when its sign differs
+    from its sign at the previous sample (diffrax's rule; g > 0 while the run may go on, so this is
+    g <= 0 for a condition positive at the start), a boolean one when it holds. Also the real
+    values, for the next sample."""
+    vals = [g(t, state) for _, g, _ in conds]
+    flags, real, j = [], [], 0
+    for v in vals:
+        v = jnp.asarray(v)
+        if jnp.issubdtype(v.dtype, jnp.bool_):
+            flags.append(v)
+        else:
+            v = v.astype(float)
+            flags.append(jnp.sign(v) != jnp.sign(g_prev[j]))
+            real.append(v)
+            j += 1
+    return flags, real
+
+
+def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, substeps: int):
+    """One scan over the output rows (sample indices `rows`, traced: runs that differ in the
+    period or in output_dt / period share one compilation when they have as many rows); inside
+    each row a `fori_loop` over its periods: integrate k-1 -> k with the torque of sample k-1
+    held, then evaluate the stop conditions at sample k. After a stop the state is frozen."""
+    conds = loop.stop_conditions(u_start)
+    g0 = [jnp.asarray(v, dtype=float) for v in (g(jnp.asarray(0.0), state0) for _, g, _ in conds)
+          if not jnp.issubdtype(jnp.asarray(v).dtype, jnp.bool_)]
+
+    def one_period(k, carry):
+        state, g_prev, stopped, which, k_stop = carry
+        state = jax.lax.cond(stopped, lambda s: s, lambda s: sampled_period(loop, (k - 1) * period, s, period,
+                                                                            substeps)[1], state)
+        if conds:
+            flags, g_now = _fired(conds, k * period, state, g_prev)
+            fires = ~stopped & jnp.any(jnp.stack(flags))
+            which = jnp.where(fires, jnp.argmax(jnp.stack(flags)), which)
+            k_stop = jnp.where(fires, k, k_stop)
+            stopped = stopped | fires
+            g_prev = [jnp.where(stopped, a, b) for a, b in zip(g_prev, g_now)]
+        return state, g_prev, stopped, which, k_stop
+
+    def one_row(carry, bounds):
+        lo, hi = bounds
+        carry = jax.lax.fori_loop(lo + 1, hi + 1, one_period, carry)
+        return carry, carry[0]
+
+    carry0 = (state0, g0, jnp.asarray(False), jnp.asarray(0), rows[-1])
+    (stop_state, _, stopped, which, k_stop), states = jax.lax.scan(
+        one_row, carry0, (jnp.concatenate([rows[:1], rows[:-1]]), rows))
+    signals = jax.vmap(loop.signals)(rows * period, states)
+    stop_signals = loop.signals(k_stop * period, stop_state)
+    return states, signals, stopped, which, k_stop, stop_state, stop_signals
+
+
+_run = eqx.filter_jit(_run_impl)
+
+
+def _check(cond: bool, message: str):
+    if not cond:
+        raise ValueError(message)
+
+
+def describe_sampled(period: float, substeps: int) -> str:
+    """The numerical choices of a sampled run in words."""
+    return (f"RK4, fixed step h = {period / substeps:g} s ({substeps} per period), torque held over "
+            f"period = {period:g} s (zero-order hold)")
+
+
+def simulate_sampled(
+    loop: ClosedLoop,
+    state0: LoopState,
+    t_end: float,
+    output_dt: float,
+    *,
+    period: float,
+    substeps: int = DEFAULT_SUBSTEPS,
+) -> Result:
+    """Sampled control: the torque (`ClosedLoop.actuation`) is computed at t_k = k period from the
+    state there and held over [t_k, t_k+1) while the plant, the foot point (s, u) and the frame's
+    state are integrated by `substeps` RK4 steps of h = period / substeps (`held_step`). The run
+    covers floor(t_end / period) periods (it ends at the last sample not after t_end). The stop
+    conditions are evaluated at each sample; one that fires ends the run there (the state is
+    frozen from then on and the stop sample is the last row). Output: the samples at multiples of
+    `output_dt` (a multiple of `period`) and the last sample, with `Signals` whose `torque` is the
+    one computed at that sample, i.e. the one held over the next period. The paper's mode switch
+    (near_path = "switch") is not supported here."""
+    period, t_end, output_dt = float(period), float(t_end), float(output_dt)
+    _check(np.isfinite(period) and period > 0, f"period must be > 0 s, got {period:g}")
+    _check(period <= t_end, f"period ({period:g} s) must not exceed t_end ({t_end:g} s)")
+    _check(int(substeps) == substeps and substeps >= 1, f"substeps must be an integer >= 1, got {substeps}")
+    substeps = int(substeps)
+    ratio = output_dt / period
+    m = round(ratio)
+    _check(m >= 1 and abs(ratio - m) <= 1e-9 * max(ratio, 1.0),
+           f"output_dt ({output_dt:g} s) must be a multiple of the control period ({period:g} s)")
+    if any(name == "switch" for name, _ in loop.controller.kinematic.mode_conditions()):
+        raise ValueError("sampled control does not support the paper's mode switch (near_path = 'switch'); use "
+                         "formulation 'consistent' (or the paper's with near_path = 'stop')")
+    n_periods = int(np.floor(t_end / period + 1e-9))
+    rows = np.arange(0, n_periods + 1, m)
+    if rows[-1] != n_periods:
+        rows = np.append(rows, n_periods)
+    state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
+    loop = prepared(loop, state0, jnp.asarray(rows * period))
+    u_start = jnp.asarray(state0.u)
+    conds = loop.stop_conditions(u_start)
+    raw = _run(loop, state0, u_start, jnp.asarray(period), jnp.asarray(rows), substeps)
+    out_states, signals, stopped, which, k_stop, stop_state, stop_signals = jax.tree.map(np.asarray, raw)
+    k_stop = int(k_stop)
+    values = {}
+    if bool(stopped):
+        name, _, vals = conds[int(which)]
+        values = {k: float(np.asarray(v)) for k, v in vals.items()}
+        keep = rows < k_stop
+        t = np.append(rows[keep] * period, k_stop * period)
+        states = jax.tree.map(lambda a, b: np.concatenate([a[keep], b[None]]), out_states, stop_state)
+        signals = jax.tree.map(lambda a, b: np.concatenate([a[keep], b[None]]), signals, stop_signals)
+    else:
+        name, t, states = "completed", rows * period, out_states
+    code = code_of(name)
+    reason = describe(code, {**loop.limit_values(), **values})
+    n_done = k_stop if bool(stopped) else n_periods
+    stats = {"num_steps": n_done * substeps, "num_accepted_steps": n_done * substeps, "num_rejected_steps": 0,
+             "num_periods": n_done}
+    return Result(t=t, states=states, signals=signals, outcome=code, reason=reason, t_final=float(t[-1]),
+                  t_switch=None, stats=stats, solver=describe_sampled(period, substeps))
