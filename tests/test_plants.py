@@ -43,3 +43,46 @@ def test_a_control_period_runs_the_sampled_loop_from_the_scenario():
     e, e_c = np.asarray(r.signals.e), np.asarray(continuous.signals.e)
     assert e.shape == e_c.shape and np.max(np.abs(e - e_c)) < 1e-3 * np.max(np.abs(e_c))
     assert np.max(np.abs(e - e_c)) > 0  # not the continuous run itself
+
+
+def test_measurement_noise_is_gaussian_per_sample_and_reproducible():
+    """NoisyMeasurement: sample k's noise is N(0, sigma^2) per component, independent across
+    samples, the same for the same seed and sample, held by the vector field (rate 0)."""
+    import jax
+    import jax.numpy as jnp
+
+    from pathfollow.plants import NoisyMeasurement, RigidBodyPlant
+    from pathfollow.robots import RTR
+
+    plant = NoisyMeasurement.seeded(RigidBodyPlant(RTR()), [1e-3, 2e-3, 3e-3], 0.5, seed=7)
+    state = plant.init(jnp.array([0.1, 0.2, 0.3]), jnp.zeros(3))
+    draws = jax.vmap(lambda k: jnp.concatenate(plant.measure(plant.sample(state, k))))(jnp.arange(20000))
+    noise = np.asarray(draws) - np.array([0.1, 0.2, 0.3, 0.0, 0.0, 0.0])
+    sigma = np.array([1e-3, 2e-3, 3e-3, 0.5, 0.5, 0.5])
+    np.testing.assert_allclose(noise.std(axis=0), sigma, rtol=0.03)
+    assert np.all(np.abs(noise.mean(axis=0)) < 4 * sigma / np.sqrt(len(noise)))
+    assert abs(np.corrcoef(noise[:-1, 0], noise[1:, 0])[0, 1]) < 0.03  # independent across samples
+    again = NoisyMeasurement.seeded(RigidBodyPlant(RTR()), [1e-3, 2e-3, 3e-3], 0.5, seed=7)
+    np.testing.assert_array_equal(np.asarray(again.sample(state, 5).noise), noise[5] * 0 + np.asarray(plant.sample(state, 5).noise))
+    other = NoisyMeasurement.seeded(RigidBodyPlant(RTR()), [1e-3, 2e-3, 3e-3], 0.5, seed=8)
+    assert not np.allclose(np.asarray(other.sample(state, 5).noise), np.asarray(plant.sample(state, 5).noise))
+    rate = plant.vector_field(0.0, plant.sample(state, 3), jnp.zeros(3))
+    assert np.all(np.asarray(rate.noise) == 0)
+
+
+def test_noise_leaves_an_error_floor_that_scales_with_it():
+    """A sampled run with noisy joint positions: the path error settles at a floor proportional
+    to the noise (sigma 1e-5 vs 1e-4 rad: ten times smaller), and the same seed repeats the run."""
+    def run(sigma, seed=1):
+        b = build(*load_scenario("paper-linear", ["control.period=0.01", "control.substeps=2", "simulation.t_end=150",
+                                                  "simulation.output_dt=0.5", "controller.kp=0.2",
+                                                  f"plant.noise_theta={sigma}", f"plant.seed={seed}"]))
+        r = b.simulate()
+        late = r.t > 100
+        return np.sqrt(np.mean(np.asarray(r.signals.e)[late, 1:] ** 2)), r
+
+    big, r1 = run(1e-4)
+    small, _ = run(1e-5)
+    _, r1_again = run(1e-4)
+    assert 6 < big / small < 15, (big, small)
+    np.testing.assert_array_equal(np.asarray(r1.signals.e), np.asarray(r1_again.signals.e))

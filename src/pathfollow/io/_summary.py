@@ -49,7 +49,8 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
     n = r.signals.torque.shape[1]
     final = lambda k: float(cols[k][-1])  # noqa: E731
     peak = lambda k: float(np.max(np.abs(cols[k])))  # noqa: E731
-    theta0, dtheta0 = (np.asarray(x) for x in (state0.plant.theta, state0.plant.dtheta))
+    start = loop.plant.measure(state0.plant) if loop is not None else (state0.plant.theta, state0.plant.dtheta)
+    theta0, dtheta0 = (np.asarray(x) for x in start)
     summary = {
         "scenario": scenario_name,
         "status": r.status,

@@ -1,7 +1,9 @@
 """Plants: the simulated arm a controller drives - its own state, advanced under a torque,
-seen through `measure`. The rigid-body plant simulates an arm model's equations of motion."""
+seen through `measure`. The rigid-body plant simulates an arm model's equations of motion; a
+noisy measurement wraps any plant."""
 
+from ._noisy import NoisyMeasurement, NoisyState
 from ._plant import AbstractPlant
 from ._rigid_body import JointState, RigidBodyPlant
 
-__all__ = ["AbstractPlant", "JointState", "RigidBodyPlant"]
+__all__ = ["AbstractPlant", "JointState", "NoisyMeasurement", "NoisyState", "RigidBodyPlant"]

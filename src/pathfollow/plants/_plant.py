@@ -30,6 +30,11 @@ class AbstractPlant(eqx.Module):
     def measure(self, state) -> tuple[Float[Array, " n"], Float[Array, " n"]]:
         """(theta, theta') as a controller sees them."""
 
+    def sample(self, state, k):
+        """The plant's state as a sampled controller reads it at sample k (`simulate_sampled`):
+        unchanged by default; a noisy measurement draws sample k's noise here."""
+        return state
+
     def actuate(self, torque) -> Float[Array, " n"]:
         """The torque the plant receives for a commanded `torque`."""
         return torque

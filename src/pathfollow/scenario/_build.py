@@ -37,7 +37,7 @@ from ..geometry import (
     SmoothingSpline,
     Waypoints,
 )
-from ..plants import RigidBodyPlant
+from ..plants import AbstractPlant, NoisyMeasurement, RigidBodyPlant
 from ..robots import RTR, AbstractArm
 from ..simulation import (
     ClosedLoop,
@@ -237,9 +237,9 @@ def make_redundancy(ctl, n: int) -> dict:
                 inverse=DampedPseudoInverse(threshold=_num(ctl.damping_threshold), max_damping=_num(ctl.damping)))
 
 
-def make_plant(plant, arm: AbstractArm, label: str) -> RigidBodyPlant:
+def make_plant(plant, arm: AbstractArm, label: str) -> AbstractPlant:
     """[plant] as the simulated arm: the robot's arm, with a payload or scaled masses where given
-    (a model error the controller does not know), and its torque limit."""
+    (a model error the controller does not know), its torque limit, and noisy measurement."""
     n, simulated = arm.n_joints, arm
     if plant.mass_scale is not None:
         scale = per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
@@ -263,7 +263,12 @@ def make_plant(plant, arm: AbstractArm, label: str) -> RigidBodyPlant:
         limit = jnp.asarray(effort, dtype=float)
     elif plant.torque_limit is not None:
         limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit", label), dtype=float)
-    return RigidBodyPlant(simulated, torque_limit=limit)
+    simulated_plant = RigidBodyPlant(simulated, torque_limit=limit)
+    if plant.noise_theta is None and plant.noise_dtheta is None:
+        return simulated_plant
+    sigma_theta = per_joint(plant.noise_theta or [0.0], n, "[plant] noise_theta", label)
+    sigma_dtheta = per_joint(plant.noise_dtheta or [0.0], n, "[plant] noise_dtheta", label)
+    return NoisyMeasurement.seeded(simulated_plant, sigma_theta, sigma_dtheta, seed=plant.seed)
 
 
 def per_joint(values: list[float], n: int, key: str, label: str) -> list[float]:
@@ -341,6 +346,10 @@ def check_control(scenario: Scenario, label: str) -> None:
     """[control] period against the horizon, the output step and the controller's modes."""
     period, sim = scenario.control.period, scenario.simulation
     if period is None:
+        noisy = [k for k in ("noise_theta", "noise_dtheta") if getattr(scenario.plant, k) is not None]
+        if noisy:
+            raise ScenarioError(label, f"[plant] {noisy[0]}", "measurement noise is drawn at each sample of a sampled "
+                                                             "controller: set [control] period too")
         return
     if period > sim.t_end:
         raise ScenarioError(label, "[control] period", f"must not exceed t_end = {sim.t_end:g} s")
@@ -366,7 +375,7 @@ def build(scenario: Scenario, label: str) -> Built:
     except InitialStateError as err:
         section, _, key = err.key.partition(".")
         raise ScenarioError(label, f"[{section}]" + (f" {key}" if key else ""), str(err)) from None
-    if not all(np.all(np.isfinite(np.asarray(x))) for x in (state0.plant.theta, state0.plant.dtheta, state0.s, state0.u)):
+    if not all(np.all(np.isfinite(np.asarray(x))) for x in (*loop.plant.measure(state0.plant), state0.s, state0.u)):
         raise ScenarioError(label, "[initial]", "the initial state is not finite")
     return Built(scenario=scenario, loop=loop, state0=state0, solver=default_solver(),
                  stepsize_controller=default_stepsize_controller(rtol=sim.rtol, atol=sim.atol))

@@ -272,12 +272,30 @@ class Plant(Section):
     """[plant]: the simulated arm where it differs from the controller's model. torque_limit: the
     received torque is clipped to +-limit (one number for every joint, one per joint, or "model":
     the arm file's effort limits; absent: no limit); payload = {mass, com} on the tool (file arms);
-    mass_scale: each link's mass and inertia times this (one number, or one per joint)."""
+    mass_scale: each link's mass and inertia times this (one number, or one per joint);
+    noise_theta, noise_dtheta: standard deviations of Gaussian noise on what the controller
+    measures (rad or m, rad/s or m/s; one number or one per joint; needs [control] period), drawn
+    anew at every sample from `seed`."""
 
     engine: Literal["jax"] = "jax"
     torque_limit: PerJoint | Literal["model"] | None = None
     payload: Payload | None = None
     mass_scale: PerJoint | None = None
+    noise_theta: PerJoint | None = None
+    noise_dtheta: PerJoint | None = None
+    seed: Annotated[int, Field(ge=0)] = 0
+
+    @field_validator("noise_theta", "noise_dtheta", mode="before")
+    @classmethod
+    def _noise_every_joint(cls, v):
+        return v if v is None else _gain(v, None)
+
+    @field_validator("noise_theta", "noise_dtheta")
+    @classmethod
+    def _not_negative(cls, v):
+        if v is not None and not all(x >= 0 for x in v):
+            raise ValueError("every standard deviation must be >= 0")
+        return v
 
     @field_validator("torque_limit", "mass_scale", mode="before")
     @classmethod

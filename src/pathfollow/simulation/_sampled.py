@@ -53,9 +53,11 @@ def held_step(loop: ClosedLoop, t, state: LoopState, torque, dt, substeps: int) 
     return jax.lax.fori_loop(0, substeps, rk4, state)
 
 
-def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int):
-    """One sample and period: the torque computed at (t, state) and the state at t + period
-    with that torque held. Returns (torque, next state)."""
+def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int, k=0):
+    """One sample and period: the plant read at sample k (`AbstractPlant.sample`: e.g. its
+    measurement noise drawn), the torque computed at (t, state) and the state at t + period with
+    that torque held. Returns (torque, next state)."""
+    state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
     torque = loop.actuation(t, state)[-1]
     return torque, held_step(loop, t, state, torque, period, substeps)
 
@@ -91,7 +93,7 @@ def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, subste
     def one_period(k, carry):
         state, g_prev, stopped, which, k_stop = carry
         state = jax.lax.cond(stopped, lambda s: s, lambda s: sampled_period(loop, (k - 1) * period, s, period,
-                                                                            substeps)[1], state)
+                                                                            substeps, k - 1)[1], state)
         if conds:
             flags, g_now = _fired(conds, k * period, state, g_prev)
             fires = ~stopped & jnp.any(jnp.stack(flags))
@@ -109,6 +111,10 @@ def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, subste
     carry0 = (state0, g0, jnp.asarray(False), jnp.asarray(0), rows[-1])
     (stop_state, _, stopped, which, k_stop), states = jax.lax.scan(
         one_row, carry0, (jnp.concatenate([rows[:1], rows[:-1]]), rows))
+    # each row as the controller read it at its sample (the measurement noise of that sample)
+    read = lambda k, s: eqx.tree_at(lambda x: x.plant, s, loop.plant.sample(s.plant, k))  # noqa: E731
+    states = jax.vmap(read)(rows, states)
+    stop_state = read(k_stop, stop_state)
     signals = jax.vmap(loop.signals)(rows * period, states)
     stop_signals = loop.signals(k_stop * period, stop_state)
     return states, signals, stopped, which, k_stop, stop_state, stop_signals
