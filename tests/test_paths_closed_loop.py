@@ -70,8 +70,8 @@ def _inflection_position(u):
 
 
 def test_the_rotation_minimizing_frame_passes_an_inflection_point():
-    """The curve's curvature vanishes at u = 2/3: the Frenet run stops there, the rotation-
-    minimizing run passes it and the distance to the curve decays as exp(-K_p t) all along."""
+    """The curve's curvature vanishes at u = 2/3, where a Frenet run stops: the rotation-minimizing
+    run passes it and the distance to the curve decays as exp(-K_p t) all along."""
     b, r = _run("inflection")
     assert r.status == "done", r.reason
     u = np.asarray(r.states.u)
@@ -81,9 +81,7 @@ def test_the_rotation_minimizing_frame_passes_an_inflection_point():
     assert distance[-1] < 1e-6 and abs(_decay_rate(r.t[::5], distance, 8.0) + kp) < 1e-3 * kp
     np.testing.assert_allclose(distance, np.hypot(np.asarray(r.signals.e)[::5, 1], np.asarray(r.signals.e)[::5, 2]),
                                atol=1e-9)
-    _, frenet = _run("inflection", ["path.frame=frenet"])
-    assert frenet.status == "stopped" and frenet.event == "curvature_zero", frenet.reason
-    assert float(np.asarray(frenet.states.u)[-1]) == pytest.approx(2 / 3, abs=1e-5)
+    # (a Frenet run stops at such a zero: tests/test_simulation.py::test_stops_where_the_curvature_vanishes)
 
 
 def test_a_closed_waypoint_loop_followed_to_a_micrometre():
@@ -113,7 +111,7 @@ def test_the_panda_welds_a_seam_holding_the_torch_down():
     along the seam's tangent to 1e-6 rad, with the path errors below 1e-6 m."""
     import jax
 
-    b, r = _run("weld-seam")
+    b, r = _run("weld-seam", ["simulation.rtol=1e-8", "simulation.atol=1e-8"])  # ~2x fewer steps than 1e-10
     assert r.status == "done" and r.t_final < b.scenario.simulation.t_end, r.reason
     model = b.loop.controller.model
     theta = np.asarray(r.signals.kinematics.theta)

@@ -32,13 +32,12 @@ def test_the_plant_never_receives_more_than_its_torque_limit():
 
 def test_a_control_period_runs_the_sampled_loop_from_the_scenario():
     """[control] period routes `Built.simulate` to the sampled loop: the torque rows are the ones
-    held over each period (constant between samples: rows every output_dt = 5 periods differ), and
-    with a 1 ms period the errors follow the continuous run's closely."""
-    b = build(*load_scenario("paper-linear", ["control.period=0.001", "control.substeps=1", "simulation.t_end=10",
-                                              "simulation.output_dt=0.005"]))
+    held over each period, and with a 2 ms period the errors follow the continuous run's closely."""
+    b = build(*load_scenario("paper-linear", ["control.period=0.002", "control.substeps=1", "simulation.t_end=4",
+                                              "simulation.output_dt=0.01"]))
     r = b.simulate()
-    assert r.status == "done" and "zero-order hold" in r.solver and "0.001" in r.solver
-    c = build(*load_scenario("paper-linear", ["simulation.t_end=10", "simulation.output_dt=0.005"]))
+    assert r.status == "done" and "zero-order hold" in r.solver and "0.002" in r.solver
+    c = build(*load_scenario("paper-linear", ["simulation.t_end=4", "simulation.output_dt=0.01"]))
     continuous = c.simulate()
     e, e_c = np.asarray(r.signals.e), np.asarray(continuous.signals.e)
     assert e.shape == e_c.shape and np.max(np.abs(e - e_c)) < 1e-3 * np.max(np.abs(e_c))
