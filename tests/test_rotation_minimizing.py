@@ -17,7 +17,7 @@ from scipy.integrate import solve_ivp
 
 import pathfollow  # noqa: F401  (turns on 64-bit floats)
 from pathfollow.control import DynamicController, KinematicController, Linear, Reference
-from pathfollow.geometry import Helix, ParametricCurve, RotationMinimizingFrame, arc_length, project
+from pathfollow.geometry import FrenetFrame, Helix, ParametricCurve, RotationMinimizingFrame, arc_length, project
 from pathfollow.plants import JointState, RigidBodyPlant
 from pathfollow.robots import RTR
 from pathfollow.scenario import build_loop, load_scenario, path_u0, start_arguments
@@ -448,3 +448,23 @@ def test_closed_loop_on_the_helix_approaches_the_path_at_rate_kp():
     assert abs(slope + kp) < 1e-4 * kp, slope
     np.testing.assert_allclose(dist[use], dist[use][0] * np.exp(-kp * (r.t[use] - r.t[use][0])), rtol=1e-4)
     assert np.all(np.diff(r["V"]) <= 1e-13 * r["V"][0])
+
+
+def test_the_frames_figure_shows_the_frenet_flip_at_an_inflection():
+    """plots.frames_figure on a planar S-curve: the Frenet normal's angle in (N1, N2) is constant
+    on each side of the inflection and jumps by 180 degrees across it."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from pathfollow.plots import frames_figure
+
+    curve = ParametricCurve(x=lambda u: 1.2 + 0.1 * jnp.sin(3 * u - 2), y=lambda u: u - 0.75, z=lambda u: 0.4 + 0.2 * u)
+    frame = RotationMinimizingFrame(curve)
+    u = jnp.linspace(0.0, 1.4, 141)
+    g = jax.vmap(lambda v: frame.point(v, frame.init_state(v)))(u)
+    f = jax.vmap(FrenetFrame(curve=curve).point)(u)
+    fig = frames_figure(f, g, np.asarray(u))
+    angle = np.asarray(fig.axes[-1].get_lines()[0].get_ydata(), dtype=float)
+    before, after = angle[np.asarray(u) < 0.6], angle[np.asarray(u) > 0.75]
+    assert np.ptp(before) < 1e-6 and np.ptp(after) < 1e-6
+    assert abs(abs(before[0] - after[0]) - 180.0) < 1e-6

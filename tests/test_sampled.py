@@ -34,7 +34,7 @@ def test_converges_to_the_continuous_run_at_first_order_in_the_period(linear):
         np.testing.assert_allclose(r.t, cont.t, atol=1e-12)
         errors.append(np.max(np.abs(r.signals.e[-1] - cont.signals.e[-1])))
     ratio = errors[0] / errors[1]
-    assert 1.6 <= ratio <= 2.6, (errors, ratio)  # zero-order hold: first order
+    assert ratio >= 1.6 and ratio <= 2.6, (errors, ratio)  # zero-order hold: first order
     assert errors[1] < 1e-3, errors  # measured 3.6e-4 m at period = 0.01 s
     assert errors[1] > 1e-6, errors  # the hold is seen: the sampled run is not the continuous one
 

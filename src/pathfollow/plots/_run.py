@@ -11,11 +11,14 @@ from ._style import PANEL_COLOURS, RC, figure
 _ERRORS = (("e_s", "$|e_s|$"), ("e_2", "$|e_2|$"), ("e_3", "$|e_3|$"))
 
 
-def _true_aspect(ax, points):
-    """Equal scales on the three axes of a 3-D panel (a flat axis keeps a fifth of the largest)."""
+def _space_axes(ax, points):
+    """A 3-D panel in metres with equal scales on its axes (a flat axis keeps a fifth of the largest)."""
     ranges = np.ptp(np.asarray(points, dtype=float), axis=0)
     ax.set_box_aspect(np.maximum(ranges, 0.2 * max(float(ranges.max()), 1e-12)))
     ax.locator_params(nbins=4)
+    ax.set_xlabel("$x$ [m]")
+    ax.set_ylabel("$y$ [m]")
+    ax.set_zlabel("$z$ [m]")
 
 
 def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort=None):
@@ -47,10 +50,7 @@ def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort
             ax.plot(columns["r_x"], columns["r_y"], columns["r_z"], color="k", lw=1.0, ls="--", label="path $r(s)$")
         ax.plot(columns["x"], columns["y"], columns["z"], color=PANEL_COLOURS[0], lw=1.3, label="end-effector $p$")
         ax.scatter([columns["x"][0]], [columns["y"][0]], [columns["z"][0]], color=PANEL_COLOURS[0], s=12)
-        _true_aspect(ax, np.stack([columns["x"], columns["y"], columns["z"]], axis=1))
-        ax.set_xlabel("$x$ [m]")
-        ax.set_ylabel("$y$ [m]")
-        ax.set_zlabel("$z$ [m]")
+        _space_axes(ax, np.stack([columns["x"], columns["y"], columns["z"]], axis=1))
         ax.set_title("b – path and end-effector trace")
         ax.legend(fontsize=8, loc="upper left")
         ax = fig.add_subplot(2, 3, 3)
@@ -113,10 +113,7 @@ def frames_figure(frenet_points, transported_points, u, *, title: str = ""):
         for normals, colour, label in ((n_f, PANEL_COLOURS[0], "Frenet $N$"), (n1, PANEL_COLOURS[1], "rotation-minimizing $N_1$")):
             keep = exists[k] if normals is n_f else np.ones(len(r[k]), bool)
             ax.quiver(*r[k][keep].T, *normals[k][keep].T, length=scale, color=colour, lw=1.0, label=label)
-        _true_aspect(ax, r)
-        ax.set_xlabel("$x$ [m]")
-        ax.set_ylabel("$y$ [m]")
-        ax.set_zlabel("$z$ [m]")
+        _space_axes(ax, r)
         ax.set_title("a – the two frames' first normals along the path")
         ax.legend(fontsize=8, loc="upper left")
         ax = fig.add_subplot(1, 2, 2)
