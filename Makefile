@@ -1,6 +1,6 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
-# make test:    install if needed, then the whole test suite (under 6 minutes on 2 cores; tests/conftest.py
+# make test:    install if needed, then the whole test suite (~9 minutes on 2 cores, over the 6 aimed at; tests/conftest.py
 #               sets EQX_ON_ERROR=nan and a compilation cache in .pytest_cache/jax)
 # make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
 # make lint:    ruff over src, tests, bench and examples
