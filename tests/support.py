@@ -1,10 +1,18 @@
-"""Test helpers: a Result read through its trajectory columns (pathfollow.io), as the files name them."""
+"""Test helpers: a Result read through its trajectory columns (pathfollow.io), as the files name
+them; a bundled scenario built and run."""
 
 from __future__ import annotations
 
 import numpy as np
 
 from pathfollow.io import trajectory_columns
+from pathfollow.scenario import build, load_scenario
+
+
+def run_scenario(name: str, overrides=()):
+    """(Built, Result) of a scenario file or bundled name with `--set`-style overrides."""
+    b = build(*load_scenario(name, list(overrides)))
+    return b, b.simulate()
 
 
 class Columns:

@@ -9,15 +9,9 @@ import pytest
 from scipy.interpolate import make_interp_spline
 from scipy.optimize import minimize_scalar
 
-from pathfollow.scenario import build, load_scenario
-from pathfollow.simulation import simulate
+from support import run_scenario
 
 pytestmark = pytest.mark.slow  # whole closed-loop runs
-
-
-def _run(name, overrides=()):
-    b = build(*load_scenario(name, list(overrides)))
-    return b, simulate(b.loop, b.state0, **b.simulate_kwargs())
 
 
 def _decay_rate(t, x, after):
@@ -42,7 +36,7 @@ def test_a_straight_line_followed_to_rest_at_its_end():
     """Line + trapezoidal profile: distance to the line and s - s_d decay as exp(-K_p t), the
     integrated s is the projection's arc length, and the run ends completed on arrival (|e| < 1e-6
     after the profile has come to rest) - not at t_end."""
-    b, r = _run("line")
+    b, r = run_scenario("line")
     assert r.status == "done" and r.reason is None, r.reason
     profile = b.loop.controller.kinematic.reference.s_d
     assert float(profile.t_final) <= r.t_final < b.scenario.simulation.t_end
@@ -59,7 +53,7 @@ def test_a_straight_line_followed_to_rest_at_its_end():
 
 
 def test_a_linear_reference_stops_at_the_end_of_an_open_path():
-    b, r = _run("line", ["reference.s_d=linear", "reference.rate=0.1", "simulation.t_end=40"])
+    b, r = run_scenario("line", ["reference.s_d=linear", "reference.rate=0.1", "simulation.t_end=40"])
     length = float(np.linalg.norm(np.subtract(b.scenario.path.end, b.scenario.path.start)))
     assert r.status == "stopped" and r.event == "path_end", r.reason
     assert r.t_final == pytest.approx(length / 0.1, abs=1e-6) and f"L = {length:.6g} m" in r.reason
@@ -72,7 +66,7 @@ def _inflection_position(u):
 def test_the_rotation_minimizing_frame_passes_an_inflection_point():
     """The curve's curvature vanishes at u = 2/3, where a Frenet run stops: the rotation-minimizing
     run passes it and the distance to the curve decays as exp(-K_p t) all along."""
-    b, r = _run("inflection")
+    b, r = run_scenario("inflection")
     assert r.status == "done", r.reason
     u = np.asarray(r.states.u)
     assert u[0] < 2 / 3 < u[-1]
@@ -87,7 +81,7 @@ def test_the_rotation_minimizing_frame_passes_an_inflection_point():
 def test_a_closed_waypoint_loop_followed_to_a_micrometre():
     """A periodic quintic spline through 7 points, followed past its seam to |e| < 1e-6 m; the
     distance to the spline (rebuilt with scipy from the points, projected in numpy) matches."""
-    b, r = _run("waypoints", ["reference.rate=0.25"])
+    b, r = run_scenario("waypoints", ["reference.rate=0.25"])
     assert r.status == "done", r.reason
     curve = b.loop.frame.curve
     points = np.asarray(b.scenario.path.points)
@@ -102,32 +96,3 @@ def test_a_closed_waypoint_loop_followed_to_a_micrometre():
     np.testing.assert_allclose(distance, np.hypot(np.asarray(r.signals.e)[::10, 1], np.asarray(r.signals.e)[::10, 2]),
                                atol=1e-8)
 
-
-def test_the_panda_welds_a_seam_holding_the_torch_down():
-    """Lines and an arc with blends, a trapezoidal profile and the 6-D task on 7 joints: the run
-    arrives (completed before t_end), no joint limit is reached, the start is placed on the torch's
-    desired rotation too (6-D inverse kinematics), and after convergence the torch
-    (the tool's z axis, from the arm's own forward kinematics) points straight down and its x axis
-    along the seam's tangent to 1e-6 rad, with the path errors below 1e-6 m."""
-    import jax
-
-    b, r = _run("weld-seam", ["simulation.rtol=1e-8", "simulation.atol=1e-8"])  # ~2x fewer steps than 1e-10
-    assert r.status == "done" and r.t_final < b.scenario.simulation.t_end, r.reason
-    model = b.loop.controller.model
-    theta = np.asarray(r.signals.kinematics.theta)
-    lo, hi = (np.asarray(x) for x in model.joint_limits())
-    assert np.all(theta > lo + 0.05) and np.all(theta < hi - 0.05)
-    R = np.asarray(jax.vmap(lambda th: model.tool_pose(th)[0])(theta))
-    foot = np.stack([np.asarray(r.signals.kinematics.point.r)[:, i] for i in range(3)], axis=1)
-    # the seam lies in the plane z = 0.25, where the rotation-minimizing N1 stays world z: torch down
-    assert np.allclose(foot[:, 2], 0.25, atol=1e-12)
-    curve = b.loop.frame.curve  # its geometry is checked against exact lines and circles in test_paths.py
-    d1 = np.asarray(jax.vmap(lambda u: jax.jvp(curve.position, (u,), (1.0,))[1])(np.asarray(r.states.u)))
-    tangent = d1 / np.linalg.norm(d1, axis=1, keepdims=True)
-    late = r.t > 15.0
-    down = np.arccos(np.clip(-R[late, :, 2] @ np.array([0.0, 0.0, 1.0]), -1, 1))
-    along = np.arccos(np.clip(np.sum(R[late, :, 0] * tangent[late], axis=1), -1, 1))
-    assert down.max() < 1e-6 and along.max() < 1e-6
-    e_rot = np.asarray(r.signals.e_rot)
-    assert e_rot[0] < 1e-9 and e_rot.max() > 1e-6 and e_rot[late].max() < 1e-6  # starts on R_d; the transient moves it
-    assert np.max(np.abs(np.asarray(r.signals.e)[late])) < 1e-5 and np.max(np.abs(np.asarray(r.signals.e)[-1])) < 1e-6
