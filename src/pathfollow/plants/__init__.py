@@ -3,7 +3,7 @@ seen through `measure`. The rigid-body plant simulates an arm model's equations 
 noisy measurement wraps any plant."""
 
 from ._noisy import NoisyMeasurement, NoisyState
-from ._plant import AbstractPlant
+from ._plant import AbstractPlant, rk4_steps
 from ._rigid_body import JointState, RigidBodyPlant
 
-__all__ = ["AbstractPlant", "JointState", "NoisyMeasurement", "NoisyState", "RigidBodyPlant"]
+__all__ = ["AbstractPlant", "JointState", "NoisyMeasurement", "NoisyState", "RigidBodyPlant", "rk4_steps"]

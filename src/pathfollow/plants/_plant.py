@@ -46,16 +46,22 @@ class AbstractPlant(eqx.Module):
     def step(self, t, state, torque, dt, substeps: int = 1):
         """The state after `dt` with `torque` held (zero-order hold), by `substeps` classical
         fourth-order Runge-Kutta steps."""
-        h = dt / substeps
-        add = lambda y, k, c: jax.tree.map(lambda a, b: a + c * b, y, k)  # noqa: E731
+        return rk4_steps(lambda ti, y: self.vector_field(ti, y, torque), t, state, dt, substeps)
 
-        def rk4(i, y):
-            ti = t + i * h
-            k1 = self.vector_field(ti, y, torque)
-            k2 = self.vector_field(ti + h / 2, add(y, k1, h / 2), torque)
-            k3 = self.vector_field(ti + h / 2, add(y, k2, h / 2), torque)
-            k4 = self.vector_field(ti + h, add(y, k3, h), torque)
-            k = jax.tree.map(lambda a, b, c, d: (a + 2 * b + 2 * c + d) / 6, k1, k2, k3, k4)
-            return add(y, k, h)
 
-        return jax.lax.fori_loop(0, substeps, rk4, state)
+def rk4_steps(f, t, y, dt, substeps: int):
+    """y after `dt` under y' = f(t, y) (any pytree), by `substeps` classical fourth-order
+    Runge-Kutta steps of h = dt / substeps (a fori_loop: traceable)."""
+    h = dt / substeps
+    add = lambda a, b, c: jax.tree.map(lambda x, z: x + c * z, a, b)  # noqa: E731
+
+    def rk4(i, y):
+        ti = t + i * h
+        k1 = f(ti, y)
+        k2 = f(ti + h / 2, add(y, k1, h / 2))
+        k3 = f(ti + h / 2, add(y, k2, h / 2))
+        k4 = f(ti + h, add(y, k3, h))
+        k = jax.tree.map(lambda a, b, c, d: (a + 2 * b + 2 * c + d) / 6, k1, k2, k3, k4)
+        return add(y, k, h)
+
+    return jax.lax.fori_loop(0, substeps, rk4, y)

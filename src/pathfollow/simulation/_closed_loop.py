@@ -78,14 +78,19 @@ class ClosedLoop(eqx.Module):
         p = model.fk(theta)
         return Kinematics(theta=theta, dtheta=dtheta, point=point, p=p, q=frame.offsets(point, p))
 
+    def velocities(self, k: Kinematics, state: LoopState):
+        """Stage 2: (s', u', frame state') of the foot point from the measured joint velocities."""
+        frame = self.frame
+        ds, du = frame.path_rates(k.point, k.q, self.controller.model.jacobian(k.theta) @ k.dtheta)
+        return ds, du, frame.state_rate(k.point, state.frame, du)
+
     def actuation(self, t, state: LoopState):
         """Stages 1-3: positions; velocities (the foot point's rates from the measured joint
         velocities); actuation ((36) differentiated along the motion, then (37), then what the
         plant receives). Returns (kinematics, (s', u', frame state'), theta'_ref, theta''_ref, torque)."""
         k = self.kinematics(state)
-        ctrl, frame = self.controller, self.frame
-        ds, du = frame.path_rates(k.point, k.q, ctrl.model.jacobian(k.theta) @ k.dtheta)
-        rates = (ds, du, frame.state_rate(k.point, state.frame, du))
+        ctrl = self.controller
+        rates = self.velocities(k, state)
         ref, dref = ctrl.reference(t, k.theta, k.dtheta, state.s, state.u, state.frame, rates)
         torque = self.plant.actuate(ctrl.law(k.theta, k.dtheta, ref, dref))
         return k, rates, ref, dref, torque

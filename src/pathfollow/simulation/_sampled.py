@@ -13,6 +13,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..plants import rk4_steps
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
 from ._result import Result
@@ -25,32 +26,16 @@ DEFAULT_SUBSTEPS = 10
 
 def held_torque_field(loop: ClosedLoop, t, state: LoopState, torque) -> LoopState:
     """d(state)/dt with the plant's torque held: the plant's `vector_field` at `torque`, and the
-    foot point's rates (s', u') and the frame state's rate from the measured joint velocities, as
-    in `ClosedLoop.actuation` (the controller is not evaluated here)."""
-    k = loop.kinematics(state)
-    frame = loop.frame
-    ds, du = frame.path_rates(k.point, k.q, loop.controller.model.jacobian(k.theta) @ k.dtheta)
-    return LoopState(plant=loop.plant.vector_field(t, state.plant, torque), s=ds, u=du,
-                     frame=frame.state_rate(k.point, state.frame, du), controller=None)
+    foot point's and the frame state's rates from the measured joint velocities
+    (`ClosedLoop.velocities`; the controller is not evaluated here)."""
+    ds, du, dframe = loop.velocities(loop.kinematics(state), state)
+    return LoopState(plant=loop.plant.vector_field(t, state.plant, torque), s=ds, u=du, frame=dframe, controller=None)
 
 
 def held_step(loop: ClosedLoop, t, state: LoopState, torque, dt, substeps: int) -> LoopState:
     """The loop's state after `dt` with `torque` held: `substeps` classical RK4 steps of
-    h = dt / substeps on `held_torque_field` (the plant part is what `AbstractPlant.step` does)."""
-    h = dt / substeps
-    add = lambda y, k, c: jax.tree.map(lambda a, b: a + c * b, y, k)  # noqa: E731
-    f = lambda ti, y: held_torque_field(loop, ti, y, torque)  # noqa: E731
-
-    def rk4(i, y):
-        ti = t + i * h
-        k1 = f(ti, y)
-        k2 = f(ti + h / 2, add(y, k1, h / 2))
-        k3 = f(ti + h / 2, add(y, k2, h / 2))
-        k4 = f(ti + h, add(y, k3, h))
-        k = jax.tree.map(lambda a, b, c, d: (a + 2 * b + 2 * c + d) / 6, k1, k2, k3, k4)
-        return add(y, k, h)
-
-    return jax.lax.fori_loop(0, substeps, rk4, state)
+    h = dt / substeps on `held_torque_field` (`plants.rk4_steps`, as `AbstractPlant.step`)."""
+    return rk4_steps(lambda ti, y: held_torque_field(loop, ti, y, torque), t, state, dt, substeps)
 
 
 def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int, k=0):
