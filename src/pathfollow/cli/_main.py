@@ -132,7 +132,7 @@ def run(
 
 
 def _run(source: str, out: Path, overrides: list[str], progress: bool | None, figures: bool = False):
-    from ..io import summarize, write_run
+    from ..io import parameter_columns, summarize, write_run
     from ..scenario import ScenarioError, build, load_scenario, to_toml
 
     if out.exists() and not out.is_dir():
@@ -147,7 +147,8 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop)
-    write_run(out, result, summary, to_toml(built.scenario), extra=_figures(built, name) if figures else None)
+    write_run(out, result, summary, to_toml(built.scenario), extra=_figures(built, name) if figures else None,
+              parameters=parameter_columns(result, built.loop))
     _report(summary, out, figures)
     if result.status != "done":
         err_console.print(f"stopped at t = {result.t_final:.6g} s: {result.reason}", markup=False)
@@ -204,7 +205,8 @@ def _report(summary: dict, out: Path, figures: bool = False):
     torques = ", ".join(f"{k} {v:.4g}" for k, v in summary["peak_torque"].items())
     sw = summary["t_switch"]
     out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
-    files = "trajectory.csv, summary.json, scenario.toml" + (", run.png, run.svg" if figures else "")
+    files = ("trajectory.csv, summary.json, scenario.toml" + (", parameters.csv" if "estimate" in summary else "")
+             + (", run.png, run.svg" if figures else ""))
     out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); "
                       f"wrote {out}/{{{files}}}", markup=False)
 

@@ -2,7 +2,8 @@
 (36) and the dynamic controller (37) - redundancy resolution for arms with n > 3 joints, and the
 tool's orientation along the path for arms with n >= 6 joints."""
 
-from ._dynamic import DynamicController
+from ._adaptive import AdaptiveController, regressor
+from ._dynamic import LAWS, AbstractDynamicController, DynamicController
 from ._kinematic import FORMULATIONS, NEAR_PATH, KinematicController
 from ._orientation import (
     ORIENTATIONS,
@@ -25,7 +26,33 @@ from ._redundancy import (
 )
 from ._reference import Expression, Linear, Profile, Quadratic, Reference
 
-__all__ = ["FORMULATIONS", "NEAR_PATH", "ORIENTATIONS", "SECONDARY", "AbstractOrientationTask", "AbstractSecondaryObjective",
-           "AwayFromLimits", "DampedPseudoInverse", "DynamicController", "Expression", "FreeOrientation", "KinematicController",
-           "Linear", "Manipulability", "NoSecondary", "PathOrientation", "Profile", "Quadratic", "Reference", "TowardsPosture",
-           "path_angular_velocity", "so3_exp", "so3_log", "tool_rotation_from_rpy"]
+__all__ = [
+    "FORMULATIONS",
+    "LAWS",
+    "NEAR_PATH",
+    "ORIENTATIONS",
+    "SECONDARY",
+    "AbstractDynamicController",
+    "AbstractOrientationTask",
+    "AbstractSecondaryObjective",
+    "AdaptiveController",
+    "AwayFromLimits",
+    "DampedPseudoInverse",
+    "DynamicController",
+    "Expression",
+    "FreeOrientation",
+    "KinematicController",
+    "Linear",
+    "Manipulability",
+    "NoSecondary",
+    "PathOrientation",
+    "Profile",
+    "Quadratic",
+    "Reference",
+    "TowardsPosture",
+    "path_angular_velocity",
+    "regressor",
+    "so3_exp",
+    "so3_log",
+    "tool_rotation_from_rpy",
+]

@@ -52,6 +52,17 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     return cols
 
 
+def parameter_columns(result: Result, loop) -> dict[str, np.ndarray] | None:
+    """parameters.csv of an adaptive law: t and its estimate pi_hat, one column per inertial
+    parameter by the model's names (`AdaptiveController.parameter_names`; SI units: kg, kg m,
+    kg m^2). None when the controller has no estimate."""
+    estimate = result.states.controller
+    if estimate is None or not hasattr(loop.controller, "parameter_names"):
+        return None
+    estimate = np.asarray(estimate)
+    return {"t": result.t, **{name: estimate[:, j] for j, name in enumerate(loop.controller.parameter_names())}}
+
+
 def time_to_tolerance(t, e, tol: float) -> float | None:
     """The first time after which |e| stays below tol (None if it never does)."""
     above = np.nonzero(np.abs(e) >= tol)[0]

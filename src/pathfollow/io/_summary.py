@@ -8,7 +8,7 @@ import numpy as np
 
 from .. import __version__
 from ..simulation import Result
-from ._columns import ERRORS, time_to_tolerance, trajectory_columns
+from ._columns import ERRORS, parameter_columns, time_to_tolerance, trajectory_columns
 
 
 def versions() -> dict:
@@ -82,6 +82,11 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
             for i in range(n)}
     if loop is not None:
         summary.update(describe_path(loop))
+        summary["law"] = "adaptive" if hasattr(loop.controller, "parameter_names") else "computed"
+        params = parameter_columns(r, loop)
+        if params is not None:  # the adaptive law's estimate at the start and at the end
+            summary["estimate"] = {k: {"initial": float(v[0]), "final": float(v[-1])}
+                                   for k, v in params.items() if k != "t"}
     if wall_s is not None:
         summary["wall_s"] = wall_s
     return summary

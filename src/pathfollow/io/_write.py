@@ -48,13 +48,17 @@ def write_json(path: Path, data: dict) -> None:
     Path(path).write_text(json.dumps(data, indent=2) + "\n", encoding="utf-8")
 
 
-def write_run(out: Path, result: Result, summary: dict, scenario_toml: str, extra=None) -> list[Path]:
+def write_run(out: Path, result: Result, summary: dict, scenario_toml: str, extra=None,
+              parameters: dict | None = None) -> list[Path]:
     """trajectory.csv (contract columns first), summary.json and scenario.toml (the resolved
-    scenario) into `out`; `extra(stage, columns)` may write more files (figures) into the same
+    scenario) into `out`, and parameters.csv where given (an adaptive law's estimate,
+    `parameter_columns`); `extra(stage, columns)` may write more files (figures) into the same
     staging folder, so that they appear together or not at all."""
     columns = trajectory_columns(result)
     with staged(out) as stage:
         write_csv(stage / "trajectory.csv", columns)
+        if parameters is not None:
+            write_csv(stage / "parameters.csv", parameters)
         (stage / "scenario.toml").write_text(scenario_toml, encoding="utf-8")
         write_json(stage / "summary.json", summary)
         if extra is not None:

@@ -63,6 +63,29 @@ class AbstractArm(eqx.Module):
         """C(theta, theta') theta' + D(theta): the torque needed at zero acceleration."""
         return self.coriolis(theta, dtheta) @ dtheta + self.gravity(theta)
 
+    # -- the inertial parameters: (1) is linear in them ------------------------------------------
+
+    def inertial_parameter_names(self) -> tuple[str, ...]:
+        """One name per entry of `inertial_parameters` (e.g. for a parameters.csv)."""
+        raise NotImplementedError(f"{type(self).__name__} has no linear parametrization of its dynamics; an adaptive "
+                                  "law needs an arm from a file, a DH table, a bundled arm or the RTR")
+
+    def inertial_parameters(self) -> Float[Array, " p"]:
+        """pi: the parameters in which the dynamics (1) are linear, as one vector."""
+        raise NotImplementedError(self.inertial_parameter_names.__doc__)
+
+    def with_inertial_parameters(self, pi) -> AbstractArm:
+        """This arm with the inertial parameters `pi` (the kinematics unchanged)."""
+        raise NotImplementedError(self.inertial_parameter_names.__doc__)
+
+    def reference_torque(self, theta, dtheta, v, a, pi=None) -> Float[Array, " n"]:
+        """M(theta) a + C(theta, theta') v + D(theta): the torque of (37) and of the Slotine-Li law
+        for a reference velocity v and acceleration a, with the inertial parameters `pi` (None:
+        the arm's own). Linear in pi: Y(theta, theta', v, a) pi, the regressor Y = d/dpi of it
+        (`control.regressor`)."""
+        arm = self if pi is None else self.with_inertial_parameters(pi)
+        return arm.mass_matrix(theta) @ a + arm.coriolis_times(theta, dtheta, v) + arm.gravity(theta)
+
     def forward_dynamics(self, theta, dtheta, torque) -> Float[Array, " n"]:
         """theta'' from (1)."""
         return jnp.linalg.solve(self.mass_matrix(theta), torque - self.bias(theta, dtheta))

@@ -91,6 +91,17 @@ class RTR(AbstractArm):
             [0.0 * t3, (self.m2 + self.m3) * self.g + 0.0 * t3, 0.5 * self.g * self.m3 * self.l3 * jnp.cos(t3)]
         )
 
+    def inertial_parameter_names(self) -> tuple[str, ...]:
+        return ("m2", "m3")
+
+    def inertial_parameters(self):
+        """(m2, m3) [kg]: M, C and D are linear in the link masses (the lengths are kinematics)."""
+        return jnp.stack([jnp.asarray(self.m2, dtype=float), jnp.asarray(self.m3, dtype=float)])
+
+    def with_inertial_parameters(self, pi) -> RTR:
+        pi = jnp.asarray(pi)
+        return eqx.tree_at(lambda a: (a.m2, a.m3), self, (pi[0], pi[1]))
+
     def singularity_margin(self, theta):
         """min(|sin theta3|, |l3 cos theta3 + l2| / (l2 + l3)): zero exactly at the two singular
         configurations named in section 5 (det J = -(l3 cos theta3 + l2) l3 sin theta3)."""

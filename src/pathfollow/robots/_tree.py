@@ -220,24 +220,72 @@ class TreeArm(AbstractArm):
 
     # -- dynamics -------------------------------------------------------------------------------
 
-    def _spatial(self, theta):
+    #: per body, the entries of `inertial_parameters`: mass, first moment m c and the inertia about
+    #: the body's origin, in the body's axes (Pinocchio's dynamicParameters, in another order)
+    PARAMETERS: ClassVar[tuple[str, ...]] = ("m", "mx", "my", "mz", "Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
+
+    def inertial_parameter_names(self) -> tuple[str, ...]:
+        """"<body>.m", "<body>.mx", ... (`PARAMETERS`) for each body, in joint order."""
+        return tuple(f"{b}.{p}" for b in self.body_names for p in self.PARAMETERS)
+
+    def inertial_parameters(self):
+        """pi (10 n): per body m, m c, and the inertia about the body's origin (parallel-axis from
+        the centre of mass): M, C theta' and D are linear in them."""
+        m, c = self.mass, self.com
+        Io = self.inertia + m[:, None, None] * (jnp.sum(c * c, -1)[:, None, None] * jnp.eye(3)
+                                                - c[:, :, None] * c[:, None, :])
+        return jnp.concatenate([m[:, None], m[:, None] * c, Io[:, [0, 1, 2, 0, 0, 1], [0, 1, 2, 1, 2, 2]]], -1).ravel()
+
+    def with_inertial_parameters(self, pi) -> TreeArm:
+        """This arm with the inertial parameters `pi` (`inertial_parameters`); a body of mass 0
+        keeps its centre of mass at the origin. `reference_torque` uses pi directly instead."""
+        m, h, Io = self._split(pi)
+        safe = jnp.where(m > 0, m, 1.0)
+        c = jnp.where((m > 0)[:, None], h / safe[:, None], 0.0)
+        inertia = Io - m[:, None, None] * (jnp.sum(c * c, -1)[:, None, None] * jnp.eye(3) - c[:, :, None] * c[:, None, :])
+        return eqx.tree_at(lambda a: (a.mass, a.com, a.inertia), self, (m, c, inertia))
+
+    def _split(self, pi):
+        """(m (n,), m c (n, 3), inertia about the origin (n, 3, 3)) from pi (10 n)."""
+        p = jnp.reshape(jnp.asarray(pi), (self.n_joints, 10))
+        xx, yy, zz, xy, xz, yz = (p[:, 4 + i] for i in range(6))
+        Io = jnp.stack([jnp.stack([xx, xy, xz], -1), jnp.stack([xy, yy, yz], -1), jnp.stack([xz, yz, zz], -1)], -2)
+        return p[:, 0], p[:, 1:4], Io
+
+    def _spatial(self, theta, pi=None):
         """Motion subspaces S (n, 6) and spatial inertias I (n, 6, 6), in base axes about the
-        base's origin."""
+        base's origin; I is linear in the inertial parameters pi (None: the arm's own)."""
         R, p, z, o = self._frames(theta)
         rev = self._revolute()[:, None]
         S = jnp.concatenate([jnp.where(rev, z, 0.0), jnp.where(rev, jnp.cross(o, z), z)], -1)
-        c = p + jnp.einsum("nij,nj->ni", R, self.com)
-        Ic = jnp.einsum("nij,njk,nlk->nil", R, self.inertia, R)
-        m = self.mass[:, None, None]
-        C = _skew(c)
-        top = jnp.concatenate([Ic + m * (C @ jnp.swapaxes(C, -1, -2)), m * C], -1)
-        bottom = jnp.concatenate([m * jnp.swapaxes(C, -1, -2), m * jnp.eye(3)], -1)
+        m, h, Io = self._split(self.inertial_parameters() if pi is None else pi)
+        hw = jnp.einsum("nij,nj->ni", R, h)  # first moment about the body's origin, base axes
+        Iw = jnp.einsum("nij,njk,nlk->nil", R, Io, R)
+        P, H = _skew(p), _skew(hw)
+        m3 = m[:, None, None]
+        I_O = Iw - _mm(H, P) - _mm(P, H) - m3 * _mm(P, P)  # about the base's origin (parallel axes)
+        H_O = _skew(hw + m[:, None] * p)  # [m c]x about the base's origin
+        top = jnp.concatenate([I_O, H_O], -1)
+        bottom = jnp.concatenate([jnp.swapaxes(H_O, -1, -2), m3 * jnp.eye(3)], -1)
         return S, jnp.concatenate([top, bottom], -2)
+
+    def reference_torque(self, theta, dtheta, v, a, pi=None):
+        """M a + C(theta, theta') v + D with the spatial inertias built from pi linearly (no
+        division by a mass): CRBA, two polarized RNEA passes and one with gravity."""
+        theta, dtheta = jnp.asarray(theta), jnp.asarray(dtheta)
+        S, I = self._spatial(theta, pi)
+        zero = jnp.zeros(6, dtype=S.dtype)
+        h = jax.vmap(lambda x: self._rnea_at(S, I, x, zero))(jnp.stack([dtheta + v, dtheta - v]))
+        gravity = self._rnea_at(S, I, jnp.zeros_like(theta), jnp.concatenate([jnp.zeros(3), -self.gravity_vector]))
+        return self._crba(S, I) @ a + 0.25 * (h[0] - h[1]) + gravity
 
     def mass_matrix(self, theta):
         """M(theta) by the composite-rigid-body algorithm: M_ij = S_i . I^c_j S_j for body i an
         ancestor of body j (I^c_j: the spatial inertia of j's subtree), plus the armature."""
-        S, I = self._spatial(theta)
+        return self._crba(*self._spatial(theta))
+
+    def _crba(self, S, I):
+        """M for motion subspaces S and spatial inertias I (`mass_matrix`)."""
         A = self._ancestry()
         Ic = jnp.einsum("ij,jab->iab", jnp.asarray(A), I)  # subtree of i: the bodies j with A[i, j]
         F = jnp.einsum("jab,jb->ja", Ic, S)

@@ -13,7 +13,9 @@ import numpy as np
 
 from ..control import (
     SECONDARY,
+    AbstractDynamicController,
     AbstractOrientationTask,
+    AdaptiveController,
     DampedPseudoInverse,
     DynamicController,
     Expression,
@@ -271,12 +273,13 @@ def make_plant(plant, arm: AbstractArm, label: str) -> AbstractPlant:
     return NoisyMeasurement.seeded(simulated_plant, sigma_theta, sigma_dtheta, seed=plant.seed)
 
 
-def per_joint(values: list[float], n: int, key: str, label: str) -> list[float]:
-    """One number for every joint, or n numbers; anything else names the key."""
+def per_joint(values: list[float], n: int, key: str, label: str, what: str = "joint") -> list[float]:
+    """One number for every joint (or other `what`), or n numbers; anything else names the key."""
     if len(values) == 1:
         return list(values) * n
     if len(values) != n:
-        raise ScenarioError(label, key, f"needs 1 or {n} entries (the arm has {n} joints), got {len(values)}")
+        has = f"the arm has {n} joints" if what == "joint" else f"one per {what}"
+        raise ScenarioError(label, key, f"needs 1 or {n} entries ({has}), got {len(values)}")
     return list(values)
 
 
@@ -317,9 +320,32 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
     kinematic = KinematicController(frame=frame, orientation=orientation, reference=reference, kp=jnp.asarray(ctl.kp),
                                     formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
                                     **make_redundancy(ctl, arm.n_joints))
-    controller = DynamicController(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
-                                   singular_margin=_num(sim.singular_margin), limit_margin=_num(sim.limit_margin))
+    controller = make_controller(ctl, model, kinematic, sim, label)
     return scenario, ClosedLoop(plant=make_plant(scenario.plant, arm, label), controller=controller)
+
+
+def make_controller(ctl, model: AbstractArm, kinematic, sim, label: str) -> AbstractDynamicController:
+    """[controller] law: the computed-torque law (37) or the adaptive law over the parameters in
+    `adapt` (default: all of the model's) with Gamma = `gamma`."""
+    common = dict(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
+                  singular_margin=_num(sim.singular_margin), limit_margin=_num(sim.limit_margin))
+    if ctl.law == "computed":
+        return DynamicController(**common)
+    try:
+        names = model.inertial_parameter_names()
+    except NotImplementedError as exc:
+        raise ScenarioError(label, "[controller] law", str(exc)) from None
+    wanted = names if ctl.adapt is None else ctl.adapt
+    unknown = [a for a in wanted if a not in names]
+    if unknown:
+        shown = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "")
+        raise ScenarioError(label, "[controller] adapt", f"{unknown[0]!r} is not an inertial parameter of the model; "
+                                                         f"valid: {shown}")
+    if len(set(wanted)) != len(wanted):
+        raise ScenarioError(label, "[controller] adapt", "names a parameter twice")
+    gamma = per_joint(ctl.gamma, len(wanted), "[controller] gamma", label, what="adapted parameter")
+    return AdaptiveController(**common, gamma=jnp.asarray(gamma, dtype=float),
+                              adapted=[names.index(a) for a in wanted])
 
 
 def start_arguments(scenario: Scenario) -> dict:

@@ -349,7 +349,10 @@ class Controller(Section):
     "posture", "manipulability" or "none") with its nullspace_gain [1/s], and the damped
     pseudo-inverse's damping (lambda_max) and damping_threshold (the smallest singular value of
     Pbar J below which damping starts); ko [1/s], the rate at which the tool's orientation error
-    decays with [task] orientation = "path"."""
+    decays with [task] orientation = "path". law: the dynamic control law, "computed" (default: the
+    computed torque (37) with the model's M, C, D) or "adaptive" (Slotine-Li: the model's inertial
+    parameters named in `adapt` - default all - are estimated on line at the rates `gamma`, Gamma's
+    diagonal, one number or one per adapted parameter)."""
 
     formulation: Literal["consistent", "paper"] = "consistent"
     kp: Triple = [0.05, 0.05, 0.05]
@@ -362,16 +365,30 @@ class Controller(Section):
     damping: Annotated[float, Field(ge=0)] = 1e-2
     damping_threshold: Positive = 1e-2
     ko: Annotated[float, Field(gt=0)] = 1.0
+    law: Literal["computed", "adaptive"] = "computed"
+    gamma: list[float] | None = None
+    adapt: list[str] | None = None
 
     _kp = field_validator("kp", mode="before")(classmethod(lambda cls, v: _gain(v, 3)))
+    _gamma = field_validator("gamma", mode="before")(classmethod(lambda cls, v: v if v is None else _gain(v, None)))
     _kd = field_validator("kd", mode="before")(classmethod(lambda cls, v: _gain(v, None)))
 
-    @field_validator("kp", "kd")
+    @field_validator("kp", "kd", "gamma")
     @classmethod
     def _positive(cls, v):
-        if not all(x > 0 for x in v):
+        if v is not None and not all(x > 0 for x in v):
             raise ValueError("every gain must be > 0")
         return v
+
+    @model_validator(mode="after")
+    def _adaptive_keys(self):
+        if self.law != "adaptive":
+            given = [k for k in ("gamma", "adapt") if getattr(self, k) is not None]
+            if given:
+                raise ValueError(f'{given[0]}: only with law = "adaptive"')
+        elif self.gamma is None:
+            self.gamma = [1.0]
+        return self
 
 
 class Initial(Section):

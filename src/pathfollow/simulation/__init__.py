@@ -5,7 +5,15 @@ from ._closed_loop import ClosedLoop, Kinematics, Signals
 from ._metrics import run_metrics
 from ._outcome import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED, KINDS, RESULTS, Kind, code_of, describe, kind_of, name_of
 from ._result import Result
-from ._sampled import DEFAULT_SUBSTEPS, describe_sampled, held_step, held_torque_field, sampled_period, simulate_sampled
+from ._sampled import (
+    DEFAULT_SUBSTEPS,
+    control_sample,
+    describe_sampled,
+    held_step,
+    held_torque_field,
+    sampled_period,
+    simulate_sampled,
+)
 from ._solve import (
     default_root_finder,
     default_solver,
@@ -47,6 +55,7 @@ __all__ = [
     "describe",
     "describe_sampled",
     "describe_solver",
+    "control_sample",
     "held_step",
     "held_torque_field",
     "initial_state",

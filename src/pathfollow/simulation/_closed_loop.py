@@ -12,7 +12,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..control import DynamicController, FreeOrientation, Profile
+from ..control import AbstractDynamicController, FreeOrientation, Profile
 from ..geometry import AbstractPathFrame, PathPoint
 from ..plants import AbstractPlant
 from ._state import LoopState
@@ -59,7 +59,7 @@ class ClosedLoop(eqx.Module):
     theta, theta' with the controller's model - never from the plant's internals."""
 
     plant: AbstractPlant
-    controller: DynamicController
+    controller: AbstractDynamicController
 
     @property
     def n(self) -> int:
@@ -92,7 +92,7 @@ class ClosedLoop(eqx.Module):
         ctrl = self.controller
         rates = self.velocities(k, state)
         ref, dref = ctrl.reference(t, k.theta, k.dtheta, state.s, state.u, state.frame, rates)
-        torque = self.plant.actuate(ctrl.law(k.theta, k.dtheta, ref, dref))
+        torque = self.plant.actuate(ctrl.law(k.theta, k.dtheta, ref, dref, state.controller))
         return k, rates, ref, dref, torque
 
     def signals(self, t, state: LoopState) -> Signals:
@@ -100,7 +100,7 @@ class ClosedLoop(eqx.Module):
         k, (ds, du, dframe), ref, dref, torque = self.actuation(t, state)
         ctrl, frame = self.controller, self.frame
         limit = getattr(self.plant, "torque_limit", None)
-        saturated = None if limit is None else jnp.abs(ctrl.law(k.theta, k.dtheta, ref, dref)) > limit
+        saturated = None if limit is None else jnp.abs(ctrl.law(k.theta, k.dtheta, ref, dref, state.controller)) > limit
         de = k.dtheta - ref
         xi_d = ctrl.kinematic.reference.xi_d(t)
         e = jnp.stack([state.s, k.q[1], k.q[2]]) - xi_d
@@ -126,10 +126,10 @@ class ClosedLoop(eqx.Module):
         )
 
     def __call__(self, t, state: LoopState, args=None) -> LoopState:
-        """The vector field d(state)/dt (stages 1-3 and the plant)."""
-        _, (ds, du, dframe), _, _, torque = self.actuation(t, state)
+        """The vector field d(state)/dt (stages 1-3, the plant and the controller's own state)."""
+        k, (ds, du, dframe), ref, dref, torque = self.actuation(t, state)
         return LoopState(plant=self.plant.vector_field(t, state.plant, torque), s=ds, u=du, frame=dframe,
-                         controller=None)
+                         controller=self.controller.state_rate(k.theta, k.dtheta, ref, dref, state.controller))
 
     # -- events and modes -------------------------------------------------------------------------
     def stop_conditions(self, u_start) -> list[tuple[str, Callable, dict]]:

@@ -8,6 +8,8 @@ conditions are evaluated at the samples only, so a run stops at a sample."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -29,7 +31,8 @@ def held_torque_field(loop: ClosedLoop, t, state: LoopState, torque) -> LoopStat
     foot point's and the frame state's rates from the measured joint velocities
     (`ClosedLoop.velocities`; the controller is not evaluated here)."""
     ds, du, dframe = loop.velocities(loop.kinematics(state), state)
-    return LoopState(plant=loop.plant.vector_field(t, state.plant, torque), s=ds, u=du, frame=dframe, controller=None)
+    return LoopState(plant=loop.plant.vector_field(t, state.plant, torque), s=ds, u=du, frame=dframe,
+                     controller=jax.tree.map(jnp.zeros_like, state.controller))
 
 
 def held_step(loop: ClosedLoop, t, state: LoopState, torque, dt, substeps: int) -> LoopState:
@@ -38,13 +41,23 @@ def held_step(loop: ClosedLoop, t, state: LoopState, torque, dt, substeps: int) 
     return rk4_steps(lambda ti, y: held_torque_field(loop, ti, y, torque), t, state, dt, substeps)
 
 
-def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int, k=0):
-    """One sample and period: the plant read at sample k (`AbstractPlant.sample`: e.g. its
-    measurement noise drawn), the torque computed at (t, state) and the state at t + period with
-    that torque held. Returns (torque, next state)."""
+def control_sample(loop: ClosedLoop, t, state: LoopState, period, k=0):
+    """What a sampled controller does at sample k: reads the plant (`AbstractPlant.sample`: e.g.
+    its measurement noise drawn) and computes the torque to hold until the next sample, and its
+    own state there (an adaptive law's estimate: one Euler step of its rate over the period, as
+    a discrete-time implementation updates it). Returns (torque, the controller's next state)."""
     state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
-    torque = loop.actuation(t, state)[-1]
-    return torque, held_step(loop, t, state, torque, period, substeps)
+    k_, _, ref, dref, torque = loop.actuation(t, state)
+    rate = loop.controller.state_rate(k_.theta, k_.dtheta, ref, dref, state.controller)
+    return torque, jax.tree.map(lambda x, r: x + period * r, state.controller, rate)
+
+
+def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int, k=0):
+    """One sample and period: `control_sample` at (t, state), then the state at t + period with
+    that torque held and the controller's next state. Returns (torque, next state)."""
+    state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))  # held over the period
+    torque, controller = control_sample(loop, t, state, period, k)  # (sampling again draws the same)
+    return torque, dataclasses.replace(held_step(loop, t, state, torque, period, substeps), controller=controller)
 
 
 def _fired(conds, t, state, g_prev):

@@ -102,7 +102,7 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     lo, hi = model.joint_limits()
     dth = jnp.zeros_like(th) if dtheta is None else jnp.asarray(dtheta, dtype=float)
     state = LoopState(plant=loop.plant.init(th, dth), s=jnp.asarray(s, dtype=float), u=jnp.asarray(u, dtype=float),
-                      frame=frame_state)
+                      frame=frame_state, controller=ctrl.init_state())
     return StartCheck(
         state=state, regular=point.speed > 1e-12, frame_exists=frame.exists_at(point), reachable=reachable,
         inside_tube=measure < frame.tube, unique_projection=unique, within_limits=jnp.all((th >= lo) & (th <= hi)),
