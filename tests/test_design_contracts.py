@@ -163,7 +163,7 @@ def test_command_line_exit_codes():
 # -- (d) sweepable keys -------------------------------------------------------------------------
 # Convention (stated in docs/design.md): `key[i]` is one key per joint, key[0] .. key[n-1];
 # `key[a..b]` the indices a to b inclusive; `key[k]` that one index.
-INDEXED = re.compile(r"^(?P<base>[a-z_0-9]+\.[a-z_0-9]+)\[(?P<index>i|\d+|\d+\.\.\d+)\]$")
+INDEXED = re.compile(r"^(?P<base>[a-z_0-9]+(\.[a-z_0-9]+)+)\[(?P<index>i|\d+|\d+\.\.\d+)\]$")
 
 
 def expand(written: str, n_joints: int) -> list[str]:

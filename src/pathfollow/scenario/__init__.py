@@ -1,6 +1,18 @@
 """Scenario files (TOML, docs/design.md): validated, then built into a closed loop."""
 
-from ._build import Built, build, build_loop, make_arm, make_curve, make_frame, make_reference, path_u0, resolve, start_arguments
+from ._build import (
+    Built,
+    build,
+    build_loop,
+    make_arm,
+    make_curve,
+    make_frame,
+    make_reference,
+    path_u0,
+    plant_arm,
+    resolve,
+    start_arguments,
+)
 from ._expressions import ExpressionError, parse_expression
 from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._schema import Scenario
@@ -23,6 +35,7 @@ __all__ = [
     "make_reference",
     "parse_expression",
     "path_u0",
+    "plant_arm",
     "resolve",
     "start_arguments",
     "to_toml",

@@ -239,23 +239,34 @@ def make_redundancy(ctl, n: int) -> dict:
                 inverse=DampedPseudoInverse(threshold=_num(ctl.damping_threshold), max_damping=_num(ctl.damping)))
 
 
+def plant_arm(arm: AbstractArm, mass_scale=None, payload_mass=None, payload_com=None) -> AbstractArm:
+    """The plant's arm: the robot's, with each link's mass and inertia scaled (the RTR: m2, m3 by
+    the scale of joints 2, 3) and a payload on the tool, where given (traceable: a sweep varies
+    them)."""
+    if mass_scale is not None:
+        scale = jnp.asarray(mass_scale, dtype=float)
+        if isinstance(arm, RTR):
+            arm = eqx.tree_at(lambda a: (a.m2, a.m3), arm, (arm.m2 * scale[1], arm.m3 * scale[2]))
+        else:
+            arm = arm.with_mass_scale(scale)
+    if payload_mass is not None:
+        com = jnp.zeros(3) if payload_com is None else jnp.asarray(payload_com, dtype=float)
+        arm = arm.with_payload(jnp.asarray(payload_mass, dtype=float), com)
+    return arm
+
+
 def make_plant(plant, arm: AbstractArm, label: str) -> AbstractPlant:
     """[plant] as the simulated arm: the robot's arm, with a payload or scaled masses where given
     (a model error the controller does not know), its torque limit, and noisy measurement."""
-    n, simulated = arm.n_joints, arm
-    if plant.mass_scale is not None:
-        scale = per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
-        if isinstance(arm, RTR):
-            simulated = eqx.tree_at(lambda a: (a.m2, a.m3), arm, (arm.m2 * scale[1], arm.m3 * scale[2]))
-        elif hasattr(arm, "with_mass_scale"):
-            simulated = arm.with_mass_scale(jnp.asarray(scale))
-        else:
-            raise ScenarioError(label, "[plant] mass_scale", f"not supported for {type(arm).__name__}")
-    if plant.payload is not None:
-        if not hasattr(simulated, "with_payload"):
-            raise ScenarioError(label, "[plant] payload", 'needs an arm from a file, a DH table or a bundled arm (the RTR: '
-                                                         "use mass_scale)")
-        simulated = simulated.with_payload(_num(plant.payload.mass), jnp.asarray(plant.payload.com, dtype=float))
+    n = arm.n_joints
+    scale = None if plant.mass_scale is None else per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
+    if scale is not None and not (isinstance(arm, RTR) or hasattr(arm, "with_mass_scale")):
+        raise ScenarioError(label, "[plant] mass_scale", f"not supported for {type(arm).__name__}")
+    if plant.payload is not None and not hasattr(arm, "with_payload"):
+        raise ScenarioError(label, "[plant] payload", 'needs an arm from a file, a DH table or a bundled arm (the RTR: '
+                                                     "use mass_scale)")
+    payload = (None, None) if plant.payload is None else (plant.payload.mass, plant.payload.com)
+    simulated = plant_arm(arm, scale, *payload)
     limit = None
     if plant.torque_limit == "model":
         effort = getattr(arm, "effort_limits", None)

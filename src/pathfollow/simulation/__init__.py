@@ -2,7 +2,7 @@
 (diffrax), the outcome enumeration and the Result."""
 
 from ._closed_loop import ClosedLoop, Kinematics, Signals
-from ._metrics import run_metrics
+from ._metrics import run_metrics, run_metrics_sampled
 from ._outcome import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED, KINDS, RESULTS, Kind, code_of, describe, kind_of, name_of
 from ._result import Result
 from ._sampled import (
@@ -11,6 +11,7 @@ from ._sampled import (
     describe_sampled,
     held_step,
     held_torque_field,
+    sample_rows,
     sampled_period,
     simulate_sampled,
 )
@@ -64,6 +65,8 @@ __all__ = [
     "output_times",
     "prepared",
     "run_metrics",
+    "run_metrics_sampled",
+    "sample_rows",
     "sampled_period",
     "simulate",
     "simulate_batch",

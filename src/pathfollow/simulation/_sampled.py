@@ -126,6 +126,14 @@ def _check(cond: bool, message: str):
         raise ValueError(message)
 
 
+def sample_rows(t_end: float, output_dt: float, period: float) -> np.ndarray:
+    """The sample indices of the output rows: every output_dt / period samples (a whole number),
+    and the last sample not after t_end."""
+    n_periods = int(np.floor(t_end / period + 1e-9))
+    rows = np.arange(0, n_periods + 1, max(round(output_dt / period), 1))
+    return rows if rows[-1] == n_periods else np.append(rows, n_periods)
+
+
 def describe_sampled(period: float, substeps: int) -> str:
     """The numerical choices of a sampled run in words."""
     return (f"RK4, fixed step h = {period / substeps:g} s ({substeps} per period), torque held over "
@@ -162,10 +170,8 @@ def simulate_sampled(
     if any(name == "switch" for name, _ in loop.controller.kinematic.mode_conditions()):
         raise ValueError("sampled control does not support the paper's mode switch (near_path = 'switch'); use "
                          "formulation 'consistent' (or the paper's with near_path = 'stop')")
-    n_periods = int(np.floor(t_end / period + 1e-9))
-    rows = np.arange(0, n_periods + 1, m)
-    if rows[-1] != n_periods:
-        rows = np.append(rows, n_periods)
+    rows = sample_rows(t_end, output_dt, period)
+    n_periods = int(rows[-1])
     state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
     loop = prepared(loop, state0, jnp.asarray(rows * period))
     u_start = jnp.asarray(state0.u)

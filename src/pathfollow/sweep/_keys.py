@@ -10,16 +10,20 @@ import re
 from collections.abc import Callable
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+
+from ..scenario import plant_arm
 
 ARM_KEYS = ("l2", "l3", "m2", "m3", "g")
 
 
 @dataclasses.dataclass(frozen=True)
 class Key:
-    """A sweepable key: `apply(case, value)` sets it in a case (a dict of loop, start and
-    numerics); `needs` is what the base scenario must be ("any", "linear", "quadratic", "helix",
-    "rtr", "frenet")."""
+    """A sweepable key: `apply(case, value)` sets it in a case (a dict of loop, start, plant
+    numbers and numerics); `needs` is what the base scenario must be ("any", "linear",
+    "quadratic", "helix", "rtr", "frenet", "payload": an arm that carries one, "noise": a
+    measured plant with noise, "adaptive": law = "adaptive")."""
 
     apply: Callable
     needs: str = "any"
@@ -54,6 +58,37 @@ def _item(name: str, i: int | None = None) -> Callable:
     return set_
 
 
+def _plant(name: str, i: int | None = None, size: int = 1) -> Callable:
+    """A number of the plant's arm (`scenario.plant_arm`): the arm is rebuilt from the robot's
+    by `finish_case` (an absent base value starts from no payload / unit scale)."""
+
+    def set_(case, v):
+        base = case[name]
+        if base is None:
+            base = jnp.zeros(3) if name == "payload_com" else jnp.ones(size) if name == "mass_scale" else jnp.asarray(0.0)
+        case[name] = jnp.full(jnp.shape(base), v) if i is None else base.at[i].set(v)
+        case["plant_changed"] = True
+    return set_
+
+
+def _seed(case, v):
+    """The noise's seed: the key as `plants.NoisyMeasurement.seeded` makes it (the same draws as a
+    single run with plant.seed = v)."""
+    key = jax.random.key_data(jax.random.key(jnp.asarray(v).astype(jnp.uint32)))
+    case["loop"] = eqx.tree_at(lambda l: l.plant.key, case["loop"], key)
+
+
+def finish_case(case) -> None:
+    """After the keys: a case whose plant numbers changed gets its plant's arm rebuilt from the
+    robot's (`scenario.plant_arm`; inside a noisy measurement where there is one)."""
+    if not case.pop("plant_changed", False):
+        return
+    arm = plant_arm(case["arm"], case["mass_scale"], case["payload_mass"], case["payload_com"])
+    loop = case["loop"]
+    where = (lambda l: l.plant.plant.arm) if hasattr(loop.plant, "plant") else (lambda l: l.plant.arm)
+    case["loop"] = eqx.tree_at(where, loop, arm)
+
+
 _kp = lambda l: l.controller.kinematic.kp  # noqa: E731
 _kd = lambda l: l.controller.kd  # noqa: E731
 _ref = lambda l: l.controller.kinematic.reference  # noqa: E731
@@ -84,6 +119,12 @@ def sweepable_keys(n_joints: int) -> dict[str, Key]:
         "simulation.singular_margin": Key(_at(lambda l: l.controller.singular_margin)),
         "simulation.tube": Key(_at(lambda l: _frame(l).tube)),
         "simulation.kappa_min": Key(_at(lambda l: _frame(l).kappa_min), "frenet"),
+        "plant.mass_scale": Key(_plant("mass_scale", None, n_joints)),
+        **{f"plant.mass_scale[{i}]": Key(_plant("mass_scale", i, n_joints)) for i in range(n_joints)},
+        "plant.payload.mass": Key(_plant("payload_mass"), "payload"),
+        **{f"plant.payload.com[{i}]": Key(_plant("payload_com", i), "payload") for i in range(3)},
+        "plant.seed": Key(_seed, "noise"),
+        "controller.gamma": Key(_vector(lambda l: l.controller.gamma, None), "adaptive"),
     }
 
 
@@ -91,19 +132,33 @@ def sweepable_keys(n_joints: int) -> dict[str, Key]:
 KEY_PATTERN = re.compile(
     r"^(robot\.(l2|l3|m2|m3|g)|path\.(radius|rise)|reference\.(rate|c0|c1|c2|q2d|q3d)|controller\.(kp|kd)"
     r"|controller\.kp\[[0-2]\]|controller\.kd\[\d+\]|initial\.s0|initial\.offset\[[01]\]|initial\.dtheta\[\d+\]"
-    r"|simulation\.(rtol|atol|singular_margin|tube|kappa_min))$"
+    r"|simulation\.(rtol|atol|singular_margin|tube|kappa_min)|plant\.mass_scale(\[\d+\])?|plant\.payload\.mass"
+    r"|plant\.payload\.com\[[0-2]\]|plant\.seed|controller\.gamma)$"
 )
 KEY_HELP = ("robot.l2/l3/m2/m3/g, path.radius/rise, reference.rate/c0/c1/c2/q2d/q3d, controller.kp, kp[0..2], "
             "controller.kd, kd[i] (one per joint), initial.s0, initial.offset[0|1], initial.dtheta[i], "
-            "simulation.rtol/atol/singular_margin/tube/kappa_min")
+            "simulation.rtol/atol/singular_margin/tube/kappa_min, plant.mass_scale, mass_scale[i], plant.payload.mass, "
+            "payload.com[0..2], plant.seed, controller.gamma")
 
 
 def override_for(key: str, value: float, scenario) -> str:
     """A `--set` item that puts `value` at `key` in `scenario` (for validating grid values)."""
+    if key == "plant.seed" and float(value) == int(value):
+        return f"plant.seed={int(value)}"
+    if key.startswith("plant.payload."):
+        payload = scenario.plant.payload
+        mass, com = (0.0, [0.0, 0.0, 0.0]) if payload is None else (payload.mass, list(payload.com))
+        if key == "plant.payload.mass":
+            mass = float(value)
+        else:
+            com[int(key[-2])] = float(value)
+        return f"plant.payload={{mass = {mass!r}, com = {com!r}}}"
     if "[" in key:
         name, i = key[:-1].split("[")
         section, field = name.split(".")
-        current = list(getattr(getattr(scenario, section), field))
+        current = getattr(getattr(scenario, section), field)
+        n = len(scenario.controller.kd)  # the resolved scenario: one K_d per joint
+        current = [1.0] * n if current is None else list(current) * (n if len(current) == 1 else 1)
         current[int(i)] = float(value)
         return f"{name}={current!r}"
     return f"{key}={float(value)!r}"

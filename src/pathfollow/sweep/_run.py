@@ -16,7 +16,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
-from ..scenario import Scenario, ScenarioError, build, build_loop, load_scenario, path_u0, to_toml
+from ..robots import AbstractArm
+from ..scenario import Scenario, ScenarioError, build, build_loop, load_scenario, make_arm, path_u0, to_toml
 from ..simulation import (
     ClosedLoop,
     LoopState,
@@ -30,10 +31,12 @@ from ..simulation import (
     output_times,
     prepared,
     run_metrics,
+    run_metrics_sampled,
+    sample_rows,
     step_points,
 )
 from ._grid import GridError, GridSpec, cases_from_specs
-from ._keys import override_for, sweepable_keys
+from ._keys import finish_case, override_for, sweepable_keys
 
 #: the signals kept per case with --save-trajectories (fields of `simulation.Signals`)
 TRAJECTORY_SIGNALS = ("e", "p", "torque")
@@ -41,7 +44,10 @@ TRAJECTORY_SIGNALS = ("e", "p", "torque")
 
 class Template(eqx.Module):
     """The base scenario, built once; a case is this plus numbers (see `sweepable_keys`). The
-    frame is prepared for the u-range any case can reach (s_d of the base over the horizon, +-10 m)."""
+    frame is prepared for the u-range any case can reach (s_d of the base over the horizon, +-10 m).
+    `arm` is the robot's own arm, from which a case with other plant numbers (mass scale,
+    payload) builds its plant's arm; `period` is the control period of a sampled loop (None:
+    continuous)."""
 
     loop: ClosedLoop
     state0: LoopState
@@ -52,35 +58,49 @@ class Template(eqx.Module):
     theta: Array
     dtheta: Array
     seed: Array | None
+    arm: AbstractArm
+    mass_scale: Array | None
+    payload_mass: Array | None
+    payload_com: Array | None
+    period: Array | None
     u0: float = eqx.field(static=True)
     elbow: str = eqx.field(static=True)
     offset_start: bool = eqx.field(static=True)
     step_points: tuple[float, ...] = eqx.field(static=True, default=())  # the base reference's (a profile's)
+    substeps: int = eqx.field(static=True, default=1)
 
 
 def make_template(scenario: Scenario, label: str) -> Template:
     b = build(scenario, label)
-    ini, sim = b.scenario.initial, b.scenario.simulation
+    ini, sim, plant = b.scenario.initial, b.scenario.simulation, b.scenario.plant
     ts = jnp.asarray(output_times(sim.t_end, max(sim.output_dt, sim.t_end / 1000)))
     f = lambda x: jnp.asarray(float(x))  # noqa: E731
     loop = prepared(b.loop, b.state0, ts, margin=10.0)
     return Template(
         loop=loop, state0=b.state0, rtol=f(sim.rtol), atol=f(sim.atol),
         s0=f(ini.s0), offset=jnp.asarray(ini.offset if ini.offset is not None else [0.0, 0.0], dtype=float),
-        theta=jnp.asarray(b.state0.plant.theta), dtheta=jnp.asarray(ini.dtheta, dtype=float),
+        theta=jnp.asarray(b.loop.plant.measure(b.state0.plant)[0]), dtheta=jnp.asarray(ini.dtheta, dtype=float),
         seed=None if ini.seed is None else jnp.asarray(ini.seed, dtype=float),
+        arm=make_arm(b.scenario.robot, label=label),
+        mass_scale=None if plant.mass_scale is None else jnp.broadcast_to(
+            jnp.asarray(plant.mass_scale, dtype=float), (b.loop.n,)),
+        payload_mass=None if plant.payload is None else f(plant.payload.mass),
+        payload_com=None if plant.payload is None else jnp.asarray(plant.payload.com, dtype=float),
+        period=None if b.scenario.control.period is None else f(b.scenario.control.period),
         u0=float(path_u0(b.scenario)), elbow=ini.elbow, offset_start=ini.theta is None,
-        step_points=tuple(step_points(loop)),
+        step_points=tuple(step_points(loop)), substeps=b.scenario.control.substeps,
     )
 
 
 def _case(tpl: Template, numbers: dict):
     """Apply one case's numbers to the template (traceable)."""
     case = {"loop": tpl.loop, "rtol": tpl.rtol, "atol": tpl.atol, "s0": tpl.s0, "offset": tpl.offset,
-            "dtheta": tpl.dtheta}
+            "dtheta": tpl.dtheta, "arm": tpl.arm, "mass_scale": tpl.mass_scale, "payload_mass": tpl.payload_mass,
+            "payload_com": tpl.payload_com}
     keys = sweepable_keys(tpl.loop.n)
     for key, value in numbers.items():
         keys[key].apply(case, value)
+    finish_case(case)
     return case
 
 
@@ -95,13 +115,18 @@ def _start(tpl: Template, case):
 
 
 @functools.partial(eqx.filter_jit, donate="none")
-def run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: float, keep: tuple[str, ...]):
-    """Metrics (and kept signals) of a chunk of cases: numbers[key] has one entry per case."""
+def run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: float, keep: tuple[str, ...], rows=None):
+    """Metrics (and kept signals) of a chunk of cases: numbers[key] has one entry per case; a
+    sampled template runs `simulate_sampled`'s scan with output rows at the sample indices `rows`."""
     solver, root_finder = default_solver(), default_root_finder()
 
     def one(nums):
         case = _case(tpl, nums)
         state0, ok = _start(tpl, case)
+        if tpl.period is not None:
+            m, kept = run_metrics_sampled(case["loop"], state0, tpl.period, rows, tpl.substeps, tol, keep)
+            m["outcome"] = jnp.where(ok, m["outcome"], code_of("invalid_start"))
+            return m, kept
         controller = default_stepsize_controller(rtol=case["rtol"], atol=case["atol"])
         if tpl.step_points:
             controller = diffrax.ClipStepSizeController(controller, jump_ts=jnp.asarray(tpl.step_points))
@@ -134,9 +159,9 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
     scenario, label = load_scenario(source, list(overrides))
     if scenario.controller.formulation != "consistent":
         raise GridError("a sweep runs formulation 'consistent'; set controller.formulation=consistent")
-    if scenario.control.period is not None:
-        raise GridError("a sweep runs the continuous loop; [control] period (sampled control) is for `pathfollow run` "
-                        "only so far: leave it out")
+    if scenario.plant.engine != "jax":
+        raise GridError(f"a sweep runs batched on the JAX plant; plant.engine = {scenario.plant.engine!r} runs one case "
+                        "at a time (`pathfollow run`, or many of them through Dask): set plant.engine=jax")
     resolved, loop = build_loop(scenario, label)
     keys = sweepable_keys(loop.n)
     kind = {"linear": "linear", "quadratic": "quadratic"}.get(scenario.reference.s_d, "expression")
@@ -150,6 +175,13 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
             raise GridError(f"--grid {spec.key}: needs path.type = \"helix\"")
         if needs == "frenet" and scenario.path.frame != "frenet":
             raise GridError(f"--grid {spec.key}: needs path.frame = \"frenet\" (the scenario has {scenario.path.frame!r})")
+        if needs == "payload" and not hasattr(loop.controller.model, "with_payload"):
+            raise GridError(f"--grid {spec.key}: needs an arm that carries a payload (from a file, a DH table or a "
+                            "bundled arm); the RTR's model error is plant.mass_scale[i]")
+        if needs == "noise" and not hasattr(loop.plant, "key"):
+            raise GridError(f"--grid {spec.key}: needs measurement noise (plant.noise_theta or plant.noise_dtheta)")
+        if needs == "adaptive" and scenario.controller.law != "adaptive":
+            raise GridError(f"--grid {spec.key}: needs controller.law = \"adaptive\"")
         if needs == "rtr" and scenario.robot.model != "rtr":
             raise GridError(f"--grid {spec.key}: needs robot.model = \"rtr\" (the scenario has {scenario.robot.model!r})")
         if spec.key.startswith("initial.offset") and scenario.initial.theta is not None:
@@ -177,8 +209,13 @@ def _solve_chunk(scenario_toml: str, numbers: dict[str, np.ndarray], n: int, chu
     tpl, scenario = _template_from_toml(scenario_toml)
     sim = scenario.simulation
     padded = {k: jnp.asarray(np.concatenate([v, np.repeat(v[-1:], chunk_size - n)])) for k, v in numbers.items()}
-    ts = jnp.asarray(output_times(sim.t_end, sim.output_dt))
-    m, kept = run_chunk(tpl, padded, jnp.asarray(float(sim.t_end)), ts, sim.max_steps, tol, keep)
+    period = scenario.control.period
+    if period is None:
+        rows, ts = None, jnp.asarray(output_times(sim.t_end, sim.output_dt))
+    else:
+        rows = jnp.asarray(sample_rows(sim.t_end, sim.output_dt, period))
+        ts = rows * period
+    m, kept = run_chunk(tpl, padded, jnp.asarray(float(sim.t_end)), ts, sim.max_steps, tol, keep, rows)
     m = {k: np.asarray(v)[:n] for k, v in m.items()}
     kept = {k: np.asarray(v)[:n] for k, v in kept.items()}
     return m, kept, np.asarray(ts)
