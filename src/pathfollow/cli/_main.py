@@ -292,6 +292,57 @@ def sweep(
                       out_console, err_console, _fail)
 
 
+STUDIES = ("robustness",)
+
+
+@app.command()
+def study(
+    name: Annotated[str, typer.Argument(help=f"The study: {', '.join(STUDIES)}.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Directory for the study's data (.csv, .summary.json), figure "
+                                      "(.png, .svg) and report (.md).", show_default=False)],
+    engine: Annotated[str, typer.Option("--engine", help='The plant: "mujoco" (MuJoCo simulates the arm) or "jax" '
+                                        "(the arm's own equations of motion).")] = "mujoco",
+    t_end: Annotated[float | None, typer.Option("--t-end", help="Horizon [s] instead of the scenario's 30 s.",
+                                                show_default=False)] = None,
+):
+    """Run a study past the paper: several runs of one question, a figure and a short report.
+
+    robustness: the paper's RTR on its helix with the last link 20 % heavier than the controller
+    believes (an unknown payload), torque limits and measurement noise, sampled at 1 ms and 10 ms:
+    the computed-torque law (37) against the adaptive law (Slotine-Li, [controller] law =
+    "adaptive"). Writes <law>-<period>.csv / .summary.json / .parameters.csv, robustness.png/.svg
+    and robustness.md. About a minute on MuJoCo.
+
+    Example:
+
+      pathfollow study robustness --out out/robustness
+
+      pathfollow study robustness --out out/robustness-jax --engine jax
+    """
+    import matplotlib
+
+    from ..scenario import ScenarioError
+    from ..studies import robustness_study
+
+    matplotlib.use("Agg")  # files only, no window
+    if name not in STUDIES:
+        _fail(f"{name}: no such study; studies: {', '.join(STUDIES)}")
+    if engine not in ("mujoco", "jax"):
+        _fail(f'--engine {engine}: must be "mujoco" or "jax"')
+    if t_end is not None and not t_end > 0:
+        _fail(f"--t-end {t_end:g}: must be > 0 s")
+    if out.exists() and not out.is_dir():
+        _fail(f"--out {out}: exists and is not a directory")
+    start = time.perf_counter()
+    with _internal_failures():
+        try:
+            paths = robustness_study(out, engine=engine, t_end=t_end, console=err_console)
+        except ScenarioError as err:
+            _fail(str(err))
+    out_console.print(f"wrote {len(paths)} files to {out}/ (robustness.md, robustness.png, ...) in "
+                      f"{time.perf_counter() - start:.1f} s", markup=False)
+
+
 @app.command()
 def scenarios(
     name: Annotated[str | None, typer.Argument(help="Print this bundled scenario's file.")] = None,
