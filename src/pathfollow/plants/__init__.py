@@ -1,9 +1,11 @@
 """Plants: the simulated arm a controller drives - its own state, advanced under a torque,
-seen through `measure`. The rigid-body plant simulates an arm model's equations of motion; a
-noisy measurement wraps any plant."""
+seen through `measure`. The rigid-body plant simulates an arm model's equations of motion; the
+MuJoCo plant the arm's file in MuJoCo; a noisy measurement wraps any plant."""
 
+from ._mujoco import INTEGRATORS, RTR_MJCF, MuJoCoPlant, MuJoCoSimulator
 from ._noisy import NoisyMeasurement, NoisyState
 from ._plant import AbstractPlant, rk4_steps
 from ._rigid_body import JointState, RigidBodyPlant
 
-__all__ = ["AbstractPlant", "JointState", "NoisyMeasurement", "NoisyState", "RigidBodyPlant", "rk4_steps"]
+__all__ = ["INTEGRATORS", "RTR_MJCF", "AbstractPlant", "JointState", "MuJoCoPlant", "MuJoCoSimulator", "NoisyMeasurement",
+           "NoisyState", "RigidBodyPlant", "rk4_steps"]

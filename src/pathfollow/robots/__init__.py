@@ -5,11 +5,11 @@ composite-rigid-body algorithm and C theta' + D by recursive Newton-Euler) read 
 MJCF file or a Denavit-Hartenberg table, with three bundled arms."""
 
 from ._arm import AbstractArm
-from ._bundled import example_robot_data_file, panda, ur5, xarm7
+from ._bundled import bundled_file, example_robot_data_file, panda, ur5, xarm7
 from ._dh import DHRow, from_dh
 from ._energy import EnergyArm, christoffel_coriolis, christoffel_coriolis_times, stick_kinetic_energy
 from ._ik import damped_least_squares
-from ._load import ArmFileError, MissingMeshWarning, from_mjcf, from_mjmodel, from_urdf, mujoco_model, resolve_mesh
+from ._load import ArmFileError, MissingMeshWarning, from_mjcf, from_mjmodel, from_urdf, mujoco_model, mujoco_spec, resolve_mesh
 from ._rtr import RTR, rtr_as_sticks
 from ._tree import TreeArm
 
@@ -21,6 +21,7 @@ __all__ = [
     "MissingMeshWarning",
     "RTR",
     "TreeArm",
+    "bundled_file",
     "christoffel_coriolis",
     "christoffel_coriolis_times",
     "damped_least_squares",
@@ -30,6 +31,7 @@ __all__ = [
     "from_mjmodel",
     "from_urdf",
     "mujoco_model",
+    "mujoco_spec",
     "panda",
     "resolve_mesh",
     "rtr_as_sticks",

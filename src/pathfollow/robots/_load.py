@@ -152,22 +152,37 @@ def _warn_missing_meshes(path: Path, spec) -> None:
                                              "need it, a 3-D view will not show it"), stacklevel=3)
 
 
-def mujoco_model(path, kind: str | None = None):
-    """The `mujoco.MjModel` that `from_urdf` / `from_mjcf` read: the file parsed by MuJoCo,
-    geometry the dynamics do not need deleted (see the module's docstring), static bodies kept.
-    kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF)."""
+def mujoco_spec(source, kind: str | None = None):
+    """The `mujoco.MjSpec` of an arm file, or of its XML text (a string starting with "<"),
+    parsed by MuJoCo with the geometry the dynamics do not need deleted (see the module's
+    docstring) and static bodies kept; `mujoco_model` compiles it, `plants.MuJoCoPlant` edits it
+    first. kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF), for text from
+    its root element (<robot>: URDF)."""
     mujoco = _mujoco()
-    path = Path(path)
-    if not path.is_file():
-        raise ArmFileError(path, "file", "no such file" if not path.exists() else "not a file")
-    urdf = _file_kind(path, kind) == "urdf"
+    text = isinstance(source, str) and source.lstrip().startswith("<")
+    label = "<XML text>" if text else Path(source)
+    if text:
+        urdf = (kind or ("urdf" if source.lstrip().split(None, 1)[0].startswith("<robot") else "mjcf")) == "urdf"
+    else:
+        path = Path(source)
+        if not path.is_file():
+            raise ArmFileError(path, "file", "no such file" if not path.exists() else "not a file")
+        urdf = _file_kind(path, kind) == "urdf"
     try:
-        spec = mujoco.MjSpec.from_file(str(path))
+        spec = mujoco.MjSpec.from_string(source) if text else mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError with its parser's message
-        raise _mujoco_error(path, exc) from None
+        raise _mujoco_error(label, exc) from None
     spec.compiler.fusestatic = False
-    _warn_missing_meshes(path, spec)
+    if not text:
+        _warn_missing_meshes(path, spec)
     _strip_for_dynamics(spec, urdf)
+    return spec
+
+
+def mujoco_model(path, kind: str | None = None):
+    """The `mujoco.MjModel` that `from_urdf` / `from_mjcf` read: `mujoco_spec` compiled.
+    kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF)."""
+    spec = mujoco_spec(Path(path), kind)
     try:
         return spec.compile()
     except Exception as exc:

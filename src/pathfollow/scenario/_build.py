@@ -39,8 +39,8 @@ from ..geometry import (
     SmoothingSpline,
     Waypoints,
 )
-from ..plants import AbstractPlant, NoisyMeasurement, RigidBodyPlant
-from ..robots import RTR, AbstractArm
+from ..plants import AbstractPlant, MuJoCoPlant, NoisyMeasurement, RigidBodyPlant
+from ..robots import RTR, AbstractArm, ArmFileError, bundled_file
 from ..simulation import (
     ClosedLoop,
     InitialStateError,
@@ -50,6 +50,7 @@ from ..simulation import (
     default_stepsize_controller,
     initial_state,
     simulate,
+    simulate_mujoco,
     simulate_sampled,
 )
 from ._expressions import parse_expression
@@ -75,10 +76,14 @@ class Built:
                     stepsize_controller=self.stepsize_controller, max_steps=sim.max_steps)
 
     def simulate(self, progress: bool | None = False) -> Result:
-        """The run: `simulation.simulate` (continuous), or `simulate_sampled` with [control] period."""
+        """The run: `simulation.simulate` (continuous), or `simulate_sampled` with [control] period,
+        or `simulate_mujoco` with [plant] engine = "mujoco"."""
         control, sim = self.scenario.control, self.scenario.simulation
         if control.period is None:
             return simulate(self.loop, self.state0, progress=progress, **self.simulate_kwargs())
+        if self.scenario.plant.engine == "mujoco":
+            return simulate_mujoco(self.loop, self.state0, sim.t_end, sim.output_dt, period=control.period,
+                                   progress=progress)
         return simulate_sampled(self.loop, self.state0, sim.t_end, sim.output_dt, period=control.period,
                                 substeps=control.substeps)
 
@@ -255,9 +260,11 @@ def plant_arm(arm: AbstractArm, mass_scale=None, payload_mass=None, payload_com=
     return arm
 
 
-def make_plant(plant, arm: AbstractArm, label: str) -> AbstractPlant:
+def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) -> AbstractPlant:
     """[plant] as the simulated arm: the robot's arm, with a payload or scaled masses where given
-    (a model error the controller does not know), its torque limit, and noisy measurement."""
+    (a model error the controller does not know), its torque limit, and noisy measurement; with
+    engine = "mujoco" the arm's file in MuJoCo (`make_mujoco_plant`, which needs [robot] and
+    [control])."""
     n = arm.n_joints
     scale = None if plant.mass_scale is None else per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
     if scale is not None and not (isinstance(arm, RTR) or hasattr(arm, "with_mass_scale")):
@@ -276,12 +283,58 @@ def make_plant(plant, arm: AbstractArm, label: str) -> AbstractPlant:
         limit = jnp.asarray(effort, dtype=float)
     elif plant.torque_limit is not None:
         limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit", label), dtype=float)
-    simulated_plant = RigidBodyPlant(simulated, torque_limit=limit)
+    if plant.engine == "mujoco":
+        simulated_plant = make_mujoco_plant(plant, robot, control, arm, scale, limit, label)
+    else:
+        simulated_plant = RigidBodyPlant(simulated, torque_limit=limit)
     if plant.noise_theta is None and plant.noise_dtheta is None:
         return simulated_plant
     sigma_theta = per_joint(plant.noise_theta or [0.0], n, "[plant] noise_theta", label)
     sigma_dtheta = per_joint(plant.noise_dtheta or [0.0], n, "[plant] noise_dtheta", label)
     return NoisyMeasurement.seeded(simulated_plant, sigma_theta, sigma_dtheta, seed=plant.seed)
+
+
+def make_mujoco_plant(plant, robot, control, arm: AbstractArm, scale, limit, label: str) -> MuJoCoPlant:
+    """[plant] engine = "mujoco": the robot's file (the RTR: robots/models/rtr.xml, its physical
+    variant; a bundled arm: its URDF) simulated by MuJoCo at [plant] timestep (default: period /
+    [control] substeps) with [plant] integrator, the payload and mass scale edited into MuJoCo's
+    model (the controller's model does not have them). Compiled here, so that a file MuJoCo cannot
+    simulate is bad input."""
+    if control.period is None:
+        raise ScenarioError(label, "[plant] engine", '"mujoco" runs sampled control: set [control] period '
+                                                    '(e.g. 1e-3 s), or use engine = "jax"')
+    options = dict(timestep=plant.timestep or control.period / control.substeps, integrator=plant.integrator,
+                   torque_limit=limit)
+    try:
+        if robot.model == "rtr":
+            if robot.variant != "physical":
+                raise ValueError('"mujoco" simulates the physical RTR (robots/models/rtr.xml); the printed (41) has '
+                                 'no physical counterpart: use robot.variant = "physical" (controller.model_variant = '
+                                 '"paper" for a model with the printed (41))')
+            simulated = MuJoCoPlant.rtr(arm, **options)
+        elif robot.model == "dh":
+            raise ValueError('a DH table has no file for MuJoCo to simulate: write the arm as a URDF or MJCF '
+                             '(robot.model = "urdf" or "mjcf"), or use engine = "jax"')
+        elif robot.model in ("urdf", "mjcf"):
+            simulated = MuJoCoPlant.of_arm(arm, robot.file, kind=robot.model, locked=robot.locked, **options)
+        else:
+            simulated = MuJoCoPlant.of_arm(arm, bundled_file(robot.model), kind="urdf", **options)
+    except ValueError as err:
+        raise ScenarioError(label, "[plant] engine", str(err)) from None
+    if scale is not None:
+        simulated = simulated.with_mass_scale(scale)
+    if plant.payload is not None:
+        simulated = simulated.with_payload(plant.payload.mass, plant.payload.com)
+    try:
+        simulated.steps(control.period)
+    except ValueError:
+        raise ScenarioError(label, "[plant] timestep", f"must divide [control] period = {control.period:g} s into whole "
+                                                      f"steps (e.g. {control.period / control.substeps:g} s)") from None
+    try:
+        simulated.compile()
+    except ArmFileError as err:
+        raise ScenarioError(label, "[plant] engine", str(err)) from None
+    return simulated
 
 
 def per_joint(values: list[float], n: int, key: str, label: str, what: str = "joint") -> list[float]:
@@ -295,7 +348,8 @@ def per_joint(values: list[float], n: int, key: str, label: str, what: str = "jo
 
 
 def resolve(scenario: Scenario, n: int, label: str) -> Scenario:
-    """The scenario with per-joint lists of n entries (K_d broadcast, theta' zero if left out)."""
+    """The scenario with per-joint lists of n entries (K_d broadcast, theta' zero if left out) and
+    MuJoCo's timestep (period / substeps if left out)."""
     ctl, ini = scenario.controller, scenario.initial
     kd = per_joint(ctl.kd, n, "[controller] kd", label)
     dtheta = [0.0] * n if ini.dtheta is None else ini.dtheta
@@ -303,8 +357,11 @@ def resolve(scenario: Scenario, n: int, label: str) -> Scenario:
         raise ScenarioError(label, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
     if ini.theta is not None and len(ini.theta) != n:
         raise ScenarioError(label, "[initial] theta", f"needs {n} joint values (the arm has {n} joints), got {len(ini.theta)}")
+    plant, control = scenario.plant, scenario.control
+    if plant.engine == "mujoco" and plant.timestep is None and control.period is not None:
+        plant = plant.model_copy(update={"timestep": control.period / control.substeps})
     return scenario.model_copy(update={"controller": ctl.model_copy(update={"kd": kd}),
-                                       "initial": ini.model_copy(update={"dtheta": dtheta})})
+                                       "initial": ini.model_copy(update={"dtheta": dtheta}), "plant": plant})
 
 
 def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
@@ -332,7 +389,8 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
                                     formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
                                     **make_redundancy(ctl, arm.n_joints))
     controller = make_controller(ctl, model, kinematic, sim, label)
-    return scenario, ClosedLoop(plant=make_plant(scenario.plant, arm, label), controller=controller)
+    plant = make_plant(scenario.plant, arm, label, robot=rb, control=scenario.control)
+    return scenario, ClosedLoop(plant=plant, controller=controller)
 
 
 def make_controller(ctl, model: AbstractArm, kinematic, sim, label: str) -> AbstractDynamicController:

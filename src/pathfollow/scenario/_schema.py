@@ -275,9 +275,13 @@ class Plant(Section):
     mass_scale: each link's mass and inertia times this (one number, or one per joint);
     noise_theta, noise_dtheta: standard deviations of Gaussian noise on what the controller
     measures (rad or m, rad/s or m/s; one number or one per joint; needs [control] period), drawn
-    anew at every sample from `seed`."""
+    anew at every sample from `seed`. engine: "jax" (the arm's own equations of motion) or
+    "mujoco" (the arm's file simulated by MuJoCo; needs [control] period), stepped by `timestep`
+    [s] (default: period / [control] substeps) with `integrator` (default "RK4")."""
 
-    engine: Literal["jax"] = "jax"
+    engine: Literal["jax", "mujoco"] = "jax"
+    timestep: Positive | None = None
+    integrator: Literal["Euler", "RK4", "implicit", "implicitfast"] | None = None
     torque_limit: PerJoint | Literal["model"] | None = None
     payload: Payload | None = None
     mass_scale: PerJoint | None = None
@@ -296,6 +300,17 @@ class Plant(Section):
         if v is not None and not all(x >= 0 for x in v):
             raise ValueError("every standard deviation must be >= 0")
         return v
+
+    @model_validator(mode="after")
+    def _engine_keys(self):
+        if self.engine != "mujoco":
+            given = [k for k in ("timestep", "integrator") if getattr(self, k) is not None]
+            if given:
+                raise ValueError(f'{given[0]}: only with engine = "mujoco" (the JAX plant is integrated by RK4 with '
+                                 "[control] substeps)")
+        elif self.integrator is None:
+            self.integrator = "RK4"
+        return self
 
     @field_validator("torque_limit", "mass_scale", mode="before")
     @classmethod

@@ -3,6 +3,7 @@
 
 from ._closed_loop import ClosedLoop, Kinematics, Signals
 from ._metrics import run_metrics, run_metrics_sampled
+from ._mujoco import describe_mujoco, path_over_period, simulate_mujoco
 from ._outcome import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED, KINDS, RESULTS, Kind, code_of, describe, kind_of, name_of
 from ._result import Result
 from ._sampled import (
@@ -54,6 +55,7 @@ __all__ = [
     "default_solver",
     "default_stepsize_controller",
     "describe",
+    "describe_mujoco",
     "describe_sampled",
     "describe_solver",
     "control_sample",
@@ -63,6 +65,7 @@ __all__ = [
     "kind_of",
     "name_of",
     "output_times",
+    "path_over_period",
     "prepared",
     "run_metrics",
     "run_metrics_sampled",
@@ -70,6 +73,7 @@ __all__ = [
     "sampled_period",
     "simulate",
     "simulate_batch",
+    "simulate_mujoco",
     "simulate_sampled",
     "stack",
     "step_points",

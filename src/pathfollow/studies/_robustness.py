@@ -75,11 +75,13 @@ def robustness_study(out: Path, *, engine: str = "mujoco", t_end: float | None =
 
 
 def _true_parameters(built) -> dict[str, float]:
-    """The plant's inertial parameters by name (what the adaptive law should find)."""
-    arm = built.loop.plant
-    while not hasattr(arm, "arm"):
-        arm = arm.plant
-    arm = arm.arm
+    """The simulated arm's inertial parameters by name (what the adaptive law should find): the
+    robot's arm with the plant's mass scale and payload, whichever engine simulates it."""
+    from ..scenario import make_arm, plant_arm
+
+    plant = built.scenario.plant
+    payload = (None, None) if plant.payload is None else (plant.payload.mass, plant.payload.com)
+    arm = plant_arm(make_arm(built.scenario.robot), plant.mass_scale, *payload)
     return dict(zip(arm.inertial_parameter_names(), np.asarray(arm.inertial_parameters()).tolist()))
 
 
