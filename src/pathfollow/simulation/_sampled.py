@@ -176,8 +176,12 @@ def simulate_sampled(
     loop = prepared(loop, state0, jnp.asarray(rows * period))
     u_start = jnp.asarray(state0.u)
     conds = loop.stop_conditions(u_start)
-    raw = _run(loop, state0, u_start, jnp.asarray(period), jnp.asarray(rows), substeps)
+    # the rows padded with the last sample (no periods in between): runs of other lengths share one compilation
+    size = max(128, 1 << int(np.ceil(np.log2(len(rows)))))
+    raw = _run(loop, state0, u_start, jnp.asarray(period), jnp.asarray(np.pad(rows, (0, size - len(rows)), mode="edge")),
+               substeps)
     out_states, signals, stopped, which, k_stop, stop_state, stop_signals = jax.tree.map(np.asarray, raw)
+    out_states, signals = (jax.tree.map(lambda x: x[: len(rows)], tree) for tree in (out_states, signals))
     k_stop = int(k_stop)
     values = {}
     if bool(stopped):

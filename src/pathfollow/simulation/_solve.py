@@ -170,8 +170,10 @@ def _phase(raw, conds, ts, t0, first) -> _Phase:
     """Keep the rows of one solve and say how it ended."""
     sol_ts, sol_ys, observed, mask, res, st = raw
     ts_np = np.asarray(ts)
-    # rows of this phase: solved (finite) and, after a switch, strictly later than its start
-    keep = np.isfinite(np.asarray(sol_ts[0])) & ((ts_np >= t0) if first else (ts_np > t0))
+    # rows of this phase: solved (finite) and, after a switch, strictly later than its start; the
+    # padding of the output grid (`padded_times`) past the real rows is dropped
+    keep = np.zeros(np.shape(sol_ts[0]), dtype=bool)
+    keep[: len(ts_np)] = np.isfinite(np.asarray(sol_ts[0])[: len(ts_np)]) & ((ts_np >= t0) if first else (ts_np > t0))
     values = {}
     if res == diffrax.RESULTS.event_occurred:
         i = [bool(m) for m in mask].index(True)
@@ -199,6 +201,15 @@ def output_times(t_end: float, output_dt: float) -> np.ndarray:
     n_out = int(np.floor(t_end / output_dt + 1e-9)) + 1
     ts = np.arange(n_out) * output_dt
     return np.append(ts, t_end) if ts[-1] < t_end - 1e-12 else ts
+
+
+def padded_times(ts) -> jnp.ndarray:
+    """The output grid padded with its last time to a length of 2^k >= 128: runs whose grids
+    differ in length (another t_end or output_dt) then share one compiled solve; `_phase` drops
+    the padding."""
+    ts = np.asarray(ts, dtype=float)
+    size = max(128, 1 << int(np.ceil(np.log2(max(len(ts), 1)))))
+    return jnp.asarray(np.concatenate([ts, np.full(size - len(ts), ts[-1])]))
 
 
 def prepared(loop: ClosedLoop, state0: LoopState, ts, margin: float = 1.0) -> ClosedLoop:
@@ -255,7 +266,7 @@ def simulate(
     phases, t_switch, t0, state = [], None, 0.0, state0
     while True:
         conds = current.stop_conditions(u_start)
-        raw = _solve(current, state, u_start, jnp.asarray(t0), jnp.asarray(float(t_end)), ts, solver,
+        raw = _solve(current, state, u_start, jnp.asarray(t0), jnp.asarray(float(t_end)), padded_times(ts), solver,
                      stepsize_controller, root_finder, max_steps, meter)
         phases.append(_phase(raw, conds, ts, t0, not phases))
         if phases[-1].ended_by != "switch":
@@ -321,8 +332,8 @@ def simulate_batch(
     states0 = [jax.tree.map(lambda x: jnp.asarray(x, dtype=float), s) for s in states0]
     loops = [prepared(l, s, ts) for l, s in zip(loops, states0)]
     u_starts = jnp.stack([jnp.asarray(s.u) for s in states0])
-    raw = _solve_batch(stack(loops), stack(states0), u_starts, jnp.asarray(0.0), jnp.asarray(float(t_end)), ts,
-                       solver, stepsize_controller, root_finder, max_steps, diffrax.NoProgressMeter())
+    raw = _solve_batch(stack(loops), stack(states0), u_starts, jnp.asarray(0.0), jnp.asarray(float(t_end)),
+                       padded_times(ts), solver, stepsize_controller, root_finder, max_steps, diffrax.NoProgressMeter())
     text = describe_solver(solver, stepsize_controller)
     results = []
     for i, loop in enumerate(loops):
