@@ -1,7 +1,9 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
-# make test:    install if needed, then the whole test suite (~9 minutes on 2 cores, over the 6 aimed at; tests/conftest.py
-#               sets EQX_ON_ERROR=nan and a compilation cache in .pytest_cache/jax)
+# make test:    install if needed, then the test suite without its long tier (~7 minutes on 2 cores, over the 6
+#               aimed at; tests/conftest.py sets EQX_ON_ERROR=nan and a compilation cache in .pytest_cache/jax)
+# make test-long: the long tier (pytest -m long: 7-joint end-to-end runs, the paper's figures, MuJoCo on the
+#               Panda, Dask, the robustness study; ~4 minutes); .ci/run runs make test, then make test-long
 # make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
 # make lint:    ruff over src, tests, bench and examples
 # make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md,
@@ -11,7 +13,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-fast lint bench clean
+.PHONY: install demo test test-long test-fast lint bench clean
 
 install: $(STAMP)
 
@@ -26,7 +28,10 @@ demo: install
 	$(BIN)/pathfollow reproduce --out out/paper
 
 test: install
-	$(BIN)/python -m pytest -n 2 --dist loadfile
+	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not long"
+
+test-long: install
+	$(BIN)/python -m pytest -n 2 --dist loadfile -m long
 
 test-fast: install
 	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not slow"

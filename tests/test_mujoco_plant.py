@@ -10,14 +10,13 @@ import pytest
 from typer.testing import CliRunner
 
 from pathfollow.cli import app
-from pathfollow.plants import JointState, MuJoCoPlant, MuJoCoSimulator, RigidBodyPlant, rk4_steps
+from pathfollow.plants import JointState, MuJoCoPlant, MuJoCoSimulator, RigidBodyPlant
 from pathfollow.robots import bundled_file, from_urdf, panda
 from pathfollow.scenario import ScenarioError, build, load_scenario
 from pathfollow.simulation import simulate, simulate_mujoco
 
 from support import run_scenario
 
-PANDA_DAMPING = 0.003  # N m s/rad: the Panda URDF's <dynamics damping> on every arm joint (MuJoCo simulates it)
 PERIOD = 1e-3
 
 
@@ -29,11 +28,9 @@ def random_state(arm, seed=0):
 
 
 def damped_rk4(arm, state, torque, dt, steps):
-    """RK4 on the arm's own dynamics with the file's joint damping added (as MuJoCo has it)."""
-    def field(t, y):
-        return JointState(y.dtheta, arm.forward_dynamics(y.theta, y.dtheta, jnp.asarray(torque) - PANDA_DAMPING * y.dtheta))
-
-    return rk4_steps(field, 0.0, state, dt, steps)
+    """Our RK4 step of the JAX plant with the file's joint damping (`TreeArm.damping`, as MuJoCo has
+    it; `[plant] damping = "model"`)."""
+    return RigidBodyPlant(arm, damping=arm.damping).step(0.0, state, jnp.asarray(torque), dt, steps)
 
 
 def worst(a: JointState, b: JointState) -> float:
@@ -43,12 +40,15 @@ def worst(a: JointState, b: JointState) -> float:
 
 # -- one period ---------------------------------------------------------------------------------
 
+@pytest.mark.slow
+@pytest.mark.long  # the Panda compiled for MuJoCo and three RK4 step counts
 def test_one_period_of_mujoco_is_one_period_of_the_rigid_body_plant():
     """The Panda from its URDF, one 1 ms period from a random state under a random torque: MuJoCo's
     RK4 and ours (`rk4_steps` on `TreeArm.forward_dynamics` plus the URDF's joint damping, which
     MuJoCo simulates and the model leaves out) with the same 10 steps agree to rounding (measured
     ~1e-15); at 1 step against 64 they differ by RK4's own error, as ours does."""
     arm = panda()
+    np.testing.assert_array_equal(arm.damping, 0.003)  # N m s/rad: the URDF's <dynamics damping> on every arm joint
     plant = MuJoCoPlant.of_arm(arm, bundled_file("panda"))
     state, torque = random_state(arm)
     same = worst(plant.step(0.0, state, torque, PERIOD, 10), damped_rk4(arm, state, torque, PERIOD, 10))
@@ -119,6 +119,7 @@ def test_mujoco_and_the_sampled_jax_plant_agree_on_the_papers_case():
 
 
 @pytest.mark.slow
+@pytest.mark.long
 def test_noise_and_a_transported_frame_are_the_same_on_both_plants():
     """The bundled line (rotation-minimizing frame: N1 is the loop's state) with measurement noise:
     the same noise drawn at the same samples, the frame's state integrated from the measured

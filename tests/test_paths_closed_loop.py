@@ -78,6 +78,7 @@ def test_the_rotation_minimizing_frame_passes_an_inflection_point():
     # (a Frenet run stops at such a zero: tests/test_simulation.py::test_stops_where_the_curvature_vanishes)
 
 
+@pytest.mark.long
 def test_a_closed_waypoint_loop_followed_to_a_micrometre():
     """A periodic quintic spline through 7 points, followed past its seam to |e| < 1e-6 m; the
     distance to the spline (rebuilt with scipy from the points, projected in numpy) matches."""

@@ -12,7 +12,7 @@ from pathfollow.paper import beyond_figures
 
 from support import Columns
 
-pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
+pytestmark = [pytest.mark.slow, pytest.mark.long]  # the paper's figures: `make test-long` (CI runs it)
 
 runner = CliRunner()
 

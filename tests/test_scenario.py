@@ -286,6 +286,9 @@ def test_a_points_file_is_read_relative_to_the_scenario_and_smoothed_within_tole
     ("[plant]\npayload = {mass = -1.0}\n", "[plant] payload.mass", "greater than or equal to 0"),
     ("[plant]\nmass_scale = 0\n", "[plant] mass_scale", "> 0"),
     ('[plant]\nengine = "bullet"\n', "[plant] engine", "jax"),
+    ("[plant]\ndamping = [1, -1, 0]\n", "[plant] damping", ">= 0"),
+    ('[plant]\ndamping = "model"\n', "[plant] damping", "RTR has no joint damping"),
+    ('[plant]\nengine = "mujoco"\ndamping = 0.1\n[control]\nperiod = 1e-3\n', "[plant] damping", "MuJoCo simulates"),
 ])
 def test_bad_plant_keys_name_the_key(tmp_path, text, key, words):
     f = write(tmp_path, text)

@@ -96,6 +96,7 @@ def _lyapunov_rate(loop, t, y):
 
 
 @pytest.mark.slow
+@pytest.mark.long  # a whole 7-joint closed-loop run: `make test-long`
 def test_the_panda_follows_its_helix():
     """7 joints: converges to 1e-6 m with no joint limit reached, the errors decay as exp(-K_p t)
     (the null-space motion does not disturb them), V (39) never increases and V' = -e'^T K_d e'."""

@@ -15,6 +15,7 @@ runner = CliRunner()
 
 
 @pytest.mark.slow
+@pytest.mark.long  # four sampled runs with noise and limits, two compilations
 def test_robustness_study_writes_its_files_and_shows_the_adaptive_law_removing_the_error(tmp_path):
     paths = robustness_study(tmp_path, engine="jax", t_end=12.0)
     names = {p.name for p in paths}

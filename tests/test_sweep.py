@@ -103,6 +103,7 @@ def test_cli_sweep_bad_grid_is_bad_input(tmp_path):
     assert res.exit_code == 2 and "linear" in res.stderr
 
 
+@pytest.mark.long  # starts a local dask.distributed cluster
 def test_a_dask_cluster_gives_identical_results(small):
     from dask.distributed import LocalCluster
 

@@ -15,6 +15,7 @@ SAMPLED = ["simulation.t_end=5", "simulation.output_dt=0.5", "control.period=0.0
 
 
 @pytest.mark.slow
+@pytest.mark.long  # a vmapped sampled solve and two single runs
 def test_a_sampled_monte_carlo_over_mass_error_and_seed_equals_single_runs():
     """Four cases (m3 error x noise seed) in one vmapped sampled solve: each row's final errors and
     peak torques are those of `pathfollow run` with the same numbers (to 1e-9), and the seeds do
@@ -33,7 +34,8 @@ def test_a_sampled_monte_carlo_over_mass_error_and_seed_equals_single_runs():
     assert abs(table["final_e_2"][2]) > 10 * abs(table["final_e_2"][0])  # the 20 % mass error is seen
 
 
-@pytest.mark.slow  # the Panda's start (inverse kinematics) twice, ~12 s
+@pytest.mark.slow
+@pytest.mark.long  # the Panda's start (inverse kinematics) twice, ~12 s
 def test_plant_keys_build_the_plant_a_single_run_builds():
     """plant.payload.mass / com[i] and plant.mass_scale[i] on the Panda: the case's plant arm is
     the one `build` makes from the same numbers; plant.seed gives the same noise key."""

@@ -9,7 +9,7 @@ import pytest
 
 from support import run_scenario
 
-pytestmark = pytest.mark.slow  # a whole 7-joint closed-loop run
+pytestmark = [pytest.mark.slow, pytest.mark.long]  # a whole 7-joint closed-loop run: `make test-long`
 
 
 def test_the_panda_welds_a_seam_holding_the_torch_down():

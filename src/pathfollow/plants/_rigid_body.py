@@ -21,10 +21,13 @@ class RigidBodyPlant(AbstractPlant):
     """The arm of `arm` simulated by its own equations of motion (1): state (theta, theta'),
     measured exactly. Give it a different arm than the controller's model to simulate a model
     error (e.g. `TreeArm.with_payload`). `torque_limit` (one per joint, > 0; None: none): the
-    received torque is the commanded one clipped to [-limit, limit]."""
+    received torque is the commanded one clipped to [-limit, limit]. `damping` (one per joint,
+    >= 0; None: none): viscous joint friction -damping theta' added to the received torque (e.g.
+    the arm file's, `TreeArm.damping`) - a force the controller's model (1) does not have."""
 
     arm: AbstractArm
     torque_limit: Float[Array, " n"] | None = None
+    damping: Float[Array, " n"] | None = None
 
     def actuate(self, torque):
         if self.torque_limit is None:
@@ -42,4 +45,6 @@ class RigidBodyPlant(AbstractPlant):
         return state.theta, state.dtheta
 
     def vector_field(self, t, state: JointState, torque) -> JointState:
+        if self.damping is not None:
+            torque = torque - self.damping * state.dtheta
         return JointState(theta=state.dtheta, dtheta=self.arm.forward_dynamics(state.theta, state.dtheta, torque))

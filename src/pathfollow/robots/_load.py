@@ -381,6 +381,7 @@ def from_mjmodel(
         velocity_limits=f64([velocity_limits.get(s["name"], np.inf) for s in segs]),
         effort_limits=f64(_effort_limits(model, ids)),
         home=f64(home),
+        damping=f64([model.dof_damping[model.jnt_dofadr[j]] for j in ids]),
     )
 
 

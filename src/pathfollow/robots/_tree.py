@@ -63,7 +63,9 @@ class TreeArm(AbstractArm):
     mass `com_i` and inertia `inertia_i` about the centre of mass (3 x 3), both in its own frame;
     `armature_i` (a rotor inertia, MuJoCo's dof_armature) adds to M_ii. The tool frame is fixed in
     the last body: orientation `tool_rot`, origin `tool_pos + tool_rot @ tool_offset` (the end
-    effector's frame, then the offset along its axes).
+    effector's frame, then the offset along its axes). `damping` (None: none given) is the file's
+    viscous joint damping (MuJoCo's dof_damping; N m s/rad, N s/m): not part of (1)'s M, C, D, a
+    plant may apply it (`plants.RigidBodyPlant(damping=...)`, `[plant] damping = "model"`).
 
     p = k(theta) (33) is the tool frame's origin; J (34) is assembled from the joint axes
     (revolute: z_i x (p - o_i), prismatic: z_i); M by the composite-rigid-body algorithm,
@@ -98,6 +100,7 @@ class TreeArm(AbstractArm):
     velocity_limits: Float[Array, " n"]
     effort_limits: Float[Array, " n"]
     home: Float[Array, " n"]
+    damping: Float[Array, " n"] | None = None
 
     def __check_init__(self):
         n = len(self.joint_names)

@@ -286,12 +286,25 @@ def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) ->
     if plant.engine == "mujoco":
         simulated_plant = make_mujoco_plant(plant, robot, control, arm, scale, limit, label)
     else:
-        simulated_plant = RigidBodyPlant(simulated, torque_limit=limit)
+        simulated_plant = RigidBodyPlant(simulated, torque_limit=limit, damping=make_damping(plant, arm, label))
     if plant.noise_theta is None and plant.noise_dtheta is None:
         return simulated_plant
     sigma_theta = per_joint(plant.noise_theta or [0.0], n, "[plant] noise_theta", label)
     sigma_dtheta = per_joint(plant.noise_dtheta or [0.0], n, "[plant] noise_dtheta", label)
     return NoisyMeasurement.seeded(simulated_plant, sigma_theta, sigma_dtheta, seed=plant.seed)
+
+
+def make_damping(plant, arm: AbstractArm, label: str):
+    """[plant] damping for the JAX plant: the arm file's ("model") or the numbers given; None."""
+    if plant.damping is None:
+        return None
+    if plant.damping == "model":
+        damping = getattr(arm, "damping", None)
+        if damping is None:
+            raise ScenarioError(label, "[plant] damping", f'"model": {type(arm).__name__} has no joint damping from a '
+                                                         "file; give one number per joint")
+        return jnp.asarray(damping, dtype=float)
+    return jnp.asarray(per_joint(plant.damping, arm.n_joints, "[plant] damping", label), dtype=float)
 
 
 def make_mujoco_plant(plant, robot, control, arm: AbstractArm, scale, limit, label: str) -> MuJoCoPlant:

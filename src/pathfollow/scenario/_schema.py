@@ -277,7 +277,10 @@ class Plant(Section):
     measures (rad or m, rad/s or m/s; one number or one per joint; needs [control] period), drawn
     anew at every sample from `seed`. engine: "jax" (the arm's own equations of motion) or
     "mujoco" (the arm's file simulated by MuJoCo; needs [control] period), stepped by `timestep`
-    [s] (default: period / [control] substeps) with `integrator` (default "RK4")."""
+    [s] (default: period / [control] substeps) with `integrator` (default "RK4"). damping (JAX
+    plant): viscous joint friction -damping theta' the plant adds ("model": the arm file's joint
+    damping; one number or one per joint, >= 0; absent: none) - MuJoCo always simulates the
+    file's damping and friction loss."""
 
     engine: Literal["jax", "mujoco"] = "jax"
     timestep: Positive | None = None
@@ -288,6 +291,7 @@ class Plant(Section):
     noise_theta: PerJoint | None = None
     noise_dtheta: PerJoint | None = None
     seed: Annotated[int, Field(ge=0)] = 0
+    damping: PerJoint | Literal["model"] | None = None
 
     @field_validator("noise_theta", "noise_dtheta", mode="before")
     @classmethod
@@ -301,8 +305,22 @@ class Plant(Section):
             raise ValueError("every standard deviation must be >= 0")
         return v
 
+    @field_validator("damping", mode="before")
+    @classmethod
+    def _damping_every_joint(cls, v):
+        return v if v is None or isinstance(v, str) else _gain(v, None)
+
+    @field_validator("damping")
+    @classmethod
+    def _damping_not_negative(cls, v):
+        if isinstance(v, list) and not all(x >= 0 for x in v):
+            raise ValueError("every entry must be >= 0")
+        return v
+
     @model_validator(mode="after")
     def _engine_keys(self):
+        if self.engine == "mujoco" and self.damping is not None:
+            raise ValueError('damping: MuJoCo simulates the arm file\'s own joint damping; "damping" is for engine = "jax"')
         if self.engine != "mujoco":
             given = [k for k in ("timestep", "integrator") if getattr(self, k) is not None]
             if given:
