@@ -257,11 +257,20 @@ class TreeArm(AbstractArm):
 
     def _spatial(self, theta, pi=None):
         """Motion subspaces S (n, 6) and spatial inertias I (n, 6, 6), in base axes about the
-        base's origin; I is linear in the inertial parameters pi (None: the arm's own)."""
+        base's origin; with inertial parameters pi, I is built from them linearly (None: the
+        arm's own mass, centre of mass and inertia)."""
         R, p, z, o = self._frames(theta)
         rev = self._revolute()[:, None]
         S = jnp.concatenate([jnp.where(rev, z, 0.0), jnp.where(rev, jnp.cross(o, z), z)], -1)
-        m, h, Io = self._split(self.inertial_parameters() if pi is None else pi)
+        if pi is None:  # the arm's own: from the centre of mass directly (fewer products)
+            c = p + jnp.einsum("nij,nj->ni", R, self.com)
+            Ic = jnp.einsum("nij,njk,nlk->nil", R, self.inertia, R)
+            m = self.mass[:, None, None]
+            C = _skew(c)
+            top = jnp.concatenate([Ic + m * (C @ jnp.swapaxes(C, -1, -2)), m * C], -1)
+            bottom = jnp.concatenate([m * jnp.swapaxes(C, -1, -2), m * jnp.eye(3)], -1)
+            return S, jnp.concatenate([top, bottom], -2)
+        m, h, Io = self._split(pi)
         hw = jnp.einsum("nij,nj->ni", R, h)  # first moment about the body's origin, base axes
         Iw = jnp.einsum("nij,njk,nlk->nil", R, Io, R)
         P, H = _skew(p), _skew(hw)
