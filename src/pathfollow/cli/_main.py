@@ -32,8 +32,9 @@ app = typer.Typer(
     name="pathfollow",
     help=(
         "A manipulator's end-effector follows a 3D path (Mazur, Plaskonka, Kaczmarek 2015): "
-        "Serret-Frenet frame with orthogonal projection, kinematic controller (36), dynamic "
-        "controller (37), the paper's RTR arm.\n\n"
+        "Serret-Frenet (or rotation-minimizing) frame with orthogonal projection, kinematic controller (36), "
+        "dynamic controller (37) or an adaptive law; the paper's RTR or any URDF/MJCF arm, simulated by its own "
+        "equations or by MuJoCo.\n\n"
         "Start with:  pathfollow run paper-linear --out out/paper-linear"
     ),
     no_args_is_help=True,
