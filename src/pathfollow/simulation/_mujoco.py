@@ -18,7 +18,7 @@ from ..plants import JointState, MuJoCoPlant, NoisyMeasurement
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
 from ._result import Result
-from ._sampled import DEFAULT_SUBSTEPS, _check, _fired, control_sample, sample_rows
+from ._sampled import DEFAULT_SUBSTEPS, _fired, checked_rows, control_sample
 from ._solve import prepared
 from ._state import LoopState
 
@@ -217,18 +217,9 @@ def simulate_mujoco(
     good sample. One case at a time, on the host CPU; `progress`: a rich progress bar (None: when
     stderr is a terminal)."""
     plant = _engine(loop.plant)
-    period, t_end, output_dt = float(period), float(t_end), float(output_dt)
-    _check(np.isfinite(period) and period > 0, f"period must be > 0 s, got {period:g}")
-    _check(period <= t_end, f"period ({period:g} s) must not exceed t_end ({t_end:g} s)")
-    ratio = output_dt / period
-    m = round(ratio)
-    _check(m >= 1 and abs(ratio - m) <= 1e-9 * max(ratio, 1.0),
-           f"output_dt ({output_dt:g} s) must be a multiple of the control period ({period:g} s)")
-    if any(name == "switch" for name, _ in loop.controller.kinematic.mode_conditions()):
-        raise ValueError("sampled control does not support the paper's mode switch (near_path = 'switch'); use "
-                         "formulation 'consistent' (or the paper's with near_path = 'stop')")
+    period = float(period)
+    rows = checked_rows(loop, t_end, output_dt, period)
     steps = plant.steps(period, DEFAULT_SUBSTEPS)
-    rows = sample_rows(t_end, output_dt, period)
     n_periods = int(rows[-1])
     state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
     loop = prepared(loop, state0, jnp.asarray(rows * period))

@@ -19,7 +19,7 @@ from ..plants import rk4_steps
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
 from ._result import Result
-from ._solve import prepared
+from ._solve import padded_length, prepared
 from ._state import LoopState
 
 #: RK4 steps per period unless told otherwise
@@ -126,6 +126,22 @@ def _check(cond: bool, message: str):
         raise ValueError(message)
 
 
+def checked_rows(loop: ClosedLoop, t_end: float, output_dt: float, period: float) -> np.ndarray:
+    """`sample_rows` after checking a sampled run's arguments (ValueError with one line): the
+    period > 0 and not past t_end, output_dt a multiple of it, no mode switch."""
+    period, t_end, output_dt = float(period), float(t_end), float(output_dt)
+    _check(np.isfinite(period) and period > 0, f"period must be > 0 s, got {period:g}")
+    _check(period <= t_end, f"period ({period:g} s) must not exceed t_end ({t_end:g} s)")
+    ratio = output_dt / period
+    m = round(ratio)
+    _check(m >= 1 and abs(ratio - m) <= 1e-9 * max(ratio, 1.0),
+           f"output_dt ({output_dt:g} s) must be a multiple of the control period ({period:g} s)")
+    if any(name == "switch" for name, _ in loop.controller.kinematic.mode_conditions()):
+        raise ValueError("sampled control does not support the paper's mode switch (near_path = 'switch'); use "
+                         "formulation 'consistent' (or the paper's with near_path = 'stop')")
+    return sample_rows(t_end, output_dt, period)
+
+
 def sample_rows(t_end: float, output_dt: float, period: float) -> np.ndarray:
     """The sample indices of the output rows: every output_dt / period samples (a whole number),
     and the last sample not after t_end."""
@@ -158,28 +174,18 @@ def simulate_sampled(
     `output_dt` (a multiple of `period`) and the last sample, with `Signals` whose `torque` is the
     one computed at that sample, i.e. the one held over the next period. The paper's mode switch
     (near_path = "switch") is not supported here."""
-    period, t_end, output_dt = float(period), float(t_end), float(output_dt)
-    _check(np.isfinite(period) and period > 0, f"period must be > 0 s, got {period:g}")
-    _check(period <= t_end, f"period ({period:g} s) must not exceed t_end ({t_end:g} s)")
     _check(int(substeps) == substeps and substeps >= 1, f"substeps must be an integer >= 1, got {substeps}")
     substeps = int(substeps)
-    ratio = output_dt / period
-    m = round(ratio)
-    _check(m >= 1 and abs(ratio - m) <= 1e-9 * max(ratio, 1.0),
-           f"output_dt ({output_dt:g} s) must be a multiple of the control period ({period:g} s)")
-    if any(name == "switch" for name, _ in loop.controller.kinematic.mode_conditions()):
-        raise ValueError("sampled control does not support the paper's mode switch (near_path = 'switch'); use "
-                         "formulation 'consistent' (or the paper's with near_path = 'stop')")
-    rows = sample_rows(t_end, output_dt, period)
+    period = float(period)
+    rows = checked_rows(loop, t_end, output_dt, period)
     n_periods = int(rows[-1])
     state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
     loop = prepared(loop, state0, jnp.asarray(rows * period))
     u_start = jnp.asarray(state0.u)
     conds = loop.stop_conditions(u_start)
     # the rows padded with the last sample (no periods in between): runs of other lengths share one compilation
-    size = max(128, 1 << int(np.ceil(np.log2(len(rows)))))
-    raw = _run(loop, state0, u_start, jnp.asarray(period), jnp.asarray(np.pad(rows, (0, size - len(rows)), mode="edge")),
-               substeps)
+    raw = _run(loop, state0, u_start, jnp.asarray(period),
+               jnp.asarray(np.pad(rows, (0, padded_length(len(rows)) - len(rows)), mode="edge")), substeps)
     out_states, signals, stopped, which, k_stop, stop_state, stop_signals = jax.tree.map(np.asarray, raw)
     out_states, signals = (jax.tree.map(lambda x: x[: len(rows)], tree) for tree in (out_states, signals))
     k_stop = int(k_stop)

@@ -208,8 +208,12 @@ def padded_times(ts) -> jnp.ndarray:
     differ in length (another t_end or output_dt) then share one compiled solve; `_phase` drops
     the padding."""
     ts = np.asarray(ts, dtype=float)
-    size = max(128, 1 << int(np.ceil(np.log2(max(len(ts), 1)))))
-    return jnp.asarray(np.concatenate([ts, np.full(size - len(ts), ts[-1])]))
+    return jnp.asarray(np.concatenate([ts, np.full(padded_length(len(ts)) - len(ts), ts[-1])]))
+
+
+def padded_length(n: int) -> int:
+    """2^k >= max(n, 128): the padded length of an output grid of n rows."""
+    return max(128, 1 << int(np.ceil(np.log2(max(n, 1)))))
 
 
 def prepared(loop: ClosedLoop, state0: LoopState, ts, margin: float = 1.0) -> ClosedLoop:
