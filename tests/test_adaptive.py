@@ -7,6 +7,7 @@ leaves with a 20 % mass error are driven below 1e-6 m."""
 
 import dataclasses
 
+import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -27,6 +28,12 @@ def arm_cases():
             ("panda+payload", arm, arm.with_payload(0.8, jnp.array([0.02, -0.01, 0.05])))]
 
 
+@eqx.filter_jit
+def own_torque(arm, theta, dtheta, v, a):
+    """M a + C(theta, theta') v + D by the arm's own mass_matrix, coriolis (the matrix) and gravity."""
+    return arm.mass_matrix(theta) @ a + arm.coriolis(theta, dtheta) @ v + arm.gravity(theta)
+
+
 @pytest.mark.parametrize(("name", "model", "true"), arm_cases(), ids=lambda x: x if isinstance(x, str) else "")
 def test_the_regressor_times_the_parameters_is_the_reference_torque(name, model, true):
     """Y at the model's parameters times the *true* arm's parameters equals the true arm's
@@ -36,7 +43,7 @@ def test_the_regressor_times_the_parameters_is_the_reference_torque(name, model,
     for _ in range(3):
         theta, dtheta, v, a = (jnp.asarray(RNG.normal(size=n)) for _ in range(4))
         Y = regressor(model, theta, dtheta, v, a)
-        want = true.mass_matrix(theta) @ a + true.coriolis(theta, dtheta) @ v + true.gravity(theta)
+        want = own_torque(true, theta, dtheta, v, a)
         got = Y @ true.inertial_parameters()
         np.testing.assert_allclose(got, want, rtol=1e-10, atol=1e-10 * float(jnp.max(jnp.abs(want))))
     assert Y.shape == (n, len(model.inertial_parameter_names()))

@@ -14,6 +14,7 @@ from ._dynamic import AbstractDynamicController
 from ._kinematic import KinematicController
 
 
+@eqx.filter_jit
 def regressor(model: AbstractArm, theta, dtheta, v, a) -> Float[Array, "n p"]:
     """Y(theta, theta', v, a) with Y pi = M a + C(theta, theta') v + D for the inertial parameters
     pi (`AbstractArm.inertial_parameters`): the derivative of `reference_torque` with respect to
