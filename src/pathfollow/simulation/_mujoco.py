@@ -82,7 +82,7 @@ def _sample(loop: ClosedLoop, state: LoopState, t, period, k):
     """Sample k: the plant read (its noise drawn), the torque to hold and the controller's next
     state (`control_sample`)."""
     state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
-    torque, controller = control_sample(loop, t, state, period, k)
+    torque, controller = control_sample(loop, t, state, period)
     return state, torque, controller
 
 

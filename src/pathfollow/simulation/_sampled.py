@@ -41,22 +41,23 @@ def held_step(loop: ClosedLoop, t, state: LoopState, torque, dt, substeps: int) 
     return rk4_steps(lambda ti, y: held_torque_field(loop, ti, y, torque), t, state, dt, substeps)
 
 
-def control_sample(loop: ClosedLoop, t, state: LoopState, period, k=0):
-    """What a sampled controller does at sample k: reads the plant (`AbstractPlant.sample`: e.g.
-    its measurement noise drawn) and computes the torque to hold until the next sample, and its
-    own state there (an adaptive law's estimate: one Euler step of its rate over the period, as
-    a discrete-time implementation updates it). Returns (torque, the controller's next state)."""
-    state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
-    k_, _, ref, dref, torque = loop.actuation(t, state)
-    rate = loop.controller.state_rate(k_.theta, k_.dtheta, ref, dref, state.controller)
+def control_sample(loop: ClosedLoop, t, state: LoopState, period):
+    """What a sampled controller does with the plant as read at a sample (`state`, after
+    `AbstractPlant.sample`: e.g. its measurement noise drawn): the torque to hold until the next
+    sample, and its own state there (an adaptive law's estimate: one Euler step of its rate over
+    the period, as a discrete-time implementation updates it). Returns (torque, the controller's
+    next state)."""
+    k, _, ref, dref, torque = loop.actuation(t, state)
+    rate = loop.controller.state_rate(k.theta, k.dtheta, ref, dref, state.controller)
     return torque, jax.tree.map(lambda x, r: x + period * r, state.controller, rate)
 
 
 def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int, k=0):
-    """One sample and period: `control_sample` at (t, state), then the state at t + period with
-    that torque held and the controller's next state. Returns (torque, next state)."""
-    state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))  # held over the period
-    torque, controller = control_sample(loop, t, state, period, k)  # (sampling again draws the same)
+    """One sample and period: the plant read at sample k (its noise held over the period),
+    `control_sample`, then the state at t + period with that torque held and the controller's
+    next state. Returns (torque, next state)."""
+    state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
+    torque, controller = control_sample(loop, t, state, period)
     return torque, dataclasses.replace(held_step(loop, t, state, torque, period, substeps), controller=controller)
 
 
