@@ -1,5 +1,9 @@
-"""The `pathfollow` command line (Typer): run, reproduce, sweep, scenarios."""
+"""The `pathfollow` command line (Typer): run, reproduce, sweep, study, scenarios."""
 
-from ._main import app
+from ._xla import use_loop_emitters
+
+use_loop_emitters()  # before JAX starts its backend (cli/_xla.py says why)
+
+from ._main import app  # noqa: E402
 
 __all__ = ["app"]

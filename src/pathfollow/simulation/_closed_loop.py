@@ -133,32 +133,36 @@ class ClosedLoop(eqx.Module):
 
     # -- events and modes -------------------------------------------------------------------------
     def stop_conditions(self, u_start) -> list[tuple[str, Callable, dict]]:
-        """(name, g(t, state) -> real, values) for each condition that ends a run or switches the
-        controller's mode; g > 0 while the run may go on (or a boolean, True where it must end); `values` are quoted by the outcome's
-        message. `u_start` is the start's curve parameter."""
+        """(name, g(t, k, state) -> real, values) for each condition that ends a run or switches the
+        controller's mode, a function of the loop's kinematics k = `kinematics(state)` (computed
+        once for all of them by `condition_values`); g > 0 while the run may go on (or a boolean,
+        True where it must end); `values` are quoted by the outcome's message. `u_start` is the
+        start's curve parameter."""
         ctrl, frame = self.controller, self.frame
-
-        def on_kinematics(f):
-            return lambda t, y, args=None, **kw: f(self.kinematics(y), y)
-
         conds = [
-            ("singular", on_kinematics(lambda k, s: ctrl.kinematic.orientation.singularity_margin(ctrl.model, k.theta)
-                                       - ctrl.singular_margin), {}),
-            ("tube", on_kinematics(lambda k, s: frame.tube - frame.tube_measure(k.point, k.q)), {}),
+            ("singular", lambda t, k, s: ctrl.kinematic.orientation.singularity_margin(ctrl.model, k.theta)
+             - ctrl.singular_margin, {}),
+            ("tube", lambda t, k, s: frame.tube - frame.tube_measure(k.point, k.q), {}),
         ]
         if getattr(type(ctrl.model), "limited", False):  # an arm with joint limits (static)
             lo, hi = ctrl.model.joint_limits()
-            conds.append(("joint_limit", on_kinematics(
-                lambda k, s: jnp.min(jnp.minimum(k.theta - lo, hi - k.theta)) - ctrl.limit_margin), {}))
+            conds.append(("joint_limit", lambda t, k, s: jnp.min(jnp.minimum(k.theta - lo, hi - k.theta))
+                          - ctrl.limit_margin, {}))
             vmax = getattr(ctrl.model, "velocity_limits", None)
             if vmax is not None:
-                conds.append(("velocity_limit", on_kinematics(lambda k, s: jnp.min(vmax - jnp.abs(k.dtheta))), {}))
+                conds.append(("velocity_limit", lambda t, k, s: jnp.min(vmax - jnp.abs(k.dtheta)), {}))
         conds += self._end_conditions()
         for name, g, values in frame.stop_conditions(u_start):
-            conds.append((name, on_kinematics(lambda k, s, g=g: g(k.point, s.u)), values))
+            conds.append((name, lambda t, k, s, g=g: g(k.point, s.u), values))
         for name, g in ctrl.kinematic.mode_conditions():
-            conds.append((name, on_kinematics(lambda k, s, g=g: g(k.q)), {}))
+            conds.append((name, lambda t, k, s, g=g: g(k.q), {}))
         return conds
+
+    def condition_values(self, conds, t, state: LoopState) -> list:
+        """The values of `conds` (from `stop_conditions`) at (t, state), on one evaluation of the
+        loop's kinematics."""
+        k = self.kinematics(state)
+        return [g(t, k, state) for _, g, _ in conds]
 
     def _end_conditions(self) -> list[tuple[str, Callable, dict]]:
         """The end of the path: with a `Profile` reference the run ends completed once s_d has come
@@ -168,10 +172,9 @@ class ClosedLoop(eqx.Module):
         if isinstance(reference.s_d, Profile):
             profile = reference.s_d
 
-            def arrived(t, y, args=None, **kw):
+            def arrived(t, k, y):
                 # a boolean condition: the run ends at the end of the first step where it holds
                 # (|e| ~ 1e-6 changes too slowly against rounding for a root-find to 1e-12 s)
-                k = self.kinematics(y)
                 e = jnp.stack([y.s, k.q[1], k.q[2]]) - reference.xi_d(t)
                 return (t >= profile.t_final) & (jnp.linalg.norm(e) < profile.tolerance)
 
@@ -179,7 +182,7 @@ class ClosedLoop(eqx.Module):
         if reference.s_end is None:
             return []
         s_end = reference.s_end
-        return [("path_end", lambda t, y, args=None, **kw: s_end - reference.xi_d(t)[0], {"length": s_end})]
+        return [("path_end", lambda t, k, y: s_end - reference.xi_d(t)[0], {"length": s_end})]
 
     def switched(self) -> ClosedLoop:
         """The loop after a mode switch of its controller."""

@@ -22,14 +22,14 @@ def run_metrics(loop: ClosedLoop, state0, t_end, ts, solver, stepsize_controller
 
     `keep` names signals (fields of `Signals`) to return too, sampled on `ts` (NaN after a stop)."""
     conds = loop.stop_conditions(state0.u)
-    sol_ts, sol_ys, observed, mask, res, stats = _solve_impl(
+    sol_ts, sol_ys, observed, fired, res, stats = _solve_impl(
         loop, state0, state0.u, jnp.asarray(0.0), t_end, ts, solver, stepsize_controller, root_finder, max_steps,
         diffrax.NoProgressMeter(),
     )
     t = sol_ts[0]
     final_state = jax.tree.map(lambda x: x[0], sol_ys[1])
     final = loop.signals(sol_ts[1][0], final_state)
-    counts = {"outcome": outcome_code([c[0] for c in conds], mask, res), "num_steps": stats["num_steps"],
+    counts = {"outcome": outcome_code([c[0] for c in conds], fired, res), "num_steps": stats["num_steps"],
               "num_rejected_steps": stats["num_rejected_steps"]}
     return _reduce(t, jnp.isfinite(t), observed, sol_ts[1][0], final, counts, tol, keep)
 

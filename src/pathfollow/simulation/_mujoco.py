@@ -18,7 +18,7 @@ from ..plants import JointState, MuJoCoPlant, NoisyMeasurement
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
 from ._result import Result
-from ._sampled import DEFAULT_SUBSTEPS, _fired, checked_rows, control_sample
+from ._sampled import DEFAULT_SUBSTEPS, _fired, checked_rows, control_sample, initial_values
 from ._solve import prepared
 from ._state import LoopState
 
@@ -91,8 +91,7 @@ def _start(loop: ClosedLoop, state0: LoopState, u_start, period):
     """Sample 0: the stop conditions' values there, and `_sample`."""
     conds = loop.stop_conditions(u_start)
     t0 = jnp.zeros(())
-    g0 = [jnp.asarray(v, dtype=float) for v in (g(t0, state0) for _, g, _ in conds)
-          if not jnp.issubdtype(jnp.asarray(v).dtype, jnp.bool_)]
+    g0 = initial_values(loop, conds, state0)
     return g0, *_sample(loop, state0, t0, period, 0)
 
 
@@ -106,7 +105,7 @@ def _next(loop: ClosedLoop, state: LoopState, controller, thetas, dthetas, g_pre
     joints = JointState(theta=thetas[-1], dtheta=dthetas[-1])
     state = LoopState(plant=_with_joints(loop.plant, state.plant, joints), s=s, u=u, frame=frame, controller=controller)
     t = k * period
-    flags, g_now = _fired(loop.stop_conditions(u_start), t, state, g_prev)
+    flags, g_now = _fired(loop, loop.stop_conditions(u_start), t, state, g_prev)
     return jnp.stack(flags), g_now, *_sample(loop, state, t, period, k)
 
 

@@ -61,12 +61,12 @@ def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int,
     return torque, dataclasses.replace(held_step(loop, t, state, torque, period, substeps), controller=controller)
 
 
-def _fired(conds, t, state, g_prev):
+def _fired(loop: ClosedLoop, conds, t, state, g_prev):
     """One flag per condition (in `conds`' order): a real condition fires when its sign differs
     from its sign at the previous sample (diffrax's rule; g > 0 while the run may go on, so this is
     g <= 0 for a condition positive at the start), a boolean one when it holds. Also the real
     values, for the next sample."""
-    vals = [g(t, state) for _, g, _ in conds]
+    vals = loop.condition_values(conds, t, state)
     flags, real, j = [], [], 0
     for v in vals:
         v = jnp.asarray(v)
@@ -80,21 +80,26 @@ def _fired(conds, t, state, g_prev):
     return flags, real
 
 
+def initial_values(loop: ClosedLoop, conds, state0: LoopState) -> list:
+    """The real-valued conditions' values at sample 0 (the signs `_fired` compares with)."""
+    vals = (jnp.asarray(v) for v in loop.condition_values(conds, jnp.asarray(0.0), state0))
+    return [v.astype(float) for v in vals if not jnp.issubdtype(v.dtype, jnp.bool_)]
+
+
 def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, substeps: int):
     """One scan over the output rows (sample indices `rows`, traced: runs that differ in the
     period or in output_dt / period share one compilation when they have as many rows); inside
     each row a `fori_loop` over its periods: integrate k-1 -> k with the torque of sample k-1
     held, then evaluate the stop conditions at sample k. After a stop the state is frozen."""
     conds = loop.stop_conditions(u_start)
-    g0 = [jnp.asarray(v, dtype=float) for v in (g(jnp.asarray(0.0), state0) for _, g, _ in conds)
-          if not jnp.issubdtype(jnp.asarray(v).dtype, jnp.bool_)]
+    g0 = initial_values(loop, conds, state0)
 
     def one_period(k, carry):
         state, g_prev, stopped, which, k_stop = carry
         state = jax.lax.cond(stopped, lambda s: s, lambda s: sampled_period(loop, (k - 1) * period, s, period,
                                                                             substeps, k - 1)[1], state)
         if conds:
-            flags, g_now = _fired(conds, k * period, state, g_prev)
+            flags, g_now = _fired(loop, conds, k * period, state, g_prev)
             fires = ~stopped & jnp.any(jnp.stack(flags))
             which = jnp.where(fires, jnp.argmax(jnp.stack(flags)), which)
             k_stop = jnp.where(fires, k, k_stop)

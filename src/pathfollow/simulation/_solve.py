@@ -82,14 +82,45 @@ def describe_solver(solver, stepsize_controller) -> str:
     return text
 
 
+def _grouped_event(loop: ClosedLoop, conds, unravel, t0, y0, root_finder) -> tuple[diffrax.Event, list[bool]]:
+    """The stop conditions as (at most) two diffrax conditions: the minimum of the real-valued
+    ones (it changes sign where the first of them does, and is root-found there) and any of the
+    boolean ones; both on one evaluation of the loop's kinematics (`ClosedLoop.condition_values`),
+    not one per condition. Also which of `conds` are boolean."""
+    values = lambda t, y: loop.condition_values(conds, t, unravel(y))  # noqa: E731
+    shapes = jax.eval_shape(values, t0, y0)
+    boolean = [jnp.issubdtype(v.dtype, jnp.bool_) for v in shapes]
+    real = [i for i, b in enumerate(boolean) if not b]
+    fns = []
+    if real:
+        fns.append(lambda t, y, args, **kw: jnp.min(jnp.stack([jnp.asarray(values(t, y)[i], float) for i in real])))
+    if len(real) < len(conds):
+        fns.append(lambda t, y, args, **kw: jnp.any(jnp.stack([v for v, b in zip(values(t, y), boolean) if b])))
+    return diffrax.Event(fns, root_finder=root_finder), boolean
+
+
+def _fired_index(loop: ClosedLoop, conds, boolean, mask, t, state):
+    """The index in `conds` of the condition that ended a solve whose grouped event (`_grouped_event`)
+    fired with `mask`, from the conditions' values at its final (t, state): the first boolean one
+    that holds, else the real one that is the grouped minimum there (-1 when none fired; traceable)."""
+    if not conds:
+        return jnp.asarray(-1)
+    vals = loop.condition_values(conds, t, state)
+    mask = list(mask)
+    real_fired = mask.pop(0) if not all(boolean) else jnp.asarray(False)
+    bool_fired = mask.pop(0) if any(boolean) else jnp.asarray(False)
+    lowest = jnp.argmin(jnp.stack([jnp.inf if b else jnp.asarray(v, float) for v, b in zip(vals, boolean)]))
+    holds = jnp.stack([jnp.asarray(v) if b else jnp.asarray(False) for v, b in zip(vals, boolean)])
+    return jnp.where(bool_fired & jnp.any(holds), jnp.argmax(holds), jnp.where(real_fired, lowest, -1))
+
+
 def _solve_impl(loop: ClosedLoop, state0, u_start, t0, t1, ts, solver, stepsize_controller, root_finder,
                 max_steps, progress):
     # diffrax integrates the flat vector of the state's leaves (its error norm is then one sum
     # over one array); the loop sees the typed LoopState
     y0, unravel = ravel_pytree(state0)
     conds = loop.stop_conditions(u_start)
-    event = diffrax.Event([(lambda t, y, args, g=g, **kw: g(t, unravel(y), args)) for _, g, _ in conds],
-                          root_finder=root_finder)
+    event, boolean = _grouped_event(loop, conds, unravel, t0, y0, root_finder)
     saveat = diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=jnp.maximum(ts, t0)), diffrax.SubSaveAt(t1=True)])
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(lambda t, y, args: ravel_pytree(loop(t, unravel(y)))[0]),
@@ -108,7 +139,8 @@ def _solve_impl(loop: ClosedLoop, state0, u_start, t0, t1, ts, solver, stepsize_
     )
     ys = [jax.vmap(unravel)(y) for y in sol.ys]
     observed = jax.vmap(loop.signals)(sol.ts[0], ys[0])
-    return sol.ts, ys, observed, sol.event_mask, sol.result, sol.stats
+    fired = _fired_index(loop, conds, boolean, sol.event_mask, sol.ts[1][0], jax.tree.map(lambda x: x[0], ys[1]))
+    return sol.ts, ys, observed, fired, sol.result, sol.stats
 
 
 _solve = eqx.filter_jit(_solve_impl)
@@ -124,11 +156,11 @@ def _signals(loop, t, state):
     return loop.signals(t, state)
 
 
-def outcome_code(names, mask, result):
-    """The RESULTS code of a solve (traceable): the first condition that fired, or the solver's
-    verdict. `names` are the condition names of `ClosedLoop.stop_conditions` (no "switch")."""
+def outcome_code(names, fired, result):
+    """The RESULTS code of a solve (traceable): the condition that fired (its index in `names`,
+    the condition names of `ClosedLoop.stop_conditions`, no "switch"), or the solver's verdict."""
     codes = jnp.asarray([code_of(n) for n in names] or [code_of("completed")])
-    fired = jnp.argmax(jnp.stack([jnp.asarray(m) for m in mask])) if names else 0
+    fired = jnp.maximum(fired, 0)
     r = result._value
     return jnp.where(
         r == diffrax.RESULTS.successful._value, code_of("completed"),
@@ -168,7 +200,7 @@ class _Phase:
 
 def _phase(raw, conds, ts, t0, first) -> _Phase:
     """Keep the rows of one solve and say how it ended."""
-    sol_ts, sol_ys, observed, mask, res, st = raw
+    sol_ts, sol_ys, observed, fired, res, st = raw
     ts_np = np.asarray(ts)
     # rows of this phase: solved (finite) and, after a switch, strictly later than its start; the
     # padding of the output grid (`padded_times`) past the real rows is dropped
@@ -176,7 +208,7 @@ def _phase(raw, conds, ts, t0, first) -> _Phase:
     keep[: len(ts_np)] = np.isfinite(np.asarray(sol_ts[0])[: len(ts_np)]) & ((ts_np >= t0) if first else (ts_np > t0))
     values = {}
     if res == diffrax.RESULTS.event_occurred:
-        i = [bool(m) for m in mask].index(True)
+        i = int(fired)
         ended_by, values = conds[i][0], {k: float(np.asarray(v)) for k, v in conds[i][2].items()}
     elif res == diffrax.RESULTS.successful:
         ended_by = "completed"
