@@ -12,9 +12,12 @@ from ._ik import damped_least_squares
 from ._load import ArmFileError, MissingMeshWarning, from_mjcf, from_mjmodel, from_urdf, mujoco_model, mujoco_spec, resolve_mesh
 from ._rtr import RTR, rtr_as_sticks
 from ._tree import TreeArm
+from ._visual import MAX_FACES, LinkMesh, capsule, file_meshes, rtr_meshes, stick_meshes
 
 __all__ = [
     "AbstractArm",
+    "LinkMesh",
+    "MAX_FACES",
     "ArmFileError",
     "DHRow",
     "EnergyArm",
@@ -22,10 +25,12 @@ __all__ = [
     "RTR",
     "TreeArm",
     "bundled_file",
+    "capsule",
     "christoffel_coriolis",
     "christoffel_coriolis_times",
     "damped_least_squares",
     "example_robot_data_file",
+    "file_meshes",
     "from_dh",
     "from_mjcf",
     "from_mjmodel",
@@ -35,7 +40,9 @@ __all__ = [
     "panda",
     "resolve_mesh",
     "rtr_as_sticks",
+    "rtr_meshes",
     "stick_kinetic_energy",
+    "stick_meshes",
     "ur5",
     "xarm7",
 ]

@@ -50,6 +50,19 @@ class RTR(AbstractArm):
         rho = self.l3 * jnp.cos(t3) + self.l2
         return jnp.array([jnp.cos(t1) * rho, jnp.sin(t1) * rho, self.l3 * jnp.sin(t3) + t2])
 
+    def body_poses(self, theta):
+        """(R, p) of the three bodies in the base frame: the column turned by theta1, link 2
+        (theta2 up the column, along its x to the elbow) and link 3 (turned by theta3 about -y at
+        the elbow, along its x to the end effector) - the frames of robots/models/rtr.xml."""
+        t1, t2, t3 = theta
+        c1, s1, c3, s3 = jnp.cos(t1), jnp.sin(t1), jnp.cos(t3), jnp.sin(t3)
+        z, o = jnp.zeros_like(t1), jnp.ones_like(t1)
+        R1 = jnp.array([[c1, -s1, z], [s1, c1, z], [z, z, o]])
+        R3 = R1 @ jnp.array([[c3, z, -s3], [z, o, z], [s3, z, c3]])
+        p2 = jnp.stack([z, z, t2])
+        elbow = p2 + self.l2 * R1[:, 0]
+        return jnp.stack([R1, R1, R3]), jnp.stack([jnp.zeros(3) + z, p2, elbow])
+
     def jacobian(self, theta):
         t1, _, t3 = theta
         rho = self.l3 * jnp.cos(t3) + self.l2

@@ -190,6 +190,12 @@ class TreeArm(AbstractArm):
         R, p, _, _ = self._frames(theta)
         return self._tool(R[-1], p[-1])
 
+    def body_poses(self, theta) -> tuple[Float[Array, "n 3 3"], Float[Array, "n 3"]]:
+        """(R, p): every body's orientation and origin in the base frame, in joint order (the
+        frames a 3-D view moves each link's geometry with)."""
+        R, p, _, _ = self._frames(theta)
+        return R, p
+
     def fk(self, theta):
         """p = k(theta) (33): the tool frame's origin."""
         return self.tool_pose(theta)[1]

@@ -1,0 +1,26 @@
+"""Interactive, offline HTML pages (plotly.js inlined): the 3-D view of a run (view.html: the arm
+moving along the path, its trace coloured by the distance to the path, the errors with a time
+cursor) and the report of a sweep (report.html)."""
+
+from ._page import page_data, plotly_gz, view_html, write_view
+from ._run import RUN_FILES, ViewError, read_csv, run_scene, scene_of_folder, write_folder_view
+from ._scene import MAX_SAMPLES, PATH_POINTS, arm_meshes, quaternions, sample_indices, scene
+
+__all__ = [
+    "MAX_SAMPLES",
+    "PATH_POINTS",
+    "RUN_FILES",
+    "ViewError",
+    "arm_meshes",
+    "page_data",
+    "plotly_gz",
+    "quaternions",
+    "read_csv",
+    "run_scene",
+    "sample_indices",
+    "scene",
+    "scene_of_folder",
+    "view_html",
+    "write_folder_view",
+    "write_view",
+]

@@ -1,0 +1,82 @@
+"""view.html: one self-contained page per run - the scene's data as one JSON blob, plotly.js (from the
+installed plotly package) inlined gzip-compressed, a little JS that moves the arm on the time
+slider. No server, no network."""
+
+from __future__ import annotations
+
+import base64
+import functools
+import gzip
+import html
+import json
+import math
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+
+#: link colours, in the order of the arm's bodies (the base first)
+COLOURS = ("#9e9e9e", "#c9cfd6", "#e8a33d", "#6b9bd1", "#e8a33d", "#6b9bd1", "#e8a33d", "#6b9bd1", "#e8a33d", "#6b9bd1")
+
+
+@functools.lru_cache(maxsize=1)
+def plotly_gz() -> str:
+    """plotly.js of the installed plotly package, gzip-compressed, base64 (the page inflates it
+    with the browser's DecompressionStream: about 40 % of its 4.8 MB)."""
+    from plotly.offline import get_plotlyjs
+
+    return base64.b64encode(gzip.compress(get_plotlyjs().encode("utf-8"), compresslevel=9, mtime=0)).decode("ascii")
+
+
+def template(name: str) -> str:
+    return (resources.files("pathfollow.view") / name).read_text(encoding="utf-8")
+
+
+def _rounded(a, decimals: int):
+    """Nested lists of `a` rounded to `decimals` places; non-finite numbers as null."""
+    a = np.round(np.asarray(a, dtype=float), decimals)
+    return np.where(np.isfinite(a), a, None).tolist() if not np.all(np.isfinite(a)) else a.tolist()
+
+
+def _significant(a, digits: int = 5):
+    return [float(f"{x:.{digits}g}") if math.isfinite(x) else None for x in np.asarray(a, dtype=float).ravel()]
+
+
+def page_data(scene: dict) -> dict:
+    """The JSON blob of the page: positions to 1 µm, quaternions to 1e-6, mesh vertices to 10 µm,
+    errors to 6 significant digits."""
+    path, trace = np.asarray(scene["path"]), np.asarray(scene["trace"])
+    extent = np.ptp(np.concatenate([path, trace]), axis=0)
+    f = scene["frame"]
+    reason = scene.get("reason")
+    status_line = scene["status"] if not reason else f"{scene['status']}: {reason}"
+    return {
+        "title": scene["title"],
+        "status_line": f"{status_line}; {len(scene['t'])} of {scene['rows']} rows shown",
+        "frame_name": scene["frame_name"],
+        "t": _rounded(scene["t"], 6),
+        "position": _rounded(scene["position"], 6),
+        "rotation": _rounded(scene["rotation"], 6),
+        "meshes": [{"name": m.name, "body": m.body, "colour": COLOURS[(m.body + 1) % len(COLOURS)],
+                    "vertices": _rounded(m.vertices, 5), "faces": np.asarray(m.faces, dtype=int).tolist()}
+                   for m in scene["meshes"]],
+        "path": _rounded(path, 5),
+        "frame": _rounded(np.stack([f["r"], f["T"], f["N1"], f["N2"]], 1), 5),
+        "axis_length": float(0.12 * max(float(np.max(extent)), 1e-3)),
+        "trace": _rounded(trace, 6),
+        "distance": _significant(scene["distance"], 4),
+        "errors": {k: _significant(v, 6) for k, v in scene["errors"].items()},
+    }
+
+
+def view_html(scene: dict) -> str:
+    """The page of a scene (`scene`)."""
+    data = json.dumps(page_data(scene), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+    return (template("view.html").replace("__TITLE__", html.escape(scene["title"] or "pathfollow"))
+            .replace("__PLOTLY_GZ__", plotly_gz()).replace("__DATA__", data))
+
+
+def write_view(path: Path, scene: dict) -> Path:
+    """Writes the page of `scene` to `path` (a staging folder's file: see `io.staged`)."""
+    Path(path).write_text(view_html(scene), encoding="utf-8")
+    return Path(path)

@@ -1,0 +1,122 @@
+"""The data of a run's 3-D view, computed once when the page is written: the arm's meshes in its
+body frames, every body's pose at up to `MAX_SAMPLES` samples of the run (vmapped JAX), the path,
+its frame at the foot point, the end-effector's trace and the errors."""
+
+from __future__ import annotations
+
+import warnings
+from pathlib import Path
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+
+from ..robots import RTR, LinkMesh, TreeArm, file_meshes, rtr_meshes, stick_meshes
+
+#: a page shows at most this many samples of a run (first and last kept; 300 s at 0.1 s is 3001 rows)
+MAX_SAMPLES = 1000
+#: the path is drawn through this many points
+PATH_POINTS = 600
+
+
+def sample_indices(rows: int, max_samples: int = MAX_SAMPLES) -> np.ndarray:
+    """At most `max_samples` row indices, evenly spread, the first and the last row among them."""
+    if rows <= max_samples:
+        return np.arange(rows)
+    return np.unique(np.round(np.linspace(0, rows - 1, max_samples)).astype(int))
+
+
+def quaternions(R: np.ndarray) -> np.ndarray:
+    """Unit quaternions (w, x, y, z) of rotation matrices (..., 3, 3) (Shepperd's method)."""
+    R = np.asarray(R, dtype=float)
+    flat = R.reshape(-1, 3, 3)
+    out = np.empty((len(flat), 4))
+    for k, m in enumerate(flat):
+        tr = np.trace(m)
+        i = int(np.argmax([tr, m[0, 0], m[1, 1], m[2, 2]]))
+        if i == 0:
+            s = 2 * np.sqrt(1 + tr)
+            q = [s / 4, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
+        elif i == 1:
+            s = 2 * np.sqrt(1 + m[0, 0] - m[1, 1] - m[2, 2])
+            q = [(m[2, 1] - m[1, 2]) / s, s / 4, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
+        elif i == 2:
+            s = 2 * np.sqrt(1 - m[0, 0] + m[1, 1] - m[2, 2])
+            q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, s / 4, (m[1, 2] + m[2, 1]) / s]
+        else:
+            s = 2 * np.sqrt(1 - m[0, 0] - m[1, 1] + m[2, 2])
+            q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, s / 4]
+        out[k] = q if q[0] >= 0 else np.negative(q)
+    return out.reshape(*R.shape[:-2], 4)
+
+
+def arm_meshes(arm, robot=None, theta=None) -> list[LinkMesh]:
+    """How `arm` looks: the geometry of its file where it has one (`robot`: the scenario's
+    [robot] section, naming the file or the bundled arm), the RTR's capsules (its column spanning
+    the heights `theta`'s θ2 visits), capsules between the bodies otherwise."""
+    if isinstance(arm, RTR):
+        heights = np.asarray(theta)[:, 1] if theta is not None else np.zeros(1)
+        reach = float(arm.l2 + arm.l3)
+        return rtr_meshes(arm, (min(0.0, float(heights.min())) - 0.3 * reach, float(heights.max()) + 0.3 * reach))
+    if isinstance(arm, TreeArm) and robot is not None and robot.model != "dh":
+        from ..robots import bundled_file
+
+        file, kind = (robot.file, robot.model) if robot.model in ("urdf", "mjcf") else (bundled_file(robot.model), "urdf")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # a missing mesh was reported when the arm was read
+            meshes = file_meshes(Path(file), arm, kind=kind, locked=getattr(robot, "locked", None))
+        if meshes:
+            return meshes
+    return stick_meshes(arm)
+
+
+def _poses(arm, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    R, p = jax.jit(jax.vmap(arm.body_poses))(jnp.asarray(theta))
+    return np.asarray(R), np.asarray(p)
+
+
+def _frames(frame, u: np.ndarray) -> dict[str, np.ndarray]:
+    point = jax.jit(jax.vmap(lambda v: frame.point(v)))(jnp.asarray(u))
+    return {k: np.asarray(getattr(point, k)) for k in ("r", "T", "N1", "N2")}
+
+
+def _path_points(curve, u_visited: np.ndarray) -> np.ndarray:
+    """The path through `PATH_POINTS` points: a bounded path whole, an unbounded one over the
+    curve parameters the run visited."""
+    domain = curve.domain()
+    lo, hi = (float(domain[0]), float(domain[1])) if domain is not None else (float(np.min(u_visited)), float(np.max(u_visited)))
+    if hi <= lo:
+        hi = lo + 1e-9
+    return np.asarray(jax.jit(jax.vmap(curve.position))(jnp.linspace(lo, hi, PATH_POINTS)))
+
+
+def scene(arm, frame, columns: dict[str, np.ndarray], *, robot=None, title: str = "", status: str = "done",
+          reason: str | None = None, max_samples: int = MAX_SAMPLES) -> dict:
+    """The view's data (plain arrays; `page` rounds and writes them): `t` at the samples, each
+    mesh with the body it moves with, `position` (k, bodies, 3) and `rotation` (k, bodies, 4, w
+    first) of every body, the path, the frame (r, T, N1, N2) at the foot point, the
+    end-effector's trace with its distance to the path |(q2, q3)|, and the errors."""
+    rows = len(columns["t"])
+    idx = sample_indices(rows, max_samples)
+    n = arm.n_joints
+    theta = np.stack([np.asarray(columns[f"theta{i}"], dtype=float)[idx] for i in range(1, n + 1)], 1)
+    R, p = _poses(arm, theta)
+    meshes = arm_meshes(arm, robot, theta)
+    col = {k: np.asarray(v, dtype=float)[idx] for k, v in columns.items()}
+    frames = _frames(frame, col["u_path"])
+    return {
+        "title": title,
+        "status": status,
+        "reason": reason,
+        "frame_name": frame.name,
+        "t": col["t"],
+        "rows": rows,
+        "meshes": meshes,
+        "position": p,
+        "rotation": quaternions(R),
+        "path": _path_points(frame.curve, np.asarray(columns["u_path"], dtype=float)),
+        "frame": frames,
+        "trace": np.stack([col["x"], col["y"], col["z"]], 1),
+        "distance": np.hypot(col["q2"], col["q3"]),
+        "errors": {k: col[k] for k in ("e_s", "e_2", "e_3")},
+    }
