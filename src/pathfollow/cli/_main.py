@@ -108,14 +108,20 @@ def run(
         typer.Option("--figures/--no-figures", help="Also draw run.png and run.svg: path errors (log), joints against "
                      "their limits, torques, the null-space objective."),
     ] = False,
+    view: Annotated[
+        bool,
+        typer.Option("--view/--no-view", help="Also write view.html: the arm following the path in 3-D with the errors, "
+                     "offline in any browser (`pathfollow view DIR` rewrites and opens it)."),
+    ] = True,
 ):
-    """Simulate one scenario: writes trajectory.csv, summary.json and scenario.toml.
+    """Simulate one scenario: writes trajectory.csv, summary.json, scenario.toml and view.html.
 
     trajectory.csv has one row per output time (SI units): t, joints theta1..n and their rates
     dtheta1..n, arc length s and its desired value s_d, errors e_s = s - s_d, e_2, e_3, the
     end-effector x, y, z and torques u1..un, then more columns (q2, q3, Lyapunov V, det P, ...).
     summary.json has status, reason, final and peak errors, switch time, solver statistics.
-    scenario.toml is the scenario with every default filled in.
+    scenario.toml is the scenario with every default filled in. view.html shows the run in 3-D
+    (self-contained: open it in a browser, send it; --no-view to skip).
 
     Exit status: 0 done, 2 bad input (nothing written), 3 stopped by an event (results
     written, reason in summary.json), 1 internal failure.
@@ -129,10 +135,10 @@ def run(
       pathfollow run panda-helix --out out/panda --figures
     """
     with _internal_failures():
-        _run(scenario, out, set_, progress, figures)
+        _run(scenario, out, set_, progress, figures, view)
 
 
-def _run(source: str, out: Path, overrides: list[str], progress: bool | None, figures: bool = False):
+def _run(source: str, out: Path, overrides: list[str], progress: bool | None, figures: bool = False, view: bool = True):
     from ..io import parameter_columns, summarize, write_run
     from ..scenario import ScenarioError, build, load_scenario, to_toml
 
@@ -148,9 +154,11 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop)
-    write_run(out, result, summary, to_toml(built.scenario), extra=_figures(built, name) if figures else None,
+    draws = [d for d, wanted in ((_figures(built, name), figures), (_view(built, name, result), view)) if wanted]
+    write_run(out, result, summary, to_toml(built.scenario),
+              extra=(lambda stage, columns: [d(stage, columns) for d in draws]) if draws else None,
               parameters=parameter_columns(result, built.loop))
-    _report(summary, out, figures)
+    _report(summary, out, figures, view)
     if result.status != "done":
         err_console.print(f"stopped at t = {result.t_final:.6g} s: {result.reason}", markup=False)
     if result.exit_code:
@@ -177,6 +185,18 @@ def _figures(built, name: str):
     return draw
 
 
+def _view(built, name: str, result):
+    """Writes view.html of a run into the staging folder."""
+
+    def draw(stage, columns):
+        from ..view import run_scene, write_view
+
+        write_view(stage / "view.html", run_scene(built.loop.controller.model, built.loop.frame, columns,
+                                                  built.scenario.robot, name, result.status, result.reason))
+
+    return draw
+
+
 def _frames(built, columns, name: str):
     """frames.png: the Frenet frame and the rotation-minimizing frame along the path the run visited."""
     import jax
@@ -192,7 +212,7 @@ def _frames(built, columns, name: str):
     return frames_figure(frenet, transported, np.asarray(u), title=f"{name}: Serret-Frenet and rotation-minimizing frames")
 
 
-def _report(summary: dict, out: Path, figures: bool = False):
+def _report(summary: dict, out: Path, figures: bool = False, view: bool = False):
     table = Table(title=f"{summary['scenario']}: {summary['status']} at t = {summary['t_final']:.6g} s")
     table.add_column("error")
     table.add_column("final", justify="right")
@@ -207,9 +227,38 @@ def _report(summary: dict, out: Path, figures: bool = False):
     sw = summary["t_switch"]
     out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
     files = ("trajectory.csv, summary.json, scenario.toml" + (", parameters.csv" if "estimate" in summary else "")
-             + (", run.png, run.svg" if figures else ""))
+             + (", run.png, run.svg" if figures else "") + (", view.html" if view else ""))
     out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); "
                       f"wrote {out}/{{{files}}}", markup=False)
+
+
+@app.command()
+def view(
+    out: Annotated[Path, typer.Argument(help="A run's directory (what `pathfollow run --out` wrote).", show_default=False)],
+    open_: Annotated[bool, typer.Option("--open/--no-open", help="Open the page in the default browser.")] = True,
+):
+    """(Re)write view.html of a run from its files (trajectory.csv, scenario.toml, summary.json) and open it.
+
+    The page is self-contained and offline: the arm (its file's meshes where it has them) following
+    the path, the end-effector's trace coloured by its distance to the path, the path frame at the
+    foot point, a time slider with play/pause and speed, and the errors e_s, e_2, e_3 with a cursor.
+
+    Example:
+
+      pathfollow view out/paper-linear
+    """
+    import webbrowser
+
+    from ..view import ViewError, write_folder_view
+
+    with _internal_failures():
+        try:
+            path = write_folder_view(out)
+        except ViewError as err:
+            _fail(str(err))
+    out_console.print(f"wrote {path}", markup=False)
+    if open_:
+        webbrowser.open(path.resolve().as_uri())
 
 
 @app.command()

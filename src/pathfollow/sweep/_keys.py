@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import dataclasses
 import re
+import tomllib
 from collections.abc import Callable
 
 import equinox as eqx
@@ -162,3 +163,30 @@ def override_for(key: str, value: float, scenario) -> str:
         current[int(i)] = float(value)
         return f"{name}={current!r}"
     return f"{key}={float(value)!r}"
+
+
+def case_overrides(scenario, values: dict[str, float]) -> list[str]:
+    """The `--set` items that make `scenario` (the sweep's resolved base) one case of the sweep,
+    `values` its swept keys' values: one item per scenario key, keys indexing the same list (or
+    the payload) merged into one."""
+    items: dict[str, str] = {}
+    for key, value in values.items():
+        item = override_for(key, value, scenario)
+        name, _, text = item.partition("=")
+        if name in items:  # a second index into the same list, or the payload's mass and com
+            merged, new = tomllib.loads(f"v = {items[name]}")["v"], tomllib.loads(f"v = {text}")["v"]
+            if key == "plant.payload.mass":
+                merged["mass"] = new["mass"]
+            else:
+                i = int(key[key.index("[") + 1:-1])
+                target, source = (merged["com"], new["com"]) if isinstance(new, dict) else (merged, new)
+                target[i] = source[i]
+            text = _toml_value(merged)
+        items[name] = text
+    return [f"{name}={text}" for name, text in items.items()]
+
+
+def _toml_value(value) -> str:
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
+    return repr(value)
