@@ -11,7 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._load import _mujoco, _quat_to_mat, resolve_mesh
+from ._load import _mujoco, resolve_mesh
 from ._rtr import RTR
 from ._tree import TreeArm
 
