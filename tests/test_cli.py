@@ -25,7 +25,8 @@ def test_run_writes_the_trajectory_contract(tmp_path):
     (out / "keep.txt").write_text("mine")
     res = runner.invoke(app, ["run", "paper-linear", "--out", str(out), *SHORT])
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "scenario.toml", "summary.json", "trajectory.csv"]
+    assert sorted(p.name for p in out.iterdir()) == ["keep.txt", "scenario.toml", "summary.json", "trajectory.csv",
+                                                      "view.html"]
     assert (out / "keep.txt").read_text() == "mine"
     header = (out / "trajectory.csv").read_text().splitlines()[0].split(",")
     assert header[: len(contract_columns(3))] == contract_columns(3)

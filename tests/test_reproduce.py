@@ -37,6 +37,17 @@ def test_all_eight_figures_with_data(reproduced):
     assert header[:5] == ["t", "s_d", "path_x", "path_y", "path_z"] and "z_kp0.1" in header
 
 
+def test_index_links_the_figures_the_report_and_a_view_per_case(reproduced):
+    from pathfollow.paper import FIGURES, GAINS, view_name
+
+    index = (reproduced / "index.html").read_text(encoding="utf-8")
+    links = set(re.findall(r'(?:href|src)="([^"]+)"', index))
+    views = {view_name(f.parametrisation, kp) for f in FIGURES for kp in GAINS}
+    assert views <= links and "report.md" in links and {f"fig{n:02d}.png" for n in range(5, 13)} <= links
+    assert all((reproduced / link).is_file() for link in links), sorted(links)
+    assert all((reproduced / v).stat().st_size < 4e6 for v in views)
+
+
 def test_figures_carry_the_papers_captions(reproduced):
     svg = (reproduced / "fig11.svg").read_text()
     assert "Figure 11" in svg and "quadratic time parametrization" in svg

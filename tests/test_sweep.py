@@ -93,6 +93,8 @@ def test_cli_sweep_writes_parquet_and_trajectories(tmp_path):
     assert traj["e_2"][last] == pytest.approx(metrics["final_e_2"][4], abs=1e-12)
     info = json.loads((out / "sweep.json").read_text())
     assert info["n_cases"] == 6 and info["counts"]["done"] == 6
+    report = (out / "report.html").read_text(encoding="utf-8")
+    assert '"kind":"heatmap"' in report and "pathfollow run paper-linear --set simulation.t_end=" in report
 
 
 def test_cli_sweep_bad_grid_is_bad_input(tmp_path):

@@ -263,8 +263,9 @@ def view(
 
 @app.command()
 def reproduce(
-    out: Annotated[Path, typer.Option("--out", help="Directory for fig05..fig12 (.png, .svg, .csv), report.md "
-                                      "and the resolved scenarios.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Directory for fig05..fig12 (.png, .svg, .csv), report.md, "
+                                      "the resolved scenarios, a 3-D view of each case (view-*.html) and index.html "
+                                      "linking them.", show_default=False)],
     beyond: Annotated[bool, typer.Option("--beyond/--paper-only", help="Also draw the two figures past the paper: "
                                          "fig_singularity (crossing the path) and fig_erratum (the printed (41)); "
                                          "about a minute more.")] = False,
@@ -274,7 +275,7 @@ def reproduce(
     Six cases - s_d linear (43) and quadratic (44), K_p = 0.02, 0.05, 0.1 - in one batched solve;
     each figure is written as PNG and SVG with its data as CSV; report.md tabulates e_2, e_3, e_s
     at t = 50, 100, 300 s, time to |e| < 1e-3, min q2 and q3, peak torques, and checks the paper's
-    claims on the data.
+    claims on the data. index.html links them all and a 3-D view of each case (view-*.html).
 
     Example:
 
@@ -292,7 +293,8 @@ def reproduce(
     start = time.perf_counter()
     with _internal_failures():
         figures = run_reproduce(out, err_console, beyond=beyond)
-    out_console.print(f"wrote {len(figures)} figures (.png, .svg, .csv) and report.md to {out}/ "
+    out_console.print(f"wrote {len(figures)} figures (.png, .svg, .csv), report.md, a view-*.html of each case and "
+                      f"index.html to {out}/ "
                       f"in {time.perf_counter() - start:.1f} s", markup=False)
 
 

@@ -11,8 +11,9 @@ from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, T
 def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol,
                   out_console, err_console, fail):
     from ..io import TrajectoryWriter, staged, versions, write_json, write_parquet
-    from ..scenario import ScenarioError, to_toml
+    from ..scenario import ScenarioError, resolve, to_toml
     from ..sweep import GridError, parse_grid, prepare, run_sweep
+    from ..view import write_report
 
     if out.exists() and not out.is_dir():
         fail(f"--out {out}: exists and is not a directory")
@@ -42,6 +43,9 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
         if writer is not None:
             writer.close()
         write_parquet(stage / "metrics.parquet", table)
+        n_joints = sum(c.startswith("peak_u") for c in table)
+        write_report(stage / "report.html", table, list(sweep.cases), source, list(overrides),
+                     resolve(sweep.scenario, n_joints, sweep.label))
         (stage / "scenario.toml").write_text(to_toml(sweep.scenario), encoding="utf-8")
         wall = time.perf_counter() - start
         counts = {s: int((table["status"] == s).sum()) for s in ("done", "stopped", "invalid")}
@@ -52,4 +56,4 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
         })
     out_console.print(f"{sweep.n_cases} cases in {wall:.1f} s ({sweep.n_cases / wall:.1f} cases/s): "
                       f"{counts['done']} done, {counts['stopped']} stopped, {counts['invalid']} invalid; "
-                      f"wrote {out}/metrics.parquet", markup=False)
+                      f"wrote {out}/metrics.parquet and {out}/report.html", markup=False)

@@ -16,6 +16,7 @@ from ._claims import (
     s_reaches_s_d,
 )
 from ._figures import erratum_figure, error_figure, singularity_figure, trajectory_figure
+from ._index import view_name, write_index
 from ._report import write_report
 from ._reproduce import beyond_figures, reproduce
 
@@ -40,5 +41,7 @@ __all__ = [
     "reproduce",
     "singularity_figure",
     "trajectory_figure",
+    "view_name",
+    "write_index",
     "write_report",
 ]

@@ -18,12 +18,15 @@ def _progress(console):
 
 
 def reproduce(out: Path, console, beyond: bool = False) -> list[Path]:
-    """Solve, draw and report into `out` (staged: nothing half-written); returns the PNG figures."""
-    from ..io import staged, versions
+    """Solve, draw and report into `out` (staged: nothing half-written), a 3-D view of each case and
+    index.html linking them all; returns the PNG figures."""
+    from ..io import staged, trajectory_columns, versions
     from ..scenario import build, to_toml
     from ..simulation import describe_solver, simulate_batch
+    from ..view import run_scene, write_view
     from ._cases import FIGURES, paper_cases
     from ._claims import Run
+    from ._index import view_name, write_index
     from ._report import write_report
 
     start = time.perf_counter()
@@ -57,6 +60,15 @@ def reproduce(out: Path, console, beyond: bool = False) -> list[Path]:
             task = progress.add_task("the two figures past the paper: singularity and erratum", total=None)
             beyond_figures(stage)
             progress.update(task, completed=1, total=1)
+        task = progress.add_task("a 3-D view of each case and index.html", total=len(cases))
+        views = []
+        for (figs, kp, _, label), b, result in zip(cases, built, results):
+            name = view_name(figs.parametrisation, kp)
+            write_view(stage / name, run_scene(b.loop.controller.model, b.loop.frame, trajectory_columns(result),
+                                               b.scenario.robot, label, result.status, result.reason))
+            views.append((name, label))
+            progress.advance(task)
+        write_index(stage / "index.html", views, beyond)
     return sorted(Path(out).glob("fig*.png"))
 
 
