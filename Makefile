@@ -1,7 +1,10 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
 # make test:    install if needed, then the test suite without its long tier (~7 minutes on 2 cores, over the 6
-#               aimed at; tests/conftest.py sets EQX_ON_ERROR=nan and a compilation cache in .pytest_cache/jax)
+#               aimed at; tests/conftest.py sets EQX_ON_ERROR=nan and a compilation cache in .pytest_cache/jax);
+#               first `make browser`, for the browser tests of view.html (tests/test_view_browser.py)
+# make browser: Debian's chromium where none is installed (apt-get, as root); the browser tests skip, saying
+#               so, where it cannot be installed
 # make test-long: the long tier (pytest -m long: 7-joint end-to-end runs, the paper's figures, MuJoCo on the
 #               Panda, Dask, the robustness study; ~4 minutes); .ci/run runs make test, then make test-long
 # make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
@@ -13,7 +16,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install demo test test-long test-fast lint bench clean
+.PHONY: install browser demo test test-long test-fast lint bench clean
 
 install: $(STAMP)
 
@@ -24,10 +27,15 @@ $(STAMP): pyproject.toml constraints.txt
 	$(BIN)/python -m pip install --quiet -c constraints.txt -e '.[test]'
 	@touch $(STAMP)
 
+browser:
+	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 \
+		|| (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium) \
+		|| echo "make browser: cannot install chromium (apt-get failed); the browser tests will skip"
+
 demo: install
 	$(BIN)/pathfollow reproduce --out out/paper
 
-test: install
+test: install browser
 	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not long"
 
 test-long: install
