@@ -218,3 +218,16 @@ def test_view_rewrites_the_page_of_a_run_and_refuses_a_folder_without_one(tmp_pa
     assert len(lines) == 1 and lines[0].startswith(f"error: {empty}") and "trajectory.csv" in lines[0]
     assert "scenario.toml" in lines[0] and "summary.json" not in lines[0]
     assert not (empty / "view.html").exists()
+
+
+@pytest.mark.parametrize("name", ["waypoints", "line"])
+def test_a_transported_frame_is_the_frames_own(name):
+    from pathfollow.scenario import build_loop
+    from pathfollow.view import transported_normals
+
+    scenario, label = load_scenario(name)
+    frame = build_loop(scenario, label)[1].controller.kinematic.frame
+    lo, hi = frame.curve.domain()
+    u = np.linspace(lo, hi, 25)
+    exact = np.asarray(jax.vmap(frame.init_state)(jnp.asarray(u)))  # dN1/du = -(N1, dT/du) T by Dopri8
+    np.testing.assert_allclose(transported_normals(frame, u), exact, atol=1e-6)

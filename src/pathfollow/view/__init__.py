@@ -5,7 +5,7 @@ cursor) and the report of a sweep (report.html)."""
 from ._page import page_data, plotly_gz, view_html, write_view
 from ._report import DEFAULT_METRIC, METRIC_PREFIXES, report_data, report_html, report_kind, rerun_commands, write_report
 from ._run import RUN_FILES, ViewError, read_csv, run_scene, scene_of_folder, write_folder_view
-from ._scene import MAX_SAMPLES, PATH_POINTS, arm_meshes, quaternions, sample_indices, scene
+from ._scene import MAX_SAMPLES, PATH_POINTS, TRANSPORT_POINTS, arm_meshes, quaternions, sample_indices, scene, transported_normals
 
 __all__ = [
     "DEFAULT_METRIC",
@@ -13,6 +13,7 @@ __all__ = [
     "METRIC_PREFIXES",
     "PATH_POINTS",
     "RUN_FILES",
+    "TRANSPORT_POINTS",
     "ViewError",
     "arm_meshes",
     "page_data",
@@ -25,6 +26,7 @@ __all__ = [
     "rerun_commands",
     "run_scene",
     "sample_indices",
+    "transported_normals",
     "scene",
     "scene_of_folder",
     "view_html",

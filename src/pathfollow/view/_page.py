@@ -10,6 +10,7 @@ import gzip
 import html
 import json
 import math
+import os
 from importlib import resources
 from pathlib import Path
 
@@ -22,10 +23,27 @@ COLOURS = ("#9e9e9e", "#c9cfd6", "#e8a33d", "#6b9bd1", "#e8a33d", "#6b9bd1", "#e
 @functools.lru_cache(maxsize=1)
 def plotly_gz() -> str:
     """plotly.js of the installed plotly package, gzip-compressed, base64 (the page inflates it
-    with the browser's DecompressionStream: about 40 % of its 4.8 MB)."""
+    with the browser's DecompressionStream: 1.96 MB for the 4.8 MB of plotly.js 3). Kept in the
+    user's cache directory by plotly's version (compressing takes ~0.4 s); PATHFOLLOW_NO_CACHE=1
+    turns that off."""
+    import platformdirs
+    import plotly
     from plotly.offline import get_plotlyjs
 
-    return base64.b64encode(gzip.compress(get_plotlyjs().encode("utf-8"), compresslevel=9, mtime=0)).decode("ascii")
+    cache = Path(platformdirs.user_cache_dir("pathfollow")) / f"plotly-{plotly.__version__}.js.gz.b64"
+    use_cache = not os.environ.get("PATHFOLLOW_NO_CACHE")
+    if use_cache and cache.is_file():
+        return cache.read_text(encoding="ascii")
+    text = base64.b64encode(gzip.compress(get_plotlyjs().encode("utf-8"), compresslevel=9, mtime=0)).decode("ascii")
+    if use_cache:
+        try:
+            cache.parent.mkdir(parents=True, exist_ok=True)
+            partial = cache.with_suffix(f".{os.getpid()}.tmp")
+            partial.write_text(text, encoding="ascii")
+            os.replace(partial, cache)
+        except OSError:
+            pass  # an unwritable cache is no reason to fail
+    return text
 
 
 def template(name: str) -> str:

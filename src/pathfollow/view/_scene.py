@@ -11,12 +11,15 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
+from ..geometry import RotationMinimizingFrame
 from ..robots import RTR, LinkMesh, TreeArm, file_meshes, rtr_meshes, stick_meshes
 
 #: a page shows at most this many samples of a run (first and last kept; 300 s at 0.1 s is 3001 rows)
 MAX_SAMPLES = 1000
 #: the path is drawn through this many points
 PATH_POINTS = 600
+#: a transported frame's normal is carried along this many points of the curve
+TRANSPORT_POINTS = 4000
 
 
 def sample_indices(rows: int, max_samples: int = MAX_SAMPLES) -> np.ndarray:
@@ -70,14 +73,56 @@ def arm_meshes(arm, robot=None, theta=None) -> list[LinkMesh]:
     return stick_meshes(arm)
 
 
+def _padded(a: np.ndarray, size: int) -> np.ndarray:
+    """`a` with its last row repeated up to `size` rows: one compiled shape whatever the run's
+    length, so that the persistent compilation cache serves the next run."""
+    a = np.asarray(a)
+    return np.concatenate([a, np.repeat(a[-1:], max(size - len(a), 0), axis=0)])
+
+
 def _poses(arm, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    R, p = jax.jit(jax.vmap(arm.body_poses))(jnp.asarray(theta))
-    return np.asarray(R), np.asarray(p)
+    R, p = jax.jit(jax.vmap(arm.body_poses))(jnp.asarray(_padded(theta, MAX_SAMPLES)))
+    return np.asarray(R)[: len(theta)], np.asarray(p)[: len(theta)]
+
+
+def transported_normals(frame: RotationMinimizingFrame, u: np.ndarray, points: int = TRANSPORT_POINTS) -> np.ndarray:
+    """N1 of a rotation-minimizing frame at the curve parameters `u`: transported from u_ref along
+    `points` points of the curve by the double reflection method (Wang, Jüttler, Zheng, Liu 2008;
+    error O(h^4), ~1e-8 on the bundled paths), linearly interpolated in between - one pass instead
+    of one ODE solve per sample."""
+    u = np.asarray(u, dtype=float)
+    u_ref = float(frame.u_ref)
+    grid = np.unique(np.concatenate([np.linspace(min(u.min(), u_ref), max(u.max(), u_ref), points), [u_ref]]))
+    tangent = jax.jit(jax.vmap(lambda v: jax.jvp(frame.curve.position, (v,), (jnp.ones_like(v),))))
+    r, dr = (np.asarray(a)[: len(grid)] for a in tangent(jnp.asarray(_padded(grid, points + 1))))
+    x, t = r, dr / np.linalg.norm(dr, axis=1, keepdims=True)
+    n = np.empty_like(x)
+    start = int(np.searchsorted(grid, u_ref))
+    n[start] = np.asarray(frame.initial_normal()[0])
+    for order in (range(start, len(grid) - 1), range(start, 0, -1)):
+        for i in order:
+            j = i + 1 if order.step > 0 else i - 1
+            v1 = x[j] - x[i]
+            c1 = v1 @ v1
+            if c1 == 0:
+                n[j] = n[i]
+                continue
+            rl, tl = n[i] - (2 / c1) * (v1 @ n[i]) * v1, t[i] - (2 / c1) * (v1 @ t[i]) * v1
+            v2 = t[j] - tl
+            c2 = v2 @ v2
+            n[j] = rl - (2 / c2) * (v2 @ rl) * v2 if c2 > 0 else rl
+    return np.stack([np.interp(u, grid, n[:, k]) for k in range(3)], 1)
 
 
 def _frames(frame, u: np.ndarray) -> dict[str, np.ndarray]:
-    point = jax.jit(jax.vmap(lambda v: frame.point(v)))(jnp.asarray(u))
-    return {k: np.asarray(getattr(point, k)) for k in ("r", "T", "N1", "N2")}
+    """r, T, N1, N2 at the curve parameters `u` (a transported frame's N1 by `transported_normals`)."""
+    padded = jnp.asarray(_padded(u, MAX_SAMPLES))
+    if isinstance(frame, RotationMinimizingFrame):
+        states = jnp.asarray(_padded(transported_normals(frame, u), MAX_SAMPLES))
+        point = jax.jit(jax.vmap(frame.point))(padded, states)
+    else:
+        point = jax.jit(jax.vmap(frame.point))(padded)
+    return {k: np.asarray(getattr(point, k))[: len(u)] for k in ("r", "T", "N1", "N2")}
 
 
 def _path_points(curve, u_visited: np.ndarray) -> np.ndarray:
