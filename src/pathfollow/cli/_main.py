@@ -191,8 +191,13 @@ def _view(built, name: str, result):
     def draw(stage, columns):
         from ..view import run_scene, write_view
 
-        write_view(stage / "view.html", run_scene(built.loop.controller.model, built.loop.frame, columns,
-                                                  built.scenario.robot, name, result.status, result.reason))
+        try:
+            write_view(stage / "view.html", run_scene(built.loop.controller.model, built.loop.frame, columns,
+                                                      built.scenario.robot, name, result.status, result.reason))
+        except Exception as err:  # the run's results matter more than its page
+            if os.environ.get("PATHFOLLOW_DEBUG"):
+                raise
+            warnings.warn(f"view.html not written: {type(err).__name__}: {err}", stacklevel=1)
 
     return draw
 

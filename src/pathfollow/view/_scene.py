@@ -142,8 +142,12 @@ def scene(arm, frame, columns: dict[str, np.ndarray], *, robot=None, title: str 
     first) of every body, the path, the frame (r, T, N1, N2) at the foot point, the
     end-effector's trace with its distance to the path |(q2, q3)|, and the errors."""
     rows = len(columns["t"])
-    idx = sample_indices(rows, max_samples)
     n = arm.n_joints
+    shown = ["t", "x", "y", "z", "u_path", *(f"theta{i}" for i in range(1, n + 1))]
+    finite = np.flatnonzero(np.all([np.isfinite(np.asarray(columns[k], dtype=float)) for k in shown], axis=0))
+    if len(finite) == 0:
+        raise ValueError("the run has no row with finite joint positions to show")
+    idx = finite[sample_indices(len(finite), max_samples)]  # a failed solve's non-finite rows left out
     theta = np.stack([np.asarray(columns[f"theta{i}"], dtype=float)[idx] for i in range(1, n + 1)], 1)
     R, p = _poses(arm, theta)
     meshes = arm_meshes(arm, robot, theta)
