@@ -117,6 +117,42 @@ def test_large_meshes_are_decimated():
     assert all(np.all(m.faces < len(m.vertices)) for m in meshes)
 
 
+MJCF = """<mujoco>
+  <worldbody>
+    <geom name="floor-box" type="box" size="0.2 0.2 0.02"/>
+    <body name="upper" pos="0 0 0.1">
+      <joint name="j1" type="hinge" axis="0 0 1"/>
+      <inertial pos="0.2 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+      <geom name="upper-look" type="capsule" fromto="0 0 0 0.4 0 0" size="0.03" contype="0" conaffinity="0"/>
+      <geom name="upper-hit" type="box" size="0.2 0.04 0.04" pos="0.2 0 0"/>
+      <body name="lower" pos="0.4 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0"/>
+        <inertial pos="0.15 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
+        <geom name="lower-look" type="cylinder" fromto="0 0 0 0.3 0 0" size="0.02" contype="0" conaffinity="0"/>
+        <body name="tip" pos="0.3 0 0">
+          <joint name="j3" type="slide" axis="1 0 0"/>
+          <inertial pos="0 0 0" mass="0.1" diaginertia="0.001 0.001 0.001"/>
+          <geom name="tip-look" type="sphere" size="0.03" contype="0" conaffinity="0"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>"""
+
+
+def test_an_mjcf_shows_its_visual_geoms_in_their_bodies(tmp_path):
+    from pathfollow.robots import from_mjcf
+
+    path = tmp_path / "arm.xml"
+    path.write_text(MJCF)
+    arm = from_mjcf(path, "tip")
+    meshes = file_meshes(path, arm)
+    assert [(m.name, m.body) for m in meshes] == [("upper-look", 0), ("lower-look", 1), ("tip-look", 2)]
+    upper = meshes[0].vertices  # the capsule from the joint along x, in its body's frame
+    np.testing.assert_allclose([upper[:, 0].min(), upper[:, 0].max()], [-0.03, 0.43], atol=1e-9)
+    np.testing.assert_allclose(np.abs(meshes[2].vertices).max(0), [0.03, 0.03, 0.03], atol=1e-9)
+
+
 def test_an_arm_without_geometry_gets_capsules():
     rows = [dict(type="revolute", a=0.0, alpha=np.pi / 2, d=0.3, theta=0.0, mass=1.0, com=[0, 0, 0],
                  inertia=np.eye(3).tolist()),
@@ -197,13 +233,16 @@ def test_report_marks_stopped_and_invalid_cases_and_reruns_each():
 
 
 @pytest.mark.slow
-def test_view_rewrites_the_page_of_a_run_and_refuses_a_folder_without_one(tmp_path):
+def test_view_rewrites_the_page_of_a_run_and_refuses_a_folder_without_one(tmp_path, monkeypatch):
     out = tmp_path / "run"
     res = runner.invoke(app, ["run", "paper-linear", "--out", str(out), "--no-view", "--set", "simulation.t_end=5"])
     assert res.exit_code == 0, res.output
     assert not (out / "view.html").exists()
-    res = runner.invoke(app, ["view", str(out), "--no-open"])
+    opened = []
+    monkeypatch.setattr("webbrowser.open", opened.append)
+    res = runner.invoke(app, ["view", str(out)])
     assert res.exit_code == 0, res.output
+    assert opened == [(out / "view.html").resolve().as_uri()]
     data, _ = page_parts((out / "view.html").read_text(encoding="utf-8"))
     csv = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)
     np.testing.assert_allclose(data["t"], csv["t"], atol=1e-6)
