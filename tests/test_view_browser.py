@@ -104,9 +104,15 @@ def test_the_view_renders_offline_and_the_slider_moves_the_arm(browser, run_dir)
     assert view.errors == []
     assert view.requests == [(run_dir / "view.html").resolve().as_uri()]  # the page itself, nothing else
     assert page.locator("#arm-view canvas").count() > 0
+    page.uncheck("#follow")  # the whole scene, fixed axes
 
     first = view.shot("#arm-view")
-    assert first.std() > 20 and (differs(first, np.full_like(first, 255))).mean() > 0.05  # not blank
+    every = "Array.from(document.getElementById('arm-view').data.keys())"
+    page.evaluate(f"() => Plotly.restyle(document.getElementById('arm-view'), {{visible: false}}, {every})")
+    empty = view.shot("#arm-view")  # the axes and the legend only
+    page.evaluate(f"() => Plotly.restyle(document.getElementById('arm-view'), {{visible: true}}, {every})")
+    assert differs(first, empty).mean() > 0.01, "the canvas shows no data"  # not blank
+    assert np.array_equal(view.shot("#arm-view"), first)
     times = np.genfromtxt(run_dir / "trajectory.csv", delimiter=",", names=True)["t"]
     last = int(page.evaluate("document.getElementById('slider').max"))
     assert last == len(times) - 1
@@ -132,6 +138,9 @@ def test_the_view_renders_offline_and_the_slider_moves_the_arm(browser, run_dir)
     assert float(page.evaluate("document.getElementById('time').dataset.t")) == pytest.approx(times[middle], abs=1e-9)
     cursor = page.evaluate("document.getElementById('errors').layout.shapes[0].x0")
     assert cursor == pytest.approx(times[middle], abs=1e-9)
+    page.check("#follow")  # the box about the end effector
+    z = np.genfromtxt(run_dir / "trajectory.csv", delimiter=",", names=True)["z"][middle]
+    assert np.mean(page.evaluate("document.getElementById('arm-view').layout.scene.zaxis.range")) == pytest.approx(z, abs=1e-5)
     page.check("#log")
     assert page.evaluate("document.getElementById('errors').layout.yaxis.type") == "log"
     page.click("#reset")

@@ -60,11 +60,51 @@ def _significant(a, digits: int = 5):
     return [float(f"{x:.{digits}g}") if math.isfinite(x) else None for x in np.asarray(a, dtype=float).ravel()]
 
 
+def _matrices(q: np.ndarray) -> np.ndarray:
+    """Rotation matrices of unit quaternions (w, x, y, z) (..., 4) -> (..., 3, 3)."""
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    return np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+                     np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+                     np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1)], -2)
+
+
+def _bounds(scene: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The box the scene stays in at every sample (fixed axes: the view does not rescale as the arm
+    moves): the path, the trace, the fixed meshes and each body's meshes around its positions."""
+    p, q = np.asarray(scene["position"]), np.asarray(scene["rotation"])
+    points = [np.asarray(scene["path"]), np.asarray(scene["trace"])]
+    for m in scene["meshes"]:
+        v = np.asarray(m.vertices)
+        if m.body < 0:
+            points.append(v)
+            continue
+        lo, hi = v.min(0), v.max(0)  # the mesh's box, its 8 corners at every sample
+        corners = np.array([[(lo, hi)[i >> k & 1][k] for k in range(3)] for i in range(8)])
+        points.append((np.einsum("sij,cj->sci", _matrices(q[:, m.body]), corners) + p[:, m.body, None]).reshape(-1, 3))
+    every = np.concatenate(points)
+    every = every[np.all(np.isfinite(every), axis=1)]
+    lo, hi = every.min(0), every.max(0)
+    pad = 0.05 * float(np.max(hi - lo) or 1.0)
+    return lo - pad, hi + pad
+
+
+def _window(scene: dict) -> float:
+    """Half the side of the box that follows the end effector (the arm's size: the median over the
+    samples of the farthest body but the first from the tool point, times 1.2)."""
+    p, tool = np.asarray(scene["position"]), np.asarray(scene["trace"])
+    bodies = p[:, 1:] if p.shape[1] > 1 else p
+    far = np.nanmax(np.linalg.norm(bodies - tool[:, None], axis=-1), axis=1)
+    return float(1.2 * max(np.nanmedian(far), 1e-3))
+
+
 def page_data(scene: dict) -> dict:
     """The JSON blob of the page: positions to 1 µm, quaternions to 1e-6, mesh vertices to 10 µm,
-    errors to 6 significant digits."""
+    errors to 6 significant digits; the scene's fixed box (`bounds`) and the box that follows the
+    end effector (half side `window`), followed from the start where the scene is over 6 windows."""
     path, trace = np.asarray(scene["path"]), np.asarray(scene["trace"])
-    extent = np.ptp(np.concatenate([path, trace]), axis=0)
+    extent = np.sort(np.ptp(np.concatenate([path, trace]), axis=0))
+    lo, hi = _bounds(scene)
+    window = _window(scene)
     f = scene["frame"]
     reason = scene.get("reason")
     status_line = scene["status"] if not reason else f"{scene['status']}: {reason}"
@@ -80,7 +120,10 @@ def page_data(scene: dict) -> dict:
                    for m in scene["meshes"]],
         "path": _rounded(path, 5),
         "frame": _rounded(np.stack([f["r"], f["T"], f["N1"], f["N2"]], 1), 5),
-        "axis_length": float(0.12 * max(float(np.max(extent)), 1e-3)),
+        "axis_length": float(max(0.12 * extent[1], 0.03 * extent[2], 1e-3)),
+        "bounds": _rounded(np.stack([lo, hi]), 4),
+        "window": round(window, 4),
+        "follow": bool(float(np.max(hi - lo)) > 6 * window),
         "trace": _rounded(trace, 6),
         "distance": _significant(scene["distance"], 4),
         "errors": {k: _significant(v, 6) for k, v in scene["errors"].items()},
