@@ -239,7 +239,8 @@ def _report(summary: dict, out: Path, figures: bool = False, view: bool = False)
 
 @app.command()
 def view(
-    out: Annotated[Path, typer.Argument(help="A run's directory (what `pathfollow run --out` wrote).", show_default=False)],
+    out: Annotated[Path, typer.Argument(help="A run's directory (what `pathfollow run --out` wrote).", show_default=False,
+                                        metavar="OUT_DIR")],
     open_: Annotated[bool, typer.Option("--open/--no-open", help="Open the page in the default browser.")] = True,
 ):
     """(Re)write view.html of a run from its files (trajectory.csv, scenario.toml, summary.json) and open it.
