@@ -270,3 +270,17 @@ def test_a_transported_frame_is_the_frames_own(name):
     u = np.linspace(lo, hi, 25)
     exact = np.asarray(jax.vmap(frame.init_state)(jnp.asarray(u)))  # dN1/du = -(N1, dT/du) T by Dopri8
     np.testing.assert_allclose(transported_normals(frame, u), exact, atol=1e-6)
+
+
+def test_keys_into_one_list_or_the_payload_merge_into_one_item():
+    from pathfollow.sweep import case_overrides
+
+    scenario, label = load_scenario("panda-helix")
+    scenario = resolve(scenario, 7, label)
+    items = case_overrides(scenario, {"plant.payload.mass": 1.5, "plant.payload.com[2]": 0.05, "controller.kd[1]": 3.0,
+                                      "controller.kd[6]": 0.5, "controller.kp": 0.2})
+    kd = list(scenario.controller.kd)
+    kd[1], kd[6] = 3.0, 0.5
+    assert items == ["plant.payload={mass = 1.5, com = [0.0, 0.0, 0.05]}", f"controller.kd={kd!r}", "controller.kp=0.2"]
+    case, _ = load_scenario("panda-helix", items)
+    assert case.plant.payload.mass == 1.5 and list(case.plant.payload.com) == [0.0, 0.0, 0.05] and case.controller.kd == kd
