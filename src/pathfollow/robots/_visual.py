@@ -118,7 +118,7 @@ def _primitive(mujoco, kind: int, size) -> tuple[np.ndarray, np.ndarray] | None:
     return None  # planes, height fields, lines
 
 
-def _geometry_model(path: Path, kind: str):
+def _geometry_model(path: Path):
     """The file compiled with its geometry kept: meshes MuJoCo cannot find or read removed with
     their geoms (the loader warns of missing ones), textures and materials dropped."""
     mujoco = _mujoco()
@@ -145,7 +145,7 @@ def _geometry_model(path: Path, kind: str):
     return spec.compile()
 
 
-def file_meshes(path, arm: TreeArm, kind: str | None = None, locked: Mapping[str, float] | None = None,
+def file_meshes(path, arm: TreeArm, locked: Mapping[str, float] | None = None,
                 max_faces: int = MAX_FACES) -> list[LinkMesh]:
     """The geometry of the arm file `path` (that `arm` was read from) as meshes in the arm's body
     frames: the visual geoms (those that collide with nothing) where the file has any, else every
@@ -154,7 +154,7 @@ def file_meshes(path, arm: TreeArm, kind: str | None = None, locked: Mapping[str
     chain are placed at `locked` (default 0), as in the arm."""
     mujoco = _mujoco()
     path = Path(path)
-    model = _geometry_model(path, kind or ("urdf" if path.suffix.lower() == ".urdf" else "mjcf"))
+    model = _geometry_model(path)
     data = mujoco.MjData(model)
     locked = dict(locked or {})
     names = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_JOINT, j) or "" for j in range(model.njnt)]

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..geometry import RotationMinimizingFrame
-from ..robots import RTR, LinkMesh, TreeArm, file_meshes, rtr_meshes, stick_meshes
+from ..robots import RTR, LinkMesh, TreeArm, bundled_file, file_meshes, rtr_meshes, stick_meshes
 
 #: a page shows at most this many samples of a run (first and last kept; 300 s at 0.1 s is 3001 rows)
 MAX_SAMPLES = 1000
@@ -62,12 +62,10 @@ def arm_meshes(arm, robot=None, theta=None) -> list[LinkMesh]:
         reach = float(arm.l2 + arm.l3)
         return rtr_meshes(arm, (min(0.0, float(heights.min())) - 0.3 * reach, float(heights.max()) + 0.3 * reach))
     if isinstance(arm, TreeArm) and robot is not None and robot.model != "dh":
-        from ..robots import bundled_file
-
-        file, kind = (robot.file, robot.model) if robot.model in ("urdf", "mjcf") else (bundled_file(robot.model), "urdf")
+        file = robot.file if robot.model in ("urdf", "mjcf") else bundled_file(robot.model)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a missing mesh was reported when the arm was read
-            meshes = file_meshes(Path(file), arm, kind=kind, locked=getattr(robot, "locked", None))
+            meshes = file_meshes(Path(file), arm, locked=getattr(robot, "locked", None))
         if meshes:
             return meshes
     return stick_meshes(arm)
