@@ -120,7 +120,7 @@ def page_data(scene: dict) -> dict:
                    for m in scene["meshes"]],
         "path": _rounded(path, 5),
         "frame": _rounded(np.stack([f["r"], f["T"], f["N1"], f["N2"]], 1), 5),
-        "axis_length": float(max(0.12 * extent[1], 0.03 * extent[2], 1e-3)),
+        "axis_length": float(max(0.12 * extent[1], 0.03 * extent[2], 0.1 * window, 1e-3)),
         "bounds": _rounded(np.stack([lo, hi]), 4),
         "window": round(window, 4),
         "follow": bool(float(np.max(hi - lo)) > 6 * window),
