@@ -65,6 +65,41 @@ def test_expressions_outside_the_whitelist_are_refused(text):
         parse_expression(text, "t")
 
 
+def test_long_sums_are_evaluated_by_a_loop_and_match_their_closed_form():
+    """5000 terms (far past Python's recursion limit as a left-deep tree) and mixed chains."""
+    text = " + ".join(f"{i}*t" for i in range(5000))
+    assert float(parse_expression(text, "t")(jnp.asarray(2.0))) == 2.0 * sum(range(5000))
+    mixed = "1 - t*2/4*3 - 5 + t**2 - -t"
+    assert float(parse_expression(mixed, "t")(jnp.asarray(2.0))) == 1 - 2 * 2 / 4 * 3 - 5 + 2**2 + 2
+
+
+@pytest.mark.parametrize("text, words", [
+    (" + ".join(["t"] * 200_000), "characters long; at most 50000"),
+    ("sin(" * 120 + "t" + ")" * 120, "nested more than 100 levels"),
+    ("-" * 5000 + "t", "nested too deeply"),
+    ("2**" * 3000 + "t", "nested too deeply"),
+    ("(" * 300 + "t" + ")" * 300, "not a valid expression"),
+])
+def test_every_expression_size_is_a_result_or_a_clear_error(text, words):
+    with pytest.raises(ExpressionError, match=words) as err:
+        parse_expression(text, "t")
+    assert len(str(err.value)) < 300  # the expression is quoted by its ends
+
+
+def test_a_formula_of_200000_terms_is_bad_input_not_an_internal_failure(tmp_path):
+    """issue 12, item 5: it was "internal failure: RecursionError", exit 1."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "long.toml"
+    path.write_text('[reference]\ns_d = "' + " + ".join(["0.001*t"] * 200_000) + '"\n')
+    proc = subprocess.run([sys.executable, "-m", "pathfollow.cli", "run", str(path), "--out", str(tmp_path / "o")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2, proc.stderr
+    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("error: ") and "[reference] s_d" in proc.stderr
+    assert "at most 50000" in proc.stderr and not (tmp_path / "o").exists()
+
+
 def test_defaults_are_the_papers_values():
     s = Scenario()
     assert (s.robot.l2, s.robot.l3, s.robot.m2, s.robot.m3, s.robot.g) == (0.9, 1.0, 20.0, 20.0, 9.81)
