@@ -31,17 +31,18 @@ def test_the_plant_never_receives_more_than_its_torque_limit():
 
 
 def test_a_control_period_runs_the_sampled_loop_from_the_scenario():
-    """[control] period routes `Built.simulate` to the sampled loop: the torque rows are the ones
-    held over each period, and with a 2 ms period the errors follow the continuous run's closely."""
-    b = build(*load_scenario("paper-linear", ["control.period=0.002", "control.substeps=1", "simulation.t_end=4",
+    """[control] period and substeps route `Built.simulate` to the sampled loop with those numbers
+    (how close it is to the continuous run: tests/test_sampled.py)."""
+    from pathfollow.simulation import simulate_sampled
+
+    b = build(*load_scenario("paper-linear", ["control.period=0.002", "control.substeps=3", "simulation.t_end=4",
                                               "simulation.output_dt=0.01"]))
     r = b.simulate()
-    assert r.status == "done" and "zero-order hold" in r.solver and "0.002" in r.solver
-    c = build(*load_scenario("paper-linear", ["simulation.t_end=4", "simulation.output_dt=0.01"]))
-    continuous = c.simulate()
-    e, e_c = np.asarray(r.signals.e), np.asarray(continuous.signals.e)
-    assert e.shape == e_c.shape and np.max(np.abs(e - e_c)) < 1e-3 * np.max(np.abs(e_c))
-    assert np.max(np.abs(e - e_c)) > 0  # not the continuous run itself
+    assert r.status == "done" and "zero-order hold" in r.solver and "0.002" in r.solver and "(3 per period)" in r.solver
+    direct = simulate_sampled(b.loop, b.state0, 4.0, 0.01, period=0.002, substeps=3)
+    np.testing.assert_array_equal(np.asarray(r.signals.e), np.asarray(direct.signals.e))
+    np.testing.assert_array_equal(r.t, direct.t)
+    assert r.t[-1] == pytest.approx(4.0) and len(r.t) == 401
 
 
 def test_measurement_noise_is_gaussian_per_sample_and_reproducible():

@@ -72,9 +72,12 @@ def test_batched_metrics_equal_single_runs(small):
         assert abs(int(table["num_steps"][i]) - r.stats["num_steps"]) <= 10
 
 
-def test_an_impossible_start_is_an_invalid_row_not_a_failure():
-    table = run_sweep("paper-linear", {"initial.offset[0]": np.array([0.1, 3.0])}, SHORT, chunk_size=2)
+def test_an_impossible_start_is_an_invalid_row_not_a_failure(small):
+    # the keys and chunk size of `small`: the same compiled chunk
+    grid = {"controller.kp": np.array([0.05]), "initial.offset[0]": np.array([0.05, 3.0]), "robot.m3": np.array([15.0])}
+    table = run_sweep("paper-quadratic", grid, SHORT, chunk_size=4)
     assert list(table["status"]) == ["done", "invalid"]
+    np.testing.assert_array_equal(table["final_e_2"][0], small[1]["final_e_2"][0])  # the same case as small's first
     assert np.isnan(table["final_e_2"][1]) and "not valid" in table["reason"][1]
 
 
