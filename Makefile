@@ -11,12 +11,13 @@
 # make lint:    ruff over src, tests, bench and examples
 # make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md,
 #               and a 7-joint arm against Pinocchio, writes bench/RESULTS-arms.md
+# make bench-large: the 100 000-case metrics-only sweep measured once (~40 minutes), writes bench/RESULTS-large.md
 PYTHON ?= python3
 VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install browser demo test test-long test-fast lint bench clean
+.PHONY: install browser demo test test-long test-fast lint bench bench-large clean
 
 install: $(STAMP)
 
@@ -53,3 +54,6 @@ clean:
 bench: install
 	$(BIN)/python bench/run.py
 	$(BIN)/python bench/arm.py
+
+bench-large: install
+	$(BIN)/python bench/large.py
