@@ -50,13 +50,13 @@ def test_a_start_outside_the_configured_tube_is_rejected_however_it_is_given():
 def test_a_sweep_gives_the_start_the_verdict_of_a_single_run():
     """The sweep's start of a case (traced, vmapped over the cases) is `check_start` too."""
     from pathfollow.sweep import make_template
-    from pathfollow.sweep._run import _case, _start
+    from pathfollow.sweep import apply_case, case_start
 
     theta = _theta_at((0.0, 0.6))
     for start in ("initial.offset=[0, 0.6]", f"initial.theta={theta}"):
         scenario, label = load_scenario("paper-linear", [start])
         tpl = make_template(scenario, label)
-        starts = eqx.filter_jit(jax.vmap(lambda v: _start(tpl, _case(tpl, {"simulation.tube": v}))))
+        starts = eqx.filter_jit(jax.vmap(lambda v: case_start(tpl, apply_case(tpl, {"simulation.tube": v}))))
         states, ok = starts(jnp.asarray([0.2, 0.9]))
         assert list(np.asarray(ok)) == [False, True], start
         np.testing.assert_allclose(np.asarray(states.plant.theta[1]), theta, rtol=0, atol=1e-12)

@@ -8,7 +8,7 @@ import pytest
 
 from pathfollow.scenario import build, load_scenario
 from pathfollow.sweep import GridError, run_sweep
-from pathfollow.sweep._run import _case, make_template
+from pathfollow.sweep import apply_case, make_template
 
 SAMPLED = ["simulation.t_end=5", "simulation.output_dt=0.5", "control.period=0.01", "control.substeps=2",
            "controller.kp=1", "plant.noise_theta=1e-4", "plant.noise_dtheta=1e-3"]
@@ -43,7 +43,7 @@ def test_plant_keys_build_the_plant_a_single_run_builds():
     scenario, label = load_scenario("panda-helix", base)
     tpl = make_template(scenario, label)
     numbers = {"plant.payload.mass": 1.5, "plant.payload.com[0]": 0.02, "plant.mass_scale[6]": 0.9, "plant.seed": 11.0}
-    case = _case(tpl, numbers)
+    case = apply_case(tpl, numbers)
     single = build(*load_scenario("panda-helix", base + [
         "plant.payload={mass = 1.5, com = [0.02, 0.0, 0.05]}", "plant.mass_scale=[1, 1, 1, 1, 1, 1, 0.9]",
         "plant.seed=11"]))

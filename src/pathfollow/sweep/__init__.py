@@ -3,7 +3,7 @@ here or on a dask.distributed cluster; one row of metrics per case."""
 
 from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
 from ._keys import KEY_HELP, Key, sweepable_keys
-from ._run import TRAJECTORY_SIGNALS, Sweep, Template, make_template, prepare, run_chunk, run_sweep
+from ._run import TRAJECTORY_SIGNALS, Sweep, Template, apply_case, case_start, make_template, prepare, run_chunk, run_sweep
 
-__all__ = ["KEY_HELP", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Sweep", "Template", "cases_from_specs",
-           "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep", "sweepable_keys"]
+__all__ = ["KEY_HELP", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Sweep", "Template", "apply_case",
+           "case_start", "cases_from_specs", "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep", "sweepable_keys"]

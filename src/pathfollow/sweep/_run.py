@@ -92,7 +92,7 @@ def make_template(scenario: Scenario, label: str) -> Template:
     )
 
 
-def _case(tpl: Template, numbers: dict):
+def apply_case(tpl: Template, numbers: dict):
     """Apply one case's numbers to the template (traceable)."""
     case = {"loop": tpl.loop, "rtol": tpl.rtol, "atol": tpl.atol, "s0": tpl.s0, "offset": tpl.offset,
             "dtheta": tpl.dtheta, "arm": tpl.arm, "mass_scale": tpl.mass_scale, "payload_mass": tpl.payload_mass,
@@ -104,7 +104,7 @@ def _case(tpl: Template, numbers: dict):
     return case
 
 
-def _start(tpl: Template, case):
+def case_start(tpl: Template, case):
     """The state of a case and whether it is a valid start (`simulation.check_start`, the same
     check as a single run's); invalid cases run from the template's start."""
     start = dict(offset=case["offset"]) if tpl.offset_start else dict(theta=tpl.theta)
@@ -121,8 +121,8 @@ def run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: floa
     solver, root_finder = default_solver(), default_root_finder()
 
     def one(nums):
-        case = _case(tpl, nums)
-        state0, ok = _start(tpl, case)
+        case = apply_case(tpl, nums)
+        state0, ok = case_start(tpl, case)
         if tpl.period is not None:
             m, kept = run_metrics_sampled(case["loop"], state0, tpl.period, rows, tpl.substeps, tol, keep)
             m["outcome"] = jnp.where(ok, m["outcome"], code_of("invalid_start"))
