@@ -49,8 +49,7 @@ def test_a_start_outside_the_configured_tube_is_rejected_however_it_is_given():
 
 def test_a_sweep_gives_the_start_the_verdict_of_a_single_run():
     """The sweep's start of a case (traced, vmapped over the cases) is `check_start` too."""
-    from pathfollow.sweep import make_template
-    from pathfollow.sweep import apply_case, case_start
+    from pathfollow.sweep import apply_case, case_start, make_template
 
     theta = _theta_at((0.0, 0.6))
     for start in ("initial.offset=[0, 0.6]", f"initial.theta={theta}"):

@@ -7,8 +7,7 @@ import numpy as np
 import pytest
 
 from pathfollow.scenario import build, load_scenario
-from pathfollow.sweep import GridError, run_sweep
-from pathfollow.sweep import apply_case, make_template
+from pathfollow.sweep import GridError, apply_case, make_template, run_sweep
 
 SAMPLED = ["simulation.t_end=5", "simulation.output_dt=0.5", "control.period=0.01", "control.substeps=2",
            "controller.kp=1", "plant.noise_theta=1e-4", "plant.noise_dtheta=1e-3"]

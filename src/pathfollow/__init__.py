@@ -15,3 +15,12 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    # `pathfollow.tune` without importing the tuning layer (optax, diffrax's adjoints) at `import pathfollow`
+    if name == "tune":
+        from .tuning import tune
+
+        return tune
+    raise AttributeError(f"module 'pathfollow' has no attribute {name!r}")

@@ -293,6 +293,62 @@ def sweep(
                       out_console, err_console, _fail)
 
 
+@app.command()
+def tune(
+    scenario: Annotated[str, typer.Argument(help="The scenario: a file or a bundled name.", show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="Directory for tuned.toml, history.parquet, tune.json and the "
+                                      "figures.", show_default=False)],
+    param: Annotated[list[str], typer.Option("--param", help="KEY or KEY=LO:HI, a numeric scenario key to tune "
+                                             "(any sweepable key but simulation.* and plant.seed), e.g. "
+                                             "controller.kp=0.01:1, controller.kd[0]=5:500; default bounds: a "
+                                             "decade either side of the scenario's value. Repeat for several.",
+                                             show_default=False)] = [],
+    objective: Annotated[str, typer.Option("--objective", help='ise (int |e|^2 dt), itae (int t |e| dt) or '
+                                           '"time-to TOL" (the time until every |e_j| < TOL m stays, as a smooth '
+                                           "surrogate).")] = "ise",
+    max_torque: Annotated[str | None, typer.Option("--max-torque", help='Peak |u_i| allowed: one number, one per '
+                                                   'joint (4.2,396,10), or "model" (the arm\'s effort limits).',
+                                                   show_default=False)] = None,
+    max_error: Annotated[float | None, typer.Option("--max-error", help="Peak max_j |e_j| allowed [m].",
+                                                    show_default=False)] = None,
+    iterations: Annotated[int, typer.Option("--iterations", help="Most iterates (runs with their gradient).")] = 50,
+    time_limit: Annotated[float | None, typer.Option("--time", help="Stop after this many seconds (compilation "
+                                                     "included).", show_default=False)] = None,
+    learning_rate: Annotated[float, typer.Option("--learning-rate", help="Adam's step in the parameters' unbounded "
+                                                 "coordinates (decays along a cosine to 1/100).")] = 0.1,
+    penalty: Annotated[float, typer.Option("--penalty", help="Weight of the constraints' quadratic penalty "
+                                           "(the objective is divided by its value at the start).")] = 1e3,
+    width: Annotated[float, typer.Option("--width", help="time-to: width of the soft indicator, on "
+                                         "log(|e_j| / TOL).")] = 0.05,
+    set_: Annotated[list[str], typer.Option("--set", help="Override a key of the scenario, as for run.",
+                                            show_default=False)] = [],
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Draw objective.png/.svg and "
+                                          "before-after.png/.svg.")] = True,
+):
+    """Tune numeric scenario keys (gains, ...) by the gradient of a run's objective through the simulation.
+
+    Each iterate runs the scenario with the parameters' current values and its exact gradient
+    (reverse mode through the diffrax solve, checkpointed; or through the sampled loop), then
+    takes an Adam step within the bounds. Constraints (--max-torque, --max-error) are quadratic
+    penalties on smooth peaks. The MuJoCo plant is not differentiable (bad input).
+
+    Writes tuned.toml (the scenario with the tuned values), history.parquet (every iterate:
+    parameters, objective, constraints, gradient), tune.json, objective.png and before-after.png.
+
+    Example:
+
+      pathfollow tune paper-linear --out out/tune --param controller.kp=0.01:1 --param controller.kd=5:500
+
+      pathfollow tune paper-linear --out out/t --param "controller.kp[1]=0.02:2" --objective "time-to 1e-3"
+      --max-torque 4.2,396,10
+    """
+    from ._tune import tune_command
+
+    with _internal_failures():
+        tune_command(scenario, out, param, objective, max_torque, max_error, iterations, time_limit, learning_rate,
+                     penalty, width, set_, figures, out_console, err_console, _fail)
+
+
 STUDIES = ("robustness",)
 
 

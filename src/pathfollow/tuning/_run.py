@@ -1,0 +1,148 @@
+"""One run of a case as a differentiable function of its numbers: the closed loop integrated with
+the run's integral objectives as extra states (so they are exact to the solver's tolerance), its
+errors and torques sampled on the output grid (for the peak constraints and the true metrics).
+
+Continuous control: diffrax with `RecursiveCheckpointAdjoint` (reverse mode through the solve,
+checkpointed: memory O(log max_steps) states a step, one backward pass for any number of
+parameters; the gradient is that of the discretised solve, the step sizes taken as given).
+Sampled control: a `jax.lax.scan` over the periods, each a checkpointed (`jax.checkpoint`)
+sample and fixed-step RK4: exactly differentiable. No events: the stop conditions are checked on
+the samples afterwards (a run that would have stopped is flagged, not cut short: a shorter
+integral must not look better)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import diffrax
+import equinox as eqx
+import jax
+import jax.numpy as jnp
+import numpy as np
+from jax.flatten_util import ravel_pytree
+from jaxtyping import Array
+
+from ..plants import rk4_steps
+from ..simulation import (
+    ClosedLoop,
+    LoopState,
+    code_of,
+    control_sample,
+    default_solver,
+    held_torque_field,
+    output_times,
+)
+from ..sweep import Template, apply_case, case_start
+
+#: the integrals carried as states, in this order (see `integrands`)
+INTEGRALS = ("ise", "itae", "time-to")
+
+
+class Run(eqx.Module):
+    """What the objectives and constraints read: the integrals (`INTEGRALS`), the errors e_xi and
+    the torques at the samples t, `valid` where a sample was reached, and how the run ended
+    (a `simulation.RESULTS` code: `completed`, the first stop condition crossed, or the solver's
+    failure)."""
+
+    integrals: Array
+    t: Array
+    e: Array
+    torque: Array
+    valid: Array
+    outcome: Array
+
+
+def integrands(t, e, tol, width):
+    """d/dt of the integrals: |e|^2 (ISE), t |e| (ITAE), and the soft indicator of being outside
+    the tolerance, 1 - prod_j (1 - sigmoid(log(|e_j| / tol) / width)) (time-to TOL: its integral
+    is the time spent with some |e_j| >= tol, smoothed over |e_j| within a factor exp(+-width) of
+    tol; for an error decaying exponentially through tol it equals the crossing time)."""
+    norm2 = e @ e
+    a = jnp.sqrt(e * e + (1e-6 * tol) ** 2)
+    inside = jnp.prod(jax.nn.sigmoid(-jnp.log(a / tol) / width))
+    return jnp.stack([norm2, t * jnp.sqrt(norm2 + 1e-30), 1.0 - inside])
+
+
+def _error(loop: ClosedLoop, t, state: LoopState):
+    k = loop.kinematics(state)
+    return jnp.stack([state.s, k.q[1], k.q[2]]) - loop.controller.kinematic.reference.xi_d(t)
+
+
+def _outcome(loop: ClosedLoop, state0, states_t, states, valid, failed):
+    """The RESULTS code: the first real stop condition whose sign changed from the start on a
+    reached sample (boolean ones, a profile's arrival, do not count), or the solver's failure."""
+    conds = [(name, g) for name, g, _ in loop.stop_conditions(state0.u)]
+    first, code = jnp.inf, jnp.asarray(code_of("completed"))
+    for name, g in conds:
+        g0 = jnp.asarray(g(jnp.asarray(0.0), state0))
+        if jnp.issubdtype(g0.dtype, jnp.bool_):
+            continue
+        g_t = jax.vmap(g)(states_t, states)
+        crossed = valid & (jnp.sign(g_t) != jnp.sign(g0))
+        t_cross = jnp.min(jnp.where(crossed, states_t, jnp.inf))
+        code = jnp.where(t_cross < first, code_of(name), code)
+        first = jnp.minimum(first, t_cross)
+    return jnp.where(failed, code_of("solver_failed"), code)
+
+
+def run_case(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol, width) -> Run:
+    """The case `numbers` (sweepable keys -> values) of the template, run to t_end, sampled at ts
+    (`sample_times`). Traceable and differentiable in the numbers."""
+    case = apply_case(tpl, numbers)
+    loop, (state0, _) = case["loop"], case_start(tpl, case)
+    if tpl.period is not None:
+        return _sampled(loop, state0, tpl.period, ts.shape[0], tpl.substeps, tol, width)
+    controller = diffrax.PIDController(rtol=case["rtol"], atol=case["atol"], pcoeff=0.3, icoeff=0.3)
+    if tpl.step_points:
+        controller = diffrax.ClipStepSizeController(controller, jump_ts=jnp.asarray(tpl.step_points))
+    y0, unravel = ravel_pytree((state0, jnp.zeros(len(INTEGRALS))))
+
+    def field(t, y, args):
+        state, _ = unravel(y)
+        return ravel_pytree((loop(t, state), integrands(t, _error(loop, t, state), tol, width)))[0]
+
+    sol = diffrax.diffeqsolve(
+        diffrax.ODETerm(field), default_solver(), 0.0, t_end, None, y0,
+        saveat=diffrax.SaveAt(subs=[diffrax.SubSaveAt(ts=ts), diffrax.SubSaveAt(t1=True)]),
+        stepsize_controller=controller, max_steps=max_steps,
+        adjoint=diffrax.RecursiveCheckpointAdjoint(), throw=False,
+    )
+    states, _ = jax.vmap(unravel)(sol.ys[0])
+    _, integrals = unravel(sol.ys[1][0])
+    signals = jax.vmap(loop.signals)(ts, states)
+    valid = jnp.isfinite(sol.ts[0])
+    failed = sol.result != diffrax.RESULTS.successful
+    outcome = _outcome(loop, state0, ts, states, valid, failed | ~jnp.all(jnp.isfinite(integrals)))
+    return Run(integrals=integrals, t=ts, e=signals.e, torque=signals.torque, valid=valid, outcome=outcome)
+
+
+def _sampled(loop: ClosedLoop, state0, period, n_periods: int, substeps: int, tol, width) -> Run:
+    """Sampled control as `simulation.simulate_sampled` runs it (the plant read at each sample,
+    `control_sample`, the torque held over the period under RK4) for `n_periods` periods, the
+    integrands integrated by the same RK4 steps; the samples are the periods' starts."""
+
+    @jax.checkpoint
+    def one_period(carry, k):
+        state, acc = carry
+        t = k * period
+        state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
+        torque, controller = control_sample(loop, t, state, period)
+        e = _error(loop, t, state)
+        f = lambda ti, y: (held_torque_field(loop, ti, y[0], torque), integrands(ti, _error(loop, ti, y[0]), tol, width))  # noqa: E731
+        nxt, acc = rk4_steps(f, t, (state, acc), period, substeps)
+        return (dataclasses.replace(nxt, controller=controller), acc), (state, e, torque)
+
+    ks = jnp.arange(n_periods)
+    (_, integrals), (states, e, torque) = jax.lax.scan(one_period, (state0, jnp.zeros(len(INTEGRALS))), ks)
+    t = ks * period
+    valid = jnp.all(jnp.isfinite(e), axis=1)
+    outcome = _outcome(loop, state0, t, states, valid, ~jnp.all(jnp.isfinite(integrals)) | ~jnp.all(valid))
+    return Run(integrals=integrals, t=t, e=e, torque=torque, valid=valid, outcome=outcome)
+
+
+def sample_times(t_end: float, output_dt: float, period: float | None):
+    """Where a run is sampled: the output grid (continuous), or every control period's start up
+    to the last whole period (sampled: the torque is held from there)."""
+    if period is None:
+        return jnp.asarray(output_times(t_end, output_dt))
+    return jnp.arange(int(np.floor(t_end / period + 1e-9))) * period
