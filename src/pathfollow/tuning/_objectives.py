@@ -22,7 +22,7 @@ from ._run import INTEGRALS, Run
 
 OBJECTIVES = INTEGRALS
 #: log-sum-exp sharpness of the peak constraints, on the peak relative to its limit
-SHARPNESS = 1000.0
+SHARPNESS = 1e4
 #: the default width of the time-to surrogate's soft indicator, on log(|e_j| / TOL)
 WIDTH = 0.05
 

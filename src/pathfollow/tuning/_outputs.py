@@ -124,6 +124,7 @@ def before_after_figure(result: TuneResult):
             for y in (-1.0, 1.0):
                 ax.axhline(y, color="k", lw=0.8, ls=":")
         ax.set_xscale("symlog", linthresh=max(float(np.asarray(result.after.t)[1]), 1e-3) * 10)
+        ax.set_xlim(left=0.0)
         ax.set_xlabel("$t$ [s] (linear below 10 samples, log above)")
         ax.set_ylabel("torque / limit" if limits is not None else "torque [N m, N]")
         ax.set_title("b – torques")

@@ -42,7 +42,8 @@ class Parameter:
     def value(self, z):
         """x(z), traceable."""
         w = jax.nn.sigmoid(z)
-        return self.lo * (self.hi / self.lo) ** w if self.log else self.lo + (self.hi - self.lo) * w
+        x = self.lo * (self.hi / self.lo) ** w if self.log else self.lo + (self.hi - self.lo) * w
+        return jnp.clip(x, self.lo, self.hi)  # rounding at |z| >> 1
 
     def unbounded(self, x: float) -> float:
         """z(x) for x strictly inside the bounds (x is moved 1e-3 of the range inside first)."""
