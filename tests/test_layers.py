@@ -6,7 +6,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "pathfollow"
-ORDER = ["geometry", "robots", "plants", "control", "simulation", "scenario", "sweep", "io", "plots", "paper", "studies", "cli"]
+ORDER = ["geometry", "robots", "plants", "control", "simulation", "scenario", "sweep", "io", "plots", "paper", "studies", "tuning",
+         "cli"]
 
 
 def imported_layers(path: Path) -> set[str]:
