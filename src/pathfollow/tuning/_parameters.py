@@ -149,9 +149,13 @@ def with_values(scenario: Scenario, values: dict[str, float]) -> Scenario:
         *path, last = m.group("path").split(".")
         target = data
         for name in path:
+            if target[name] is None:  # a payload the scenario does not have yet
+                target[name] = {"mass": 0.0, "com": [0.0, 0.0, 0.0]}
             target = target[name]
         index = m.group("index")
         current = target[last]
+        if current is None and last == "mass_scale":  # unset: unit scale on every joint
+            current = [1.0] * len(data["controller"]["kd"])
         if isinstance(current, list | tuple):
             current = list(current)
             if index is None:
