@@ -39,12 +39,13 @@ def _functions(overrides, t_end):
     scenario, label = load_scenario("paper-linear", [f"simulation.t_end={t_end}", *overrides])
     tpl = make_template(scenario, label)
     ts = sample_times(t_end, scenario.simulation.output_dt, scenario.control.period)
-    constraints = Constraints(max_torque=(5.0, 400.0, 12.0), max_error=0.2)
+    # limits the runs exceed (the penalties must have a derivative to check)
+    constraints = Constraints(max_torque=(2.0, 393.0, 3.0), max_error=0.05)
 
     def values(x):
         run = run_case(tpl, dict(zip(KEYS, x)), jnp.asarray(float(t_end)), ts, 100_000, TOL, WIDTH)
-        # the three objectives (ise, itae, time-to) and the smooth-peak constraints
-        return jnp.concatenate([run.integrals, constraint_values(run, constraints)])
+        # the three objectives (ise, itae, time-to) and the constraints' penalties
+        return jnp.concatenate([run.integrals, constraint_values(run, constraints)[1]])
 
     return eqx.filter_jit(values), eqx.filter_jit(jax.jacrev(values))
 

@@ -330,7 +330,7 @@ def tune(
     Each iterate runs the scenario with the parameters' current values and its exact gradient
     (reverse mode through the diffrax solve, checkpointed; or through the sampled loop), then
     takes an Adam step within the bounds. Constraints (--max-torque, --max-error) are quadratic
-    penalties on smooth peaks. The MuJoCo plant is not differentiable (bad input).
+    penalties on the excess over the limits at every sample. The MuJoCo plant is not differentiable (bad input).
 
     Writes tuned.toml (the scenario with the tuned values), history.parquet (every iterate:
     parameters, objective, constraints, gradient), tune.json, objective.png and before-after.png.

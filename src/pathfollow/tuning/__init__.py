@@ -2,15 +2,15 @@
 the whole simulation (reverse mode through diffrax, or the sampled loop's scan), under torque and
 error constraints; `pathfollow tune`."""
 
-from ._objectives import OBJECTIVES, SHARPNESS, WIDTH, Constraints, Objective, constraint_values, merit, parse_objective
+from ._objectives import OBJECTIVES, WIDTH, Constraints, Objective, constraint_values, merit, parse_objective, ratios
 from ._optimize import TuneResult, tune
 from ._outputs import before_after_figure, objective_figure, summary, write_tune
 from ._parameters import Parameter, TuneError, parse_parameter, resolve_parameters, tunable_keys, with_values
 from ._run import INTEGRALS, Run, integrands, run_case, sample_times
 
 __all__ = [
-    "INTEGRALS", "OBJECTIVES", "SHARPNESS", "WIDTH", "Constraints", "Objective", "Parameter", "Run", "TuneError",
+    "INTEGRALS", "OBJECTIVES", "WIDTH", "Constraints", "Objective", "Parameter", "Run", "TuneError",
     "TuneResult", "before_after_figure", "constraint_values", "integrands", "merit", "objective_figure", "parse_objective",
-    "parse_parameter", "resolve_parameters", "run_case", "sample_times", "summary", "tunable_keys", "tune", "with_values",
+    "parse_parameter", "ratios", "resolve_parameters", "run_case", "sample_times", "summary", "tunable_keys", "tune", "with_values",
     "write_tune",
 ]

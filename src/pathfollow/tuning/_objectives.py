@@ -1,13 +1,14 @@
 """What is minimised and what must hold. Objectives (integrals of the path error e_xi = (e_s, e2, e3),
 carried as states of the solve, see `tuning._run`): `ise` = int |e|^2 dt, `itae` = int t |e| dt,
-`time-to TOL` = int chi(e) dt with chi the soft indicator of being outside the tolerance (`integrands`),
-a smooth surrogate of the first time after which every |e_j| < TOL stays (which is also reported, on
-the samples: the sweep's max of t_tol_e_s, t_tol_e_2, t_tol_e_3). Constraints: peak |u_i| <= limit_i
-per joint and peak max_j |e_j| <= a bound, each as g = smax / limit - 1 <= 0 with smax the
-log-sum-exp of the samples at sharpness `SHARPNESS` (an upper bound of the sampled peak, above it
-by at most log(n_samples) / SHARPNESS of the limit), added to the objective as an exterior quadratic
-penalty `weight * max(g, 0)^2` (the objective divided by its value at the start, so the weight
-does not depend on its units)."""
+`time-to TOL` = int chi(e) dt with chi the soft indicator of being outside the tolerance
+(`integrands`), a smooth surrogate of the first time after which every |e_j| < TOL stays (which
+is also reported, on the samples: the sweep's max of t_tol_e_s, t_tol_e_2, t_tol_e_3).
+Constraints: |u_i(t)| <= limit_i per joint and max_j |e_j(t)| <= a bound at every sample, added to
+the objective (divided by its value at the start, so the weight does not depend on its units) as
+the exterior quadratic penalty `weight * sum over the samples of max(r - 1, 0)^2`, r the sample
+over its limit: continuously differentiable, zero inside the limits, no smoothing bias (a smooth
+maximum would overstate a peak the gains cannot move, such as gravity on a plateau). The reported
+constraint value is g = max r - 1 (<= 0 holds)."""
 
 from __future__ import annotations
 
@@ -21,8 +22,6 @@ from ._parameters import TuneError
 from ._run import INTEGRALS, Run
 
 OBJECTIVES = INTEGRALS
-#: log-sum-exp sharpness of the peak constraints, on the peak relative to its limit
-SHARPNESS = 1e4
 #: the default width of the time-to surrogate's soft indicator, on log(|e_j| / TOL)
 WIDTH = 0.05
 
@@ -77,29 +76,30 @@ class Constraints:
         return out + (["error"] if self.max_error is not None else [])
 
 
-def smooth_peak(x, valid):
-    """log-sum-exp of x over the valid samples, at `SHARPNESS` (>= their max, differentiable)."""
-    z = SHARPNESS * jnp.where(valid, x, -jnp.inf)
-    m = jnp.max(z)
-    return (m + jnp.log(jnp.sum(jnp.exp(z - m)))) / SHARPNESS
+def ratios(run: Run, constraints: Constraints):
+    """One row per constraint (`Constraints.names`): each sample over its limit (0 where not
+    reached), traceable."""
+    rows = []
+    if constraints.max_torque is not None:
+        rel = jnp.abs(run.torque) / jnp.asarray(constraints.max_torque)
+        rows += [rel[:, i] for i in range(rel.shape[1])]
+    if constraints.max_error is not None:
+        rows.append(jnp.max(jnp.abs(run.e), axis=1) / constraints.max_error)
+    return jnp.where(run.valid, jnp.stack(rows), 0.0) if rows else jnp.zeros((0, run.t.shape[0]))
 
 
 def constraint_values(run: Run, constraints: Constraints):
-    """g <= 0 for each constraint (`Constraints.names`), traceable."""
-    out = []
-    if constraints.max_torque is not None:
-        limit = jnp.asarray(constraints.max_torque)
-        rel = jnp.abs(run.torque) / limit
-        out += [smooth_peak(rel[:, i], run.valid) - 1.0 for i in range(rel.shape[1])]
-    if constraints.max_error is not None:
-        out.append(smooth_peak(jnp.max(jnp.abs(run.e), axis=1) / constraints.max_error, run.valid) - 1.0)
-    return jnp.stack(out) if out else jnp.zeros(0)
+    """(g, penalty) per constraint: g = the largest sample over its limit - 1 (<= 0 holds), and
+    the penalised sum over the samples of max(r - 1, 0)^2 (differentiable), traceable."""
+    r = ratios(run, constraints)
+    return jnp.max(r, axis=1, initial=0.0) - 1.0, jnp.sum(jnp.maximum(r - 1.0, 0.0) ** 2, axis=1)
 
 
 def merit(run: Run, objective: Objective, constraints: Constraints, scale):
-    """The minimised function: objective / scale + weight * sum max(g, 0)^2. Returns (merit, g)."""
-    g = constraint_values(run, constraints)
-    return run.integrals[objective.index] / scale + constraints.weight * jnp.sum(jnp.maximum(g, 0.0) ** 2), g
+    """The minimised function: objective / scale + weight * the constraints' penalties. Returns
+    (merit, g)."""
+    g, penalty = constraint_values(run, constraints)
+    return run.integrals[objective.index] / scale + constraints.weight * jnp.sum(penalty), g
 
 
 def true_metrics(run: Run, tol: float) -> dict:

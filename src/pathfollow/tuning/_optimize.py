@@ -3,8 +3,7 @@ coordinates, by reverse mode through the whole run (`tuning.run_case`), one `jax
 compiled once; Adam (optax; its step, invariant to the gradient's scale, crosses the plateaus
 of a time-to objective) in those coordinates, the learning rate decaying along a cosine. An
 iterate whose run fails or crosses a stop condition is rejected: the tuner returns to the last
-accepted iterate with half the step. The result is the best accepted iterate that meets the constraints on the samples (their true
-peaks, not the smooth ones)."""
+accepted iterate with half the step. The result is the best accepted iterate that meets the constraints on the samples."""
 
 from __future__ import annotations
 
@@ -204,13 +203,18 @@ def tune(
                       wall_s=time.perf_counter() - start)
 
 
+#: relative slack of the constraints on the samples: a peak the gains cannot move (gravity at the
+#: path's end) equals its limit to rounding, which differs between solves
+SLACK = 1e-9
+
+
 def _feasible(row: dict, constraints: Constraints) -> bool:
-    """The constraints on the samples (true peaks)."""
+    """The constraints on the samples (true peaks), to `SLACK`."""
     ok = True
     if constraints.max_torque is not None:
-        ok &= all(row[f"peak_u{i + 1}"] <= lim for i, lim in enumerate(constraints.max_torque))
+        ok &= all(row[f"peak_u{i + 1}"] <= lim * (1 + SLACK) for i, lim in enumerate(constraints.max_torque))
     if constraints.max_error is not None:
-        ok &= row["peak_error"] <= constraints.max_error
+        ok &= row["peak_error"] <= constraints.max_error * (1 + SLACK)
     return bool(ok)
 
 

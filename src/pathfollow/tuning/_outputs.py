@@ -86,7 +86,7 @@ def objective_figure(result: TuneResult):
                 ax.plot(it, np.asarray(h[k], dtype=float), lw=1, label=k[2:])
             ax.axhline(0.0, color="k", lw=0.8)
             ax.set_xlabel("iteration")
-            ax.set_ylabel("g = smooth peak / limit - 1")
+            ax.set_ylabel("g = peak / limit - 1")
             ax.set_title("b – constraints (g <= 0 holds)")
             ax.legend()
         fig.suptitle(f"{result.label}: tuning {', '.join(p.key for p in result.params)}")

@@ -89,9 +89,14 @@ def run_case(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol, width
     """The case `numbers` (sweepable keys -> values) of the template, run to t_end, sampled at ts
     (`sample_times`). Traceable and differentiable in the numbers."""
     case = apply_case(tpl, numbers)
-    loop, (state0, _) = case["loop"], case_start(tpl, case)
-    if tpl.period is not None:
-        return _sampled(loop, state0, tpl.period, ts.shape[0], tpl.substeps, tol, width)
+    loop, (state0, ok) = case["loop"], case_start(tpl, case)
+    run = _continuous(loop, state0, case, tpl, t_end, ts, max_steps, tol, width) if tpl.period is None else _sampled(
+        loop, state0, tpl.period, ts.shape[0], tpl.substeps, tol, width)
+    return dataclasses.replace(run, outcome=jnp.where(ok, run.outcome, code_of("invalid_start")))
+
+
+def _continuous(loop: ClosedLoop, state0, case, tpl: Template, t_end, ts, max_steps: int, tol, width) -> Run:
+    """The diffrax solve of the loop with the integrals as extra states, saved at ts."""
     controller = diffrax.PIDController(rtol=case["rtol"], atol=case["atol"], pcoeff=0.3, icoeff=0.3)
     if tpl.step_points:
         controller = diffrax.ClipStepSizeController(controller, jump_ts=jnp.asarray(tpl.step_points))
