@@ -186,7 +186,7 @@ def test_tune_writes_a_runnable_scenario_history_and_figures(tmp_path):
     history = pq.read_table(out / "history.parquet").to_pydict()
     assert history["iteration"] == [0, 1, 2, 3]
     for column in ("controller.kp", "controller.kd", "objective", "merit", "ise", "itae", "time-to", "g_torque_u1",
-                   "grad_controller.kp", "grad_controller.kd", "grad_norm", "t_tol", "peak_u2", "accepted", "wall_s"):
+                   "grad_controller.kp", "grad_controller.kd", "grad_norm", "t_tol", "peak_u2", "evaluations", "wall_s"):
         assert column in history, column
     summary = json.loads((out / "tune.json").read_text())
     best = summary["best_iteration"]

@@ -18,7 +18,7 @@ __version__ = "0.1.0"
 
 
 def __getattr__(name: str):
-    # `pathfollow.tune` without importing the tuning layer (optax, diffrax's adjoints) at `import pathfollow`
+    # `pathfollow.tune` without importing the tuning layer (optimistix's BFGS, diffrax's adjoints) at `import pathfollow`
     if name == "tune":
         from .tuning import tune
 

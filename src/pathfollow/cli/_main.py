@@ -311,11 +311,10 @@ def tune(
                                                    show_default=False)] = None,
     max_error: Annotated[float | None, typer.Option("--max-error", help="Peak max_j |e_j| allowed [m].",
                                                     show_default=False)] = None,
-    iterations: Annotated[int, typer.Option("--iterations", help="Most iterates (runs with their gradient).")] = 50,
+    iterations: Annotated[int, typer.Option("--iterations", help="Most optimizer steps (each a run with its "
+                                            "gradient; BFGS, a step its line search rejects is no iterate).")] = 50,
     time_limit: Annotated[float | None, typer.Option("--time", help="Stop after this many seconds (compilation "
                                                      "included).", show_default=False)] = None,
-    learning_rate: Annotated[float, typer.Option("--learning-rate", help="Adam's step in the parameters' unbounded "
-                                                 "coordinates (decays along a cosine to 1/100).")] = 0.1,
     penalty: Annotated[float, typer.Option("--penalty", help="Weight of the constraints' quadratic penalty "
                                            "(the objective is divided by its value at the start).")] = 1e3,
     width: Annotated[float, typer.Option("--width", help="time-to: width of the soft indicator, on "
@@ -329,7 +328,7 @@ def tune(
 
     Each iterate runs the scenario with the parameters' current values and its exact gradient
     (reverse mode through the diffrax solve, checkpointed; or through the sampled loop), then
-    takes an Adam step within the bounds. Constraints (--max-torque, --max-error) are quadratic
+    takes a BFGS step (optimistix, with a line search) within the bounds. Constraints (--max-torque, --max-error) are quadratic
     penalties on the excess over the limits at every sample. The MuJoCo plant is not differentiable (bad input).
 
     Writes tuned.toml (the scenario with the tuned values), history.parquet (every iterate:
@@ -345,8 +344,8 @@ def tune(
     from ._tune import tune_command
 
     with _internal_failures():
-        tune_command(scenario, out, param, objective, max_torque, max_error, iterations, time_limit, learning_rate,
-                     penalty, width, set_, figures, out_console, err_console, _fail)
+        tune_command(scenario, out, param, objective, max_torque, max_error, iterations, time_limit, penalty, width, set_,
+                     figures, out_console, err_console, _fail)
 
 
 STUDIES = ("robustness",)

@@ -15,13 +15,12 @@ def _line(row: dict, keys: list[str]) -> str:
         parts.append(f"constraint {max(g):+.3g}")
     parts += [f"|grad| {row['grad_norm']:.3g}", "t_tol " + ("never" if math.isnan(t_tol) else f"{t_tol:.4g} s"),
               " ".join(f"{k}={row[k]:.5g}" for k in keys)]
-    if not row["accepted"]:
-        parts.append(f"[red]rejected ({row['outcome']})[/]")
+    parts.append(f"({row['evaluations']} runs)")
     return "  ".join(parts)
 
 
-def tune_command(source, out: Path, params, objective, max_torque, max_error, iterations, time_limit, learning_rate,
-                 penalty, width, overrides, figures, out_console, err_console, fail):
+def tune_command(source, out: Path, params, objective, max_torque, max_error, iterations, time_limit, penalty, width,
+                 overrides, figures, out_console, err_console, fail):
     from ..scenario import ScenarioError
     from ..tuning import TuneError, parse_objective, tune, write_tune
 
@@ -30,8 +29,8 @@ def tune_command(source, out: Path, params, objective, max_torque, max_error, it
     keys = [p.partition("=")[0].strip() for p in params]
     try:
         result = tune(source, params, parse_objective(objective, width), overrides=overrides, max_torque=max_torque,
-                      max_error=max_error, iterations=iterations, time_limit=time_limit, learning_rate=learning_rate,
-                      weight=penalty, on_iteration=lambda row: err_console.print(_line(row, keys), highlight=False))
+                      max_error=max_error, iterations=iterations, time_limit=time_limit, weight=penalty,
+                      on_iteration=lambda row: err_console.print(_line(row, keys), highlight=False))
     except (TuneError, ScenarioError) as err:
         fail(str(err))
     if figures:

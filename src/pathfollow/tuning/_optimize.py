@@ -1,9 +1,8 @@
 """The tuner: the gradient of the merit (`tuning.merit`) with respect to the parameters' unbounded
-coordinates, by reverse mode through the whole run (`tuning.run_case`), one `jax.value_and_grad`
-compiled once; Adam (optax; its step, invariant to the gradient's scale, crosses the plateaus
-of a time-to objective) in those coordinates, the learning rate decaying along a cosine. An
-iterate whose run fails or crosses a stop condition is rejected: the tuner returns to the last
-accepted iterate with half the step. The result is the best accepted iterate that meets the constraints on the samples."""
+coordinates, by reverse mode through the whole run (`tuning.run_case`), compiled once inside
+optimistix's BFGS step (a backtracking Armijo line search: every iterate lowers the merit; a
+trial whose run fails or crosses a stop condition counts as infinite and is stepped back from).
+The result is the best iterate that meets the constraints on the samples."""
 
 from __future__ import annotations
 
@@ -15,7 +14,7 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 import numpy as np
-import optax
+import optimistix as optx
 
 from ..scenario import Scenario, build_loop, load_scenario
 from ..simulation import code_of, name_of
@@ -99,7 +98,6 @@ def tune(
     max_error: float | None = None,
     iterations: int = 50,
     time_limit: float | None = None,
-    learning_rate: float = 0.1,
     weight: float = 1e3,
     on_iteration: Callable[[dict], None] | None = None,
 ) -> TuneResult:
@@ -108,7 +106,8 @@ def tune(
     `params`: `KEY` or `KEY=LO:HI` (tunable keys: `tunable_keys`); `objective`: `ise`, `itae` or
     `time-to TOL`; `max_torque`: per joint (one number for all) or "model" (the arm's effort
     limits); `max_error`: bound on the peak of max_j |e_j| [m]. Stops after `iterations`
-    evaluations or `time_limit` seconds. `on_iteration(row)` sees each history row. Raises
+    optimizer steps (each a run with its gradient; a step the line search rejects is no
+    iterate of the history), at convergence, or after `time_limit` seconds. `on_iteration(row)` sees each history row. Raises
     `TuneError` / `ScenarioError` (one line) on bad input."""
     start = time.perf_counter()
     obj = parse_objective(objective) if isinstance(objective, str) else objective
@@ -138,62 +137,47 @@ def tune(
         numbers = {p.key: p.value(z[i]) for i, p in enumerate(parameters)}
         run = run_case(tpl, numbers, t_end, ts, sim.max_steps, obj.tol, obj.width)
         m, g = merit(run, obj, constraints, scale)
-        return m, (g, run)
+        # a run that fails or crosses a stop condition is no iterate: the line search steps back
+        return jnp.where((run.outcome == code_of("completed")) & jnp.isfinite(m), m, jnp.inf), (g, run)
 
-    value_and_grad = eqx.filter_jit(jax.value_and_grad(evaluate, has_aux=True))
-    to_x = eqx.filter_jit(lambda z: jnp.stack([p.value(z[i]) for i, p in enumerate(parameters)]))
-    dx_dz = eqx.filter_jit(jax.vmap(jax.grad(lambda zi, i: jnp.stack([p.value(zi) for p in parameters])[i]),
-                                    in_axes=(0, 0)))
+    solver = optx.BFGS(rtol=1e-8, atol=1e-8)
     z = start_point(parameters, resolved)
-    # the step shrinks along a cosine to 1/100 over the budget: large moves first, then settling
-    optimizer = optax.adam(optax.cosine_decay_schedule(learning_rate, int(iterations), alpha=0.01))
-    state = optimizer.init(z)
+    (m0, (_, run0)) = eqx.filter_jit(evaluate)(z, jnp.asarray(1.0))
+    scale = float(run0.integrals[obj.index])  # the objective's value at the start normalises the merit
+    if not (np.isfinite(float(m0)) and np.isfinite(scale) and scale > 0):
+        raise TuneError(f"the run at the start does not complete or gives {obj.name} = {scale:g} "
+                        f"({name_of(int(run0.outcome))}): change the scenario or the parameters' start")
+    scale = jnp.asarray(scale)
+    f_struct, aux_struct = eqx.filter_eval_shape(evaluate, z, scale)
+    state = solver.init(evaluate, z, scale, {}, f_struct, aux_struct, frozenset())
+    step = eqx.filter_jit(lambda z, state, scale: solver.step(evaluate, z, scale, {}, state, frozenset()))
+    done = eqx.filter_jit(lambda z, state, scale: solver.terminate(evaluate, z, scale, {}, state, frozenset())[0])
+    to_x = eqx.filter_jit(lambda z: jnp.stack([p.value(z[i]) for i, p in enumerate(parameters)]))
+    dx_dz = eqx.filter_jit(lambda z: jnp.diagonal(jax.jacfwd(to_x)(z)))
     names = constraints.names(loop.n)
-    rows, runs, scale = [], {}, None
-    accepted = None  # (z, optimizer state, last update) of the last accepted iterate
-    step = 1.0
-    for it in range(int(iterations)):
-        if scale is None:  # the objective's value at the start normalises the merit
-            (_, (_, run0)), _ = value_and_grad(z, jnp.asarray(1.0))
-            scale = float(run0.integrals[obj.index])
-            if not (np.isfinite(scale) and scale > 0):
-                raise TuneError(f"the run at the start gives {obj.name} = {scale:g}: nothing to minimise "
-                                f"({name_of(int(run0.outcome))})")
-        (m, (g, run)), grad = value_and_grad(z, jnp.asarray(scale))
-        m, g, grad = float(m), np.asarray(g), np.asarray(grad)
-        outcome = int(run.outcome)
-        ok = bool(np.isfinite(m) and np.all(np.isfinite(grad)) and outcome == code_of("completed"))
-        x = np.asarray(to_x(z))
-        true = true_metrics(run, obj.tol)
-        row = {"iteration": it, **{p.key: x[i] for i, p in enumerate(parameters)},
-               "objective": float(run.integrals[obj.index]), "merit": m,
-               **{name: float(run.integrals[i]) for i, name in enumerate(INTEGRALS)},
-               **{f"g_{n}": float(g[i]) for i, n in enumerate(names)},
-               **{f"grad_{p.key}": float(grad[i] / dz) for i, (p, dz) in
-                  enumerate(zip(parameters, np.asarray(dx_dz(z, jnp.arange(len(parameters))))))},
-               "grad_norm": float(np.linalg.norm(grad)), **true,
-               "outcome": name_of(outcome), "accepted": ok, "wall_s": time.perf_counter() - start}
-        rows.append(row)
-        if ok and (not runs or it == 0 or _better(row, rows[runs["best"]], constraints, obj)):
-            runs["best"], runs["after"] = it, jax.tree.map(np.asarray, run)
-        if it == 0:
-            runs["before"] = jax.tree.map(np.asarray, run)
-        if on_iteration is not None:
-            on_iteration(row)
-        if time_limit is not None and time.perf_counter() - start > time_limit:
+    rows, runs = [], {}
+    for evaluation in range(1, int(iterations) + 1):
+        z, state, _ = step(z, state, scale)
+        if int(state.num_accepted_steps) > len(rows):  # a new iterate: its merit, gradient and run are the state's
+            g, run = jax.tree.map(np.asarray, state.aux)
+            grad = np.asarray(state.f_info.grad)
+            x, dx = np.asarray(to_x(z)), np.asarray(dx_dz(z))
+            row = {"iteration": len(rows), "evaluations": evaluation, **{p.key: x[i] for i, p in enumerate(parameters)},
+                   "objective": float(run.integrals[obj.index]), "merit": float(state.f_info.f),
+                   **{name: float(run.integrals[i]) for i, name in enumerate(INTEGRALS)},
+                   **{f"g_{n}": float(g[i]) for i, n in enumerate(names)},
+                   **{f"grad_{p.key}": float(grad[i] / dx[i]) for i, p in enumerate(parameters)},
+                   "grad_norm": float(np.linalg.norm(grad)), **true_metrics(run, obj.tol),
+                   "outcome": name_of(int(run.outcome)), "wall_s": time.perf_counter() - start}
+            rows.append(row)
+            if not runs:
+                runs["before"] = run
+            if "best" not in runs or _better(row, rows[runs["best"]], constraints):
+                runs["best"], runs["after"] = row["iteration"], run
+            if on_iteration is not None:
+                on_iteration(row)
+        if bool(done(z, state, scale)) or (time_limit is not None and time.perf_counter() - start > time_limit):
             break
-        if ok:
-            updates, state = optimizer.update(jnp.asarray(grad), state, z)
-            accepted = (z, state, updates)
-            z = z + step * updates
-        elif accepted is not None:  # back to the last accepted iterate, half the step
-            step /= 2
-            z = accepted[0] + step * accepted[2]
-        else:
-            break  # the start itself fails: nothing to improve on
-    if "best" not in runs:
-        raise TuneError(f"the run at the start does not complete ({rows[0]['outcome']}): change the scenario or "
-                        "the parameters' start")
     history = {k: np.asarray([r[k] for r in rows], dtype=object if k == "outcome" else None) for k in rows[0]}
     best = runs["best"]
     tuned = with_values(resolved, {p.key: float(history[p.key][best]) for p in parameters})
@@ -218,7 +202,7 @@ def _feasible(row: dict, constraints: Constraints) -> bool:
     return bool(ok)
 
 
-def _better(row: dict, best: dict, constraints: Constraints, obj: Objective) -> bool:
+def _better(row: dict, best: dict, constraints: Constraints) -> bool:
     """Feasible before infeasible; then the smaller objective (infeasible ones: the smaller merit)."""
     fr, fb = _feasible(row, constraints), _feasible(best, constraints)
     if fr != fb:

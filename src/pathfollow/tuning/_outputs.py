@@ -59,20 +59,18 @@ def write_tune(out: Path, result: TuneResult, figures: bool = True) -> list[Path
 
 
 def objective_figure(result: TuneResult):
-    """a: the objective over the iterates (rejected ones hollow), the chosen one marked; b: each
-    constraint g (<= 0 holds) over the iterates."""
+    """a: the objective over the iterates, the chosen one marked; b: each constraint g (<= 0
+    holds) over the iterates."""
     import matplotlib.pyplot as plt
 
     h = result.history
-    it, ok = np.asarray(h["iteration"]), np.asarray(h["accepted"], dtype=bool)
+    it = np.asarray(h["iteration"])
     g_keys = [k for k in h if k.startswith("g_")]
     with plt.rc_context(RC):
         fig = figure(figsize=(11, 4))
         ax = fig.add_subplot(1, 2 if g_keys else 1, 1)
         obj = np.asarray(h["objective"], dtype=float)
-        ax.plot(it[ok], obj[ok], "o-", color=PANEL_COLOURS[0], ms=3, lw=1, label="accepted")
-        if np.any(~ok):
-            ax.plot(it[~ok], obj[~ok], "o", mfc="none", color=PANEL_COLOURS[1], ms=4, label="rejected")
+        ax.plot(it, obj, "o-", color=PANEL_COLOURS[0], ms=3, lw=1, label="iterates")
         ax.plot([result.best], [obj[result.best]], "*", color=PANEL_COLOURS[2], ms=12, label="tuned")
         if result.objective.name == "time-to":
             ax.plot(it, np.asarray(h["t_tol"], dtype=float), ".", color="0.4", ms=3, label="true time to tol (samples)")
