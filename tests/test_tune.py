@@ -182,9 +182,11 @@ def test_tune_writes_a_runnable_scenario_history_and_figures(tmp_path):
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir()) == ["before-after.png", "before-after.svg", "history.parquet",
                                                      "objective.png", "objective.svg", "tune.json", "tuned.toml"]
-    assert res.stderr.count("objective ") == 4  # a progress line per iterate
     history = pq.read_table(out / "history.parquet").to_pydict()
-    assert history["iteration"] == [0, 1, 2, 3]
+    n = len(history["iteration"])
+    assert n >= 2 and history["iteration"] == list(range(n)) and history["evaluations"][-1] <= 4
+    assert res.stderr.count("objective ") == n  # a progress line per iterate
+    assert all(np.diff(history["merit"]) < 0)  # the line search accepts descent only
     for column in ("controller.kp", "controller.kd", "objective", "merit", "ise", "itae", "time-to", "g_torque_u1",
                    "grad_controller.kp", "grad_controller.kd", "grad_norm", "t_tol", "peak_u2", "evaluations", "wall_s"):
         assert column in history, column
@@ -195,6 +197,6 @@ def test_tune_writes_a_runnable_scenario_history_and_figures(tmp_path):
     tuned, _ = load_scenario(str(out / "tuned.toml"))
     assert tuned.controller.kp == [pytest.approx(history["controller.kp"][best], rel=1e-15)] * 3
     assert tuned.controller.kd == [pytest.approx(history["controller.kd"][best], rel=1e-15)] * 3
-    # the gradient points downhill: the first step (Adam: against the gradient's sign) lowered K_d's
-    # way as the gradient says
+    # the gradient points downhill: BFGS's first step is along -grad (in the bounded coordinates,
+    # which increase with the values)
     assert np.sign(history["controller.kd"][1] - history["controller.kd"][0]) == -np.sign(history["grad_controller.kd"][0])
