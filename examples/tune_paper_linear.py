@@ -57,6 +57,7 @@ def main():
     ap.add_argument("--iterations", type=int, default=100)
     ap.add_argument("--out", type=Path, default=Path("out/tune-example"))
     args = ap.parse_args()
+    args.out.mkdir(parents=True, exist_ok=True)
     t_paper, peaks = run_of(["controller.kp=0.1"])  # the paper's K_p = 0.1, K_d = 50: its torque peaks are the limits
     limits = [round_up(p) for p in peaks]
     sweeps = {}
