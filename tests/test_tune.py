@@ -200,3 +200,15 @@ def test_tune_writes_a_runnable_scenario_history_and_figures(tmp_path):
     # the gradient points downhill: BFGS's first step is along -grad (in the bounded coordinates,
     # which increase with the values)
     assert np.sign(history["controller.kd"][1] - history["controller.kd"][0]) == -np.sign(history["grad_controller.kd"][0])
+
+
+def test_python_api_takes_a_scenario_and_raises_one_line_errors():
+    from pathfollow import tune
+
+    scenario, _ = load_scenario("paper-linear", ["controller.kp=0.1"])
+    with pytest.raises(TuneError, match=r"controller\.nothing: is not a scenario key; tunable keys: .*controller\.kd\[0\]"):
+        tune(scenario, ["controller.nothing"])
+    with pytest.raises(TuneError, match="empty bounds"):
+        tune(scenario, ["controller.kp=0.2:0.1"])
+    with pytest.raises(TuneError, match="no such objective"):
+        tune(scenario, ["controller.kp"], "fastest")

@@ -6,9 +6,12 @@ The result is the best iterate that meets the constraints on the samples."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
+import tempfile
 import time
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import equinox as eqx
 import jax
@@ -16,7 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
-from ..scenario import Scenario, build_loop, load_scenario
+from ..scenario import Scenario, build_loop, load_scenario, to_toml
 from ..simulation import code_of, name_of
 from ..sweep import GridError, GridSpec, make_template, prepare
 from ._objectives import Constraints, Objective, merit, parse_objective, true_metrics
@@ -52,19 +55,17 @@ class TuneResult:
         return {p.key: float(self.history[p.key][0]) for p in self.params}
 
 
-def _scenario(scenario, overrides) -> tuple[Scenario, str, str]:
-    """(scenario, label, a source that `sweep.prepare` can read)."""
-    if isinstance(scenario, Scenario):
-        import tempfile
-        from pathlib import Path
-
-        from ..scenario import to_toml
-
-        path = Path(tempfile.mkdtemp(prefix="pathfollow-tune-")) / f"{scenario.name or 'scenario'}.toml"
+@contextlib.contextmanager
+def _source(scenario: str | Scenario):
+    """A source `load_scenario` and `sweep.prepare` read: the file or bundled name itself, or a
+    Scenario written to a temporary file (its relative paths are already absolute)."""
+    if not isinstance(scenario, Scenario):
+        yield scenario
+        return
+    with tempfile.TemporaryDirectory(prefix="pathfollow-tune-") as folder:
+        path = Path(folder) / f"{scenario.name or 'scenario'}.toml"
         path.write_text(to_toml(scenario), encoding="utf-8")
-        scenario = str(path)
-    loaded, label = load_scenario(scenario, list(overrides))
-    return loaded, label, scenario
+        yield str(path)
 
 
 def _torque_limits(max_torque, loop, n: int):
@@ -106,9 +107,9 @@ def tune(
     `params`: `KEY` or `KEY=LO:HI` (tunable keys: `tunable_keys`); `objective`: `ise`, `itae` or
     `time-to TOL`; `max_torque`: per joint (one number for all) or "model" (the arm's effort
     limits); `max_error`: bound on the peak of max_j |e_j| [m]. Stops after `iterations`
-    optimizer steps (each a run with its gradient; a step the line search rejects is no
-    iterate of the history), at convergence, or after `time_limit` seconds. `on_iteration(row)` sees each history row. Raises
-    `TuneError` / `ScenarioError` (one line) on bad input."""
+    optimizer steps (each a run with its gradient; a step the line search rejects is no iterate
+    of the history), at convergence, or after `time_limit` seconds. `on_iteration(row)` sees each
+    history row. Raises `TuneError` / `ScenarioError` (one line) on bad input."""
     start = time.perf_counter()
     obj = parse_objective(objective) if isinstance(objective, str) else objective
     if not (int(iterations) == iterations and iterations >= 1):
@@ -117,16 +118,17 @@ def tune(
         raise TuneError(f"--time {time_limit:g}: must be > 0 s")
     if max_error is not None and not max_error > 0:
         raise TuneError(f"--max-error {max_error:g}: must be > 0 m")
-    base, label, source = _scenario(scenario, overrides)
-    if base.plant.engine != "jax":
-        raise TuneError(f"plant.engine = {base.plant.engine!r}: the MuJoCo plant is not differentiable; tune on the JAX "
-                        "plant (--set plant.engine=jax), then check the tuned gains with `pathfollow run` on MuJoCo")
-    resolved, loop = build_loop(base, label)
-    parameters = resolve_parameters(list(params), resolved, loop.n)
-    try:  # the keys' requirements and the bounds against the schema, as a sweep checks its grid
-        prepare(source, [GridSpec(p.key, lo=p.lo, hi=p.hi, n=2) for p in parameters], list(overrides))
-    except GridError as err:
-        raise TuneError(str(err).replace("--grid", "--param")) from None
+    with _source(scenario) as source:
+        base, label = load_scenario(source, list(overrides))
+        if base.plant.engine != "jax":
+            raise TuneError(f"plant.engine = {base.plant.engine!r}: the MuJoCo plant is not differentiable; tune on the "
+                            "JAX plant (--set plant.engine=jax), then check the tuned gains with `pathfollow run` on MuJoCo")
+        resolved, loop = build_loop(base, label)
+        parameters = resolve_parameters(list(params), resolved, loop.n)
+        try:  # the keys' requirements and the bounds against the schema, as a sweep checks its grid
+            prepare(source, [GridSpec(p.key, lo=p.lo, hi=p.hi, n=2) for p in parameters], list(overrides))
+        except GridError as err:
+            raise TuneError(str(err).replace("--grid", "--param")) from None
     constraints = Constraints(_torque_limits(max_torque, loop, loop.n), max_error, weight)
     tpl = make_template(base, label)
     sim = resolved.simulation
