@@ -309,7 +309,7 @@ def tune(
     max_torque: Annotated[str | None, typer.Option("--max-torque", help='Peak |u_i| allowed: one number, one per '
                                                    'joint (4.2,396,10), or "model" (the arm\'s effort limits).',
                                                    show_default=False)] = None,
-    max_error: Annotated[float | None, typer.Option("--max-error", help="Peak max_j |e_j| allowed [m].",
+    max_error: Annotated[float | None, typer.Option("--max-error", help="Peak max_j |e_j| allowed, in m.",
                                                     show_default=False)] = None,
     iterations: Annotated[int, typer.Option("--iterations", help="Most optimizer steps (each a run with its "
                                             "gradient; BFGS, a step its line search rejects is no iterate).")] = 50,
@@ -328,8 +328,9 @@ def tune(
 
     Each iterate runs the scenario with the parameters' current values and its exact gradient
     (reverse mode through the diffrax solve, checkpointed; or through the sampled loop), then
-    takes a BFGS step (optimistix, with a line search) within the bounds. Constraints (--max-torque, --max-error) are quadratic
-    penalties on the excess over the limits at every sample. The MuJoCo plant is not differentiable (bad input).
+    takes a BFGS step (optimistix, with a line search) within the bounds. Constraints
+    (--max-torque, --max-error) are quadratic penalties on the excess over the limits at every
+    sample. The MuJoCo plant is not differentiable (bad input).
 
     Writes tuned.toml (the scenario with the tuned values), history.parquet (every iterate:
     parameters, objective, constraints, gradient), tune.json, objective.png and before-after.png.
