@@ -75,8 +75,8 @@ def main():
         sweeps[name] = (table, i, t_best, n_ok, wall)
     table, i = sweeps["grid"][:2]
     tuned = {}
-    for name, start_sets in (("from-paper", []), ("from-grid", [f"controller.kp={table['controller.kp'][i]!r}",
-                                                                f"controller.kd={table['controller.kd'][i]!r}"])):
+    for name, start_sets in (("from-paper", []), ("from-grid", [f"controller.kp={float(table['controller.kp'][i])!r}",
+                                                                f"controller.kd={float(table['controller.kd'][i])!r}"])):
         start = time.perf_counter()
         result = tune("paper-linear", PARAMS, f"time-to {TOL}", overrides=start_sets, max_torque=limits,
                       iterations=args.iterations,
