@@ -106,6 +106,10 @@ def before_after_figure(result: TuneResult):
                 ax.semilogy(t, np.where(e[:, j] > 0, e[:, j], np.nan), ls=ls, color=colour, lw=1.1,
                             label=f"$|{name}|$ {when}")
         ax.axhline(result.objective.tol, color="k", lw=0.8, ls=":")
+        ax.set_ylim(bottom=max(ax.get_ylim()[0], 1e-14))  # below: the solver's rounding
+        t_tol = np.asarray(result.history["t_tol"], dtype=float)[[0, result.best]]
+        if np.all(np.isfinite(t_tol)):  # up to a while after the slower of the two reaches the tolerance
+            ax.set_xlim(0.0, min(float(np.asarray(result.after.t)[-1]), 1.5 * float(t_tol.max()) + 1e-9))
         ax.set_xlabel("$t$ [s]")
         ax.set_ylabel("path error [m]")
         ax.set_title("a – path errors")
