@@ -6,7 +6,7 @@ the dynamic controller (37), and the paper's RTR arm (section 5) - plus a consis
 non-singular form of the path kinematics (docs/path-kinematics.md).
 
 Layers, each importing only those before it: geometry, robots, plants, control, simulation,
-then the edges (scenario, sweep, io, plots, paper, cli). Architecture and contracts:
+then the edges (scenario, sweep, io, plots, paper, studies, tuning, cli). Architecture and contracts:
 docs/design.md.
 """
 
