@@ -3,8 +3,9 @@ the run's integral objectives as extra states (so they are exact to the solver's
 errors and torques sampled on the output grid (for the peak constraints and the true metrics).
 
 Continuous control: diffrax with `RecursiveCheckpointAdjoint` (reverse mode through the solve,
-checkpointed: memory O(log max_steps) states a step, one backward pass for any number of
-parameters; the gradient is that of the discretised solve, the step sizes taken as given).
+online checkpointing: O(log max_steps) stored states, the steps between them recomputed; one
+backward pass for any number of parameters; the gradient is that of the discretised solve, the
+step sizes taken as given - exact where the continuous adjoint would only approximate it).
 Sampled control: a `jax.lax.scan` over the periods, each a checkpointed (`jax.checkpoint`)
 sample and fixed-step RK4: exactly differentiable. No events: the stop conditions are checked on
 the samples afterwards (a run that would have stopped is flagged, not cut short: a shorter
