@@ -159,6 +159,8 @@ def test_top_level_tune_is_the_tuner():
         (["--param", "controller.kp", "--set", "plant.engine=\"mujoco\"", "--set", "control.period=0.001"],
          ["mujoco", "not differentiable"]),
         ([], ["--param", "at least one"]),
+        pytest.param(["--param", "controller.kp", "--objective", "time-to 1e-3", "--set", "simulation.t_end=5"],
+                     ["time-to", "never comes near", "simulation.t_end"], marks=pytest.mark.slow),  # runs the start
     ],
 )
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, args, words):

@@ -149,6 +149,10 @@ def tune(
     if not (np.isfinite(float(m0)) and np.isfinite(scale) and scale > 0):
         raise TuneError(f"the run at the start does not complete or gives {obj.name} = {scale:g} "
                         f"({name_of(int(run0.outcome))}): change the scenario or the parameters' start")
+    if obj.name == "time-to" and scale >= float(t_end) * (1 - 1e-6):
+        raise TuneError(f"--objective time-to {obj.tol:g}: the start never comes near |e| < {obj.tol:g} m before "
+                        f"t_end = {float(t_end):g} s, where the surrogate is flat (no gradient): set a longer "
+                        "simulation.t_end or start from gains that converge")
     scale = jnp.asarray(scale)
     f_struct, aux_struct = eqx.filter_eval_shape(evaluate, z, scale)
     state = solver.init(evaluate, z, scale, {}, f_struct, aux_struct, frozenset())
