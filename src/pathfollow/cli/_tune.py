@@ -15,7 +15,8 @@ def _line(row: dict, keys: list[str]) -> str:
         parts.append(f"constraint {max(g):+.3g}")
     parts += [f"|grad| {row['grad_norm']:.3g}", "t_tol " + ("never" if math.isnan(t_tol) else f"{t_tol:.4g} s"),
               " ".join(f"{k}={row[k]:.5g}" for k in keys)]
-    parts.append(f"({row['evaluations']} runs)")
+    n = row["evaluations"]
+    parts.append(f"({n} run{'s' if n != 1 else ''})")
     return "  ".join(parts)
 
 
