@@ -7,6 +7,7 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "pathfollow"
 ORDER = ["geometry", "robots", "plants", "control", "simulation", "scenario", "sweep", "io", "plots", "view", "paper", "studies",
+         "tuning",
          "cli"]
 
 

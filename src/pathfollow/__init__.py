@@ -6,7 +6,7 @@ the dynamic controller (37), and the paper's RTR arm (section 5) - plus a consis
 non-singular form of the path kinematics (docs/path-kinematics.md).
 
 Layers, each importing only those before it: geometry, robots, plants, control, simulation,
-then the edges (scenario, sweep, io, plots, paper, cli). Architecture and contracts:
+then the edges (scenario, sweep, io, plots, paper, studies, tuning, cli). Architecture and contracts:
 docs/design.md.
 """
 
@@ -15,3 +15,12 @@ import jax
 jax.config.update("jax_enable_x64", True)
 
 __version__ = "0.1.0"
+
+
+def __getattr__(name: str):
+    # `pathfollow.tune` without importing the tuning layer (optimistix's BFGS, diffrax's adjoints) at `import pathfollow`
+    if name == "tune":
+        from .tuning import tune
+
+        return tune
+    raise AttributeError(f"module 'pathfollow' has no attribute {name!r}")
