@@ -2,7 +2,7 @@
 
 Exit codes (docs/design.md, from `simulation.RESULTS`): 0 done; 2 bad input (one `error:` line on stderr naming the
 file and key, nothing written); 3 stopped by an event (results written, reason in summary.json);
-1 internal failure."""
+1 internal failure; 130 / 143 interrupted by SIGINT / SIGTERM (`run` and `sweep`: one `interrupted:` line)."""
 
 from __future__ import annotations
 
@@ -27,6 +27,7 @@ from rich.console import Console
 from rich.table import Table
 
 from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
+from ._interrupt import Interrupted, interruptible
 
 app = typer.Typer(
     name="pathfollow",
@@ -71,6 +72,18 @@ def _internal_failures():
                 raise
             _fail(f"internal failure: {type(err).__name__}: {err} (set PATHFOLLOW_DEBUG=1 for the traceback)",
                   EXIT_INTERNAL)
+
+
+@contextlib.contextmanager
+def _stop_on_signals():
+    """SIGINT and SIGTERM stop the command cleanly: one `interrupted:` line on stderr (what the
+    command leaves behind), exit 130 / 143 (cli/_interrupt.py)."""
+    with interruptible():
+        try:
+            yield
+        except Interrupted as err:
+            err_console.print(f"interrupted: {err.note}", markup=False)
+            raise typer.Exit(err.exit_code) from None
 
 
 @app.command()
@@ -124,7 +137,8 @@ def run(
     (self-contained: open it in a browser, send it; --no-view to skip).
 
     Exit status: 0 done, 2 bad input (nothing written), 3 stopped by an event (results
-    written, reason in summary.json), 1 internal failure.
+    written, reason in summary.json), 1 internal failure, 130 / 143 interrupted by Ctrl-C /
+    SIGTERM (nothing written).
 
     Examples:
 
@@ -134,7 +148,7 @@ def run(
 
       pathfollow run panda-helix --out out/panda --figures
     """
-    with _internal_failures():
+    with _stop_on_signals(), _internal_failures():
         _run(scenario, out, set_, progress, figures, view)
 
 
@@ -330,6 +344,8 @@ def sweep(
     chunk_size: Annotated[int, typer.Option("--chunk-size", help="Cases per compiled, vmapped solve; memory "
                                             "grows with it.")] = 256,
     tol: Annotated[float, typer.Option("--tol", help="Tolerance of the time-to-|e|<tol metric [m].")] = 1e-3,
+    resume: Annotated[bool, typer.Option("--resume", help="Finish the interrupted sweep in --out (the same arguments "
+                                         "again, checked): only its missing chunks run.")] = False,
 ):
     """Simulate many cases that differ in numbers, in chunks of one compiled, vmapped solve.
 
@@ -337,16 +353,22 @@ def sweep(
     and peak errors (final_e_s, peak_e_2, ...), time to |e| < tol (t_tol_e_s, ...), peak torques
     (peak_u1..n) and solver steps. Cases whose start is impossible are rows with status "invalid".
 
+    Each chunk is kept in OUT/parts/ as it finishes, so Ctrl-C or SIGTERM (exit 130 / 143) loses
+    only the chunks running, and the same command with --resume runs the rest; the results are
+    those of an uninterrupted sweep. Done, the parts give way to metrics.parquet.
+
     Examples:
 
       pathfollow sweep paper-linear --grid controller.kp=0.02:0.1:64 --grid controller.kd=20,50 --out out/sweep
 
       pathfollow sweep paper-quadratic --grid initial.offset[0]=0.02:0.3:2 --grid robot.m3=10:40:2 --samples 1000 --out out/mc
+
+      pathfollow sweep paper-linear --grid controller.kp=0.02:0.1:64 --out out/sweep --resume
     """
     from ._sweep import sweep_command
 
-    with _internal_failures():
-        sweep_command(scenario, out, grid, samples, seed, set_, save_trajectories, scheduler, chunk_size, tol,
+    with _stop_on_signals(), _internal_failures():
+        sweep_command(scenario, out, grid, samples, seed, set_, save_trajectories, scheduler, chunk_size, tol, resume,
                       out_console, err_console, _fail)
 
 

@@ -1,19 +1,23 @@
-"""`pathfollow sweep`: validate, run chunk by chunk with a progress bar, write Parquet."""
+"""`pathfollow sweep`: validate, run chunk by chunk with a progress bar, each finished chunk kept
+in OUT/parts/ (so an interrupted sweep resumes), then write Parquet and the report."""
 
 from __future__ import annotations
 
+import json
+import shlex
 import time
 from pathlib import Path
 
+import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+from ._interrupt import Interrupted
 
 
 def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol,
-                  out_console, err_console, fail):
-    from ..io import TrajectoryWriter, staged, versions, write_json, write_parquet
-    from ..scenario import ScenarioError, resolve, to_toml
-    from ..sweep import GridError, parse_grid, prepare, run_sweep
-    from ..view import write_report
+                  resume, out_console, err_console, fail):
+    from ..scenario import ScenarioError
+    from ..sweep import GridError, Parts, ResumeError, differences, fingerprint, parse_grid, prepare
 
     if out.exists() and not out.is_dir():
         fail(f"--out {out}: exists and is not a directory")
@@ -24,23 +28,64 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
         sweep = prepare(source, specs, overrides, samples, seed, chunk_size, tol)
     except (GridError, ScenarioError) as err:
         fail(str(err))
-    start = time.perf_counter()
-    columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+    mine, parts = fingerprint(sweep, save_trajectories), Parts(out)
+    command = _resume_command(source, out, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol)
+    try:
+        if parts.exists() and not resume:
+            m = parts.manifest()
+            fail(f"--out {out}: holds an unfinished sweep ({parts.cases_done()} of {m['n_cases']} cases done); "
+                 "add --resume to finish it, or choose another --out")
+        if not parts.exists() and resume:
+            finished = _finished(out)
+            if finished is not None and not differences(finished, mine):
+                out_console.print(f"nothing to resume: {out} holds this sweep, finished ({sweep.n_cases} cases)",
+                                  markup=False)
+                return
+            if finished is not None:
+                fail(f"--resume: {out} holds another, finished sweep (different: {differences(finished, mine)})")
+            err_console.print(f"--resume: no unfinished sweep in {out}; running all {sweep.n_cases} cases", markup=False)
+        parts.start(mine)
+    except ResumeError as err:
+        fail(str(err))
+    try:
+        _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, parts, mine,
+               out_console, err_console)
+    except Interrupted as err:
+        note = f"{parts.cases_done()} of {sweep.n_cases} cases done; resume with: {command}" if parts.exists() else \
+            "the sweep was written"
+        raise Interrupted(err.signum, note) from None
+
+
+def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, parts, mine,
+           out_console, err_console):
+    from ..io import TrajectoryWriter, staged, versions, write_json, write_parquet
+    from ..scenario import resolve, to_toml
+    from ..sweep import run_sweep
+    from ..view import write_report
+
+    start, before = time.perf_counter(), parts.cases_done()
+    if before:
+        err_console.print(f"resuming: {before} of {sweep.n_cases} cases done, {sweep.n_cases - before} left",
+                          markup=False)
+    columns = [TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[left]}"),
                TextColumn("{task.fields[rate]}"), TimeElapsedColumn(), TimeRemainingColumn()]
-    with Progress(*columns, console=err_console) as progress, staged(out) as stage:
-        task = progress.add_task(f"sweep of {sweep.n_cases} cases", total=sweep.n_cases, rate="compiling...")
-        writer = TrajectoryWriter(stage / "trajectories.parquet") if save_trajectories else None
+    with Progress(*columns, console=err_console) as progress:
+        task = progress.add_task(f"sweep of {sweep.n_cases} cases", total=sweep.n_cases, completed=before,
+                                 left=f"{sweep.n_cases - before} left", rate="compiling...")
 
         def on_chunk(done, total, first, numbers, metrics, kept, ts):
-            elapsed = time.perf_counter() - start
-            progress.update(task, completed=done, rate=f"{done / elapsed:.1f} cases/s")
-            if writer is not None:
-                import numpy as np
+            rate = (done - before) / (time.perf_counter() - start)
+            progress.update(task, completed=done, left=f"{total - done} left", rate=f"{rate:.1f} cases/s")
 
-                writer.append(np.arange(first, first + len(next(iter(metrics.values())))), ts, kept)
-
-        table = run_sweep(sweep, keep_trajectories=save_trajectories, scheduler=scheduler, on_chunk=on_chunk)
-        if writer is not None:
+        table = run_sweep(sweep, keep_trajectories=save_trajectories, scheduler=scheduler, on_chunk=on_chunk,
+                          parts=parts)
+    with staged(out) as stage:
+        if save_trajectories:
+            writer = TrajectoryWriter(stage / "trajectories.parquet")
+            for i in parts.done():  # in case order, one chunk in memory at a time
+                _, kept, ts = parts.read(i)
+                first = i * sweep.chunk_size
+                writer.append(np.arange(first, first + len(kept["e"])), ts, kept)
             writer.close()
         write_parquet(stage / "metrics.parquet", table)
         n_joints = sum(c.startswith("peak_u") for c in table)
@@ -51,9 +96,32 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
         counts = {s: int((table["status"] == s).sum()) for s in ("done", "stopped", "invalid")}
         write_json(stage / "sweep.json", {
             "scenario": sweep.label, "grid": list(grid), "samples": samples, "seed": seed, "set": list(overrides),
-            "n_cases": sweep.n_cases, "chunk_size": chunk_size, "tol": tol, "scheduler": scheduler,
-            "counts": counts, "wall_s": wall, "cases_per_s": sweep.n_cases / wall, "versions": versions(),
+            "n_cases": sweep.n_cases, "chunk_size": sweep.chunk_size, "tol": sweep.tol, "scheduler": scheduler,
+            "counts": counts, "resumed": before, "wall_s": wall, "cases_per_s": (sweep.n_cases - before) / wall,
+            "fingerprint": mine, "versions": versions(),
         })
-    out_console.print(f"{sweep.n_cases} cases in {wall:.1f} s ({sweep.n_cases / wall:.1f} cases/s): "
-                      f"{counts['done']} done, {counts['stopped']} stopped, {counts['invalid']} invalid; "
+    parts.remove()
+    out_console.print(f"{sweep.n_cases - before} cases in {wall:.1f} s ({(sweep.n_cases - before) / wall:.1f} cases/s"
+                      + (f", {before} done before" if before else "")
+                      + f"): {counts['done']} done, {counts['stopped']} stopped, {counts['invalid']} invalid; "
                       f"wrote {out}/metrics.parquet and {out}/report.html", markup=False)
+
+
+def _finished(out: Path) -> dict | None:
+    """The fingerprint of the finished sweep in `out` (sweep.json), if any."""
+    try:
+        return json.loads((out / "sweep.json").read_text(encoding="utf-8")).get("fingerprint")
+    except (OSError, ValueError):
+        return None
+
+
+def _resume_command(source, out, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol) -> str:
+    """The command line that resumes this sweep."""
+    words = ["pathfollow", "sweep", source, *(w for g in grid for w in ("--grid", g))]
+    if samples is not None:
+        words += ["--samples", str(samples), "--seed", str(seed)]
+    words += [w for s in overrides for w in ("--set", s)]
+    words += ["--save-trajectories"] if save_trajectories else []
+    words += ["--scheduler", scheduler] if scheduler else []
+    words += ["--chunk-size", str(chunk_size), "--tol", repr(tol), "--out", str(out), "--resume"]
+    return shlex.join(words)

@@ -1,6 +1,6 @@
 """Atomic output: files are written into a staging folder inside the target directory and then
-moved into place one by one (os.replace), so a reader never sees half a file, a failure leaves
-nothing behind, and other files in the directory are left alone."""
+moved into place one by one (os.replace), so a reader never sees half a file, a failure (or an
+interruption: SIGINT, SIGTERM) leaves nothing behind, and other files in the directory are left alone."""
 
 from __future__ import annotations
 
@@ -19,10 +19,14 @@ from ._columns import trajectory_columns
 
 @contextlib.contextmanager
 def staged(out: Path):
-    """Yields a folder to write into; on success its files replace those of the same names in `out`."""
+    """Yields a folder to write into; on success its files replace those of the same names in `out`.
+    On a failure or an interruption (any exception) the staging folder goes, and so do the folders
+    it created for `out`, if still empty."""
     out = Path(out)
+    created = [p for p in (out, *out.parents) if not p.exists()]
     out.mkdir(parents=True, exist_ok=True)
     stage = Path(tempfile.mkdtemp(prefix=".pathfollow-", dir=out))
+    written = False
     try:
         yield stage
         umask = os.umask(0)
@@ -30,8 +34,14 @@ def staged(out: Path):
         for f in sorted(stage.iterdir()):
             os.chmod(f, 0o666 & ~umask)
             os.replace(f, out / f.name)
+        written = True
     finally:
         shutil.rmtree(stage, ignore_errors=True)
+        for p in created if not written else ():
+            try:
+                p.rmdir()
+            except OSError:
+                break
 
 
 def write_csv(path: Path, columns: dict[str, np.ndarray]) -> None:

@@ -1,9 +1,22 @@
 """Sweeps: many cases that differ in numbers, in chunks of one compiled, vmapped solve each,
-here or on a dask.distributed cluster; one row of metrics per case."""
+here or on a dask.distributed cluster; one row of metrics per case; an unfinished sweep's chunks
+on disk, to resume it."""
 
 from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
 from ._keys import KEY_HELP, Key, case_overrides, sweepable_keys
-from ._run import TRAJECTORY_SIGNALS, Sweep, Template, make_template, prepare, run_chunk, run_sweep
+from ._run import (
+    TRAJECTORY_SIGNALS,
+    Sweep,
+    Template,
+    chunk_bounds,
+    make_template,
+    prepare,
+    run_chunk,
+    run_sweep,
+    solve_chunks,
+)
+from ._store import MANIFEST, PARTS, Parts, ResumeError, differences, fingerprint
 
-__all__ = ["KEY_HELP", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Sweep", "Template", "case_overrides", "cases_from_specs",
-           "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep", "sweepable_keys"]
+__all__ = ["KEY_HELP", "MANIFEST", "PARTS", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Parts", "ResumeError",
+           "Sweep", "Template", "case_overrides", "cases_from_specs", "chunk_bounds", "differences", "fingerprint",
+           "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep", "solve_chunks", "sweepable_keys"]

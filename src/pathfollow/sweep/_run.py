@@ -4,6 +4,7 @@ or on a dask.distributed cluster, with a row of metrics per case."""
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import tomllib
@@ -37,6 +38,7 @@ from ..simulation import (
 )
 from ._grid import GridError, GridSpec, cases_from_specs
 from ._keys import finish_case, override_for, sweepable_keys
+from ._store import Parts
 
 #: the signals kept per case with --save-trajectories (fields of `simulation.Signals`)
 TRAJECTORY_SIGNALS = ("e", "p", "torque")
@@ -221,44 +223,72 @@ def _solve_chunk(scenario_toml: str, numbers: dict[str, np.ndarray], n: int, chu
     return m, kept, np.asarray(ts)
 
 
+def chunk_bounds(n_cases: int, chunk_size: int) -> list[tuple[int, int]]:
+    """The cases first..last+1 of each chunk, in order."""
+    return [(i, min(i + chunk_size, n_cases)) for i in range(0, n_cases, chunk_size)]
+
+
+def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler: str | None = None):
+    """Yields (index, metrics, kept signals, ts) of the chunks `indices` (of `chunk_bounds`) as
+    they finish: in order here, in order of completion on a Dask cluster (closed, its client
+    closes and the chunks still queued are dropped)."""
+    text, keys = to_toml(sweep.scenario), list(sweep.cases)
+    bounds = chunk_bounds(sweep.n_cases, sweep.chunk_size)
+    args = lambda i: (text, {k: sweep.cases[k][slice(*bounds[i])] for k in keys},  # noqa: E731
+                      bounds[i][1] - bounds[i][0], sweep.chunk_size, sweep.tol, keep)
+    if scheduler is None:
+        for i in indices:
+            yield (i, *_solve_chunk(*args(i)))
+        return
+    from dask.distributed import Client, as_completed
+
+    client = Client(scheduler)
+    try:
+        futures = {client.submit(_solve_chunk, *args(i), pure=False): i for i in indices}
+        for fut in as_completed(futures):
+            yield (futures[fut], *fut.result())
+    finally:
+        client.close()
+
+
 def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: float = 1e-3, samples=None, seed=0,
               keep_trajectories: bool = False, scheduler: str | None = None,
-              on_chunk: Callable | None = None) -> dict[str, np.ndarray]:
+              on_chunk: Callable | None = None, parts: Parts | None = None) -> dict[str, np.ndarray]:
     """Run a sweep and return one column per metric, one row per case.
 
     `source` is a scenario file or bundled name, or a prepared `Sweep`; `grid` maps keys to
     value arrays (their product is swept) or is a list of `GridSpec`. `on_chunk(done, total,
-    first, numbers, metrics, trajectories, ts)` is called after each chunk (progress, streaming
-    output): cases first..first+len-1 are done, `numbers` are their swept values."""
+    first, numbers, metrics, trajectories, ts)` is called as each chunk finishes (progress,
+    streaming output; on a Dask cluster in order of completion): cases first..first+len-1 are
+    done, `numbers` are their swept values, `done` counts every finished case. With `parts`
+    (a `Parts` started for this sweep), the chunks already there are read, not run, and each
+    chunk is written there as it finishes."""
     if isinstance(source, Sweep):
         sweep = source
     else:
         specs = grid if isinstance(grid, list) else [GridSpec(k, values=tuple(map(float, v))) for k, v in (grid or {}).items()]
         sweep = prepare(source, specs, overrides, samples, seed, chunk_size, tol)
-    text = to_toml(sweep.scenario)
-    keys = list(sweep.cases)
-    n = sweep.n_cases
-    bounds = [(i, min(i + sweep.chunk_size, n)) for i in range(0, n, sweep.chunk_size)]
+    n, keys = sweep.n_cases, list(sweep.cases)
+    bounds = chunk_bounds(n, sweep.chunk_size)
+    results = {} if parts is None else {i: parts.read(i)[0] for i in parts.done()}
+    done = sum(b - a for i, (a, b) in enumerate(bounds) if i in results)
+    todo = [i for i in range(len(bounds)) if i not in results]
     keep = TRAJECTORY_SIGNALS if keep_trajectories else ()
-    chunk = lambda a, b: {k: sweep.cases[k][a:b] for k in keys}  # noqa: E731
-    results = []
-    if scheduler is None:
-        outputs = (_solve_chunk(text, chunk(a, b), b - a, sweep.chunk_size, sweep.tol, keep) for a, b in bounds)
-    else:
-        from dask.distributed import Client, as_completed
+    with contextlib.closing(solve_chunks(sweep, todo, keep, scheduler)) as chunks:
+        for i, m, kept, ts in chunks:
+            if parts is not None:
+                parts.write(i, m, kept, ts)
+            results[i] = m
+            a, b = bounds[i]
+            done += b - a
+            if on_chunk is not None:
+                on_chunk(done, n, a, {k: sweep.cases[k][a:b] for k in keys}, m, kept, ts)
+    return _table(sweep, [results[i] for i in range(len(bounds))])
 
-        client = Client(scheduler)
-        futures = {client.submit(_solve_chunk, text, chunk(a, b), b - a, sweep.chunk_size, sweep.tol, keep,
-                                 pure=False): i for i, (a, b) in enumerate(bounds)}
-        ordered = {futures[fut]: fut.result() for fut in as_completed(futures)}
-        client.close()
-        outputs = (ordered[i] for i in range(len(bounds)))
-    done = 0
-    for (a, b), (m, kept, ts) in zip(bounds, outputs):
-        done += b - a
-        results.append(m)
-        if on_chunk is not None:
-            on_chunk(done, n, a, {k: sweep.cases[k][a:b] for k in keys}, m, kept, ts)
+
+def _table(sweep: Sweep, results: list[dict[str, np.ndarray]]) -> dict[str, np.ndarray]:
+    """The metrics table from each chunk's metrics, in case order."""
+    n, keys = sweep.n_cases, list(sweep.cases)
     metrics = {k: np.concatenate([r[k] for r in results]) for k in results[0]}
     table = {"case": np.arange(n)}
     table.update({k: sweep.cases[k] for k in keys})

@@ -1,0 +1,122 @@
+"""An unfinished sweep on disk, so that an interrupted one resumes where it stopped: `parts/` in
+the output folder holds manifest.json (what the sweep is: its fingerprint) and one file per
+finished chunk (its metrics and kept signals, exactly as computed), each written whole or not
+at all (a temporary name in the same folder, fsync, os.replace)."""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import re
+import tempfile
+from pathlib import Path
+
+import numpy as np
+
+from ..scenario import to_toml
+
+PARTS = "parts"
+MANIFEST = "manifest.json"
+_PART = re.compile(r"chunk-(\d{6})\.npz")
+
+
+class ResumeError(ValueError):
+    """The output folder holds another sweep than the one asked for (one line)."""
+
+
+def fingerprint(sweep, keep_trajectories: bool) -> dict:
+    """What makes two sweeps the same: the resolved base scenario (with --set), the cases
+    (from --grid, --samples, --seed), the chunk size (a chunk's cases are one padded solve), the
+    tolerance of the metrics and whether trajectories are kept. Where it runs is not part of it."""
+    cases = hashlib.sha256()
+    for key, values in sweep.cases.items():
+        cases.update(key.encode() + b"\0" + np.ascontiguousarray(values, dtype=float).tobytes())
+    return {"scenario": hashlib.sha256(to_toml(sweep.scenario).encode()).hexdigest(), "cases": cases.hexdigest(),
+            "n_cases": sweep.n_cases, "chunk_size": sweep.chunk_size, "tol": sweep.tol,
+            "save_trajectories": keep_trajectories}
+
+
+def differences(theirs: dict, mine: dict) -> str:
+    """What differs between two fingerprints, in words ("" if nothing)."""
+    words = []
+    if theirs.get("scenario") != mine["scenario"]:
+        words.append("the base scenario (SCENARIO or --set)")
+    if theirs.get("cases") != mine["cases"]:
+        words.append(f"the cases (--grid, --samples, --seed: {theirs.get('n_cases')} cases there, "
+                     f"{mine['n_cases']} here)")
+    for key, option in (("chunk_size", "--chunk-size"), ("tol", "--tol")):
+        if theirs.get(key) != mine[key]:
+            words.append(f"{option} ({theirs.get(key)} there, {mine[key]} here)")
+    if theirs.get("save_trajectories") != mine["save_trajectories"]:
+        words.append("--save-trajectories")
+    return ", ".join(words)
+
+
+def _replace(path: Path, write) -> None:
+    """`write(file)` into a temporary file beside `path`, then move it there: all or nothing."""
+    fd, tmp = tempfile.mkstemp(prefix=".part-", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as f:
+            write(f)
+            f.flush()
+            os.fsync(f.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+class Parts:
+    """`out/parts/`: the manifest and the finished chunks of an unfinished sweep."""
+
+    def __init__(self, out: Path):
+        self.path = Path(out) / PARTS
+
+    def exists(self) -> bool:
+        return self.path.exists()
+
+    def manifest(self) -> dict:
+        try:
+            return json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            raise ResumeError(f"{self.path} is not an unfinished sweep's (no readable {MANIFEST}); move it away or "
+                              "choose another --out") from None
+
+    def start(self, mine: dict) -> None:
+        """Begin a sweep here, or check that the one here is `mine` (ResumeError saying what differs)."""
+        if self.exists():
+            differ = differences(self.manifest(), mine)
+            if differ:
+                raise ResumeError(f"--resume: {self.path.parent} holds another unfinished sweep (different: {differ}); "
+                                  f"give its own arguments (its fingerprint: {self.path / MANIFEST}) or choose "
+                                  "another --out")
+            return
+        self.path.mkdir(parents=True)
+        _replace(self.path / MANIFEST, lambda f: f.write((json.dumps(mine, indent=2) + "\n").encode()))
+
+    def done(self) -> list[int]:
+        """The indices of the finished chunks."""
+        return sorted(int(m.group(1)) for p in self.path.iterdir() if (m := _PART.fullmatch(p.name)))
+
+    def cases_done(self) -> int:
+        m = self.manifest()
+        return sum(min(m["chunk_size"], m["n_cases"] - i * m["chunk_size"]) for i in self.done())
+
+    def write(self, index: int, metrics: dict, kept: dict, ts: np.ndarray) -> None:
+        arrays = {f"metric.{k}": v for k, v in metrics.items()} | {f"signal.{k}": v for k, v in kept.items()}
+        _replace(self.path / f"chunk-{index:06d}.npz", lambda f: np.savez(f, ts=ts, **arrays))
+
+    def read(self, index: int) -> tuple[dict, dict, np.ndarray]:
+        """A finished chunk's metrics, kept signals and output times."""
+        with np.load(self.path / f"chunk-{index:06d}.npz", allow_pickle=False) as z:
+            pick = lambda prefix: {k[len(prefix):]: z[k] for k in z.files if k.startswith(prefix)}  # noqa: E731
+            return pick("metric."), pick("signal."), z["ts"]
+
+    def remove(self) -> None:
+        """The sweep is written: the parts go, the manifest last (a removal cut short resumes)."""
+        for p in self.path.iterdir():
+            if p.name != MANIFEST:
+                p.unlink()
+        (self.path / MANIFEST).unlink(missing_ok=True)
+        self.path.rmdir()
