@@ -19,9 +19,9 @@ from typer.testing import CliRunner
 from pathfollow.cli import app
 from pathfollow.cli._interrupt import Interrupted
 from pathfollow.io import staged
-from pathfollow.sweep import MANIFEST, PARTS, Parts, fingerprint, parse_grid, prepare
+from pathfollow.sweep import MANIFEST, PARTS, Parts, fingerprint, parse_grid, prepare, run_sweep
 
-pytestmark = pytest.mark.slow  # whole sweeps in subprocesses
+pytestmark = pytest.mark.slow  # whole sweeps, in subprocesses
 
 runner = CliRunner()
 GRID = "controller.kp=0.02:0.1:12"
@@ -92,8 +92,8 @@ def test_a_sweep_stopped_by_sigterm_resumes_to_the_uninterrupted_sweep(tmp_path,
     assert staging_dirs(tmp_path) == [] and (out / PARTS / MANIFEST).exists() and not (out / "metrics.parquet").exists()
     left = 12 - Parts(out).cases_done()
 
-    again = cli([*SWEEP, "--out", str(out)], env)  # not without --resume
-    assert again.returncode == 2 and again.stderr.count("\n") == 1 and "add --resume" in again.stderr, again.stderr
+    again = runner.invoke(app, [*SWEEP, "--out", str(out)])  # not without --resume
+    assert again.exit_code == 2 and again.stderr.count("\n") == 1 and "add --resume" in again.stderr, again.stderr
 
     resumed = cli(line.split("resume with: ")[1].split()[1:], env)
     assert resumed.returncode == 0, resumed.stderr
@@ -105,8 +105,8 @@ def test_a_sweep_stopped_by_sigterm_resumes_to_the_uninterrupted_sweep(tmp_path,
         assert a.equals(b), f"{name} differs from the uninterrupted sweep's"
     assert (out / "report.html").exists() and (out / "sweep.json").exists()
 
-    finished = cli([*SWEEP, "--out", str(out), "--resume"], env)  # a finished sweep: nothing to do
-    assert finished.returncode == 0 and "nothing to resume" in finished.stdout, finished.stderr
+    finished = runner.invoke(app, [*SWEEP, "--out", str(out), "--resume"])  # a finished sweep: nothing to do
+    assert finished.exit_code == 0 and "nothing to resume" in finished.stdout, finished.output
 
 
 def test_ctrl_c_stops_a_sweep_with_130_and_leaves_its_chunks(tmp_path, env):
@@ -196,3 +196,29 @@ def test_an_interrupted_staging_leaves_nothing(tmp_path):
     with pytest.raises(Interrupted), staged(tmp_path / "kept") as stage:
         raise Interrupted(signal.SIGTERM)
     assert list(tmp_path.iterdir()) == [tmp_path / "kept"] and list((tmp_path / "kept").iterdir()) == []
+
+
+@pytest.mark.long  # starts a local dask.distributed cluster
+def test_a_sweep_interrupted_here_resumes_on_a_dask_cluster(tmp_path):
+    from dask.distributed import LocalCluster
+
+    sw = prepare("paper-linear", [parse_grid("controller.kp=0.02:0.1:6")],
+                 ["simulation.t_end=30", "simulation.output_dt=0.5"], chunk_size=2)
+    whole = run_sweep(sw)
+    parts = Parts(tmp_path / "sw")
+    parts.start(fingerprint(sw, keep_trajectories=False))
+
+    def stop(done, *_):
+        raise Interrupted(signal.SIGTERM)
+
+    with pytest.raises(Interrupted):
+        run_sweep(sw, parts=parts, on_chunk=stop)
+    assert parts.done() == [0]
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        resumed = run_sweep(sw, parts=parts, scheduler=cluster.scheduler_address)
+    assert parts.done() == [0, 1, 2]
+    for k, v in whole.items():
+        if v.dtype == object:
+            assert list(v) == list(resumed[k]), k
+        else:
+            np.testing.assert_array_equal(v, resumed[k], err_msg=k)
