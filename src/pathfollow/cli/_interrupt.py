@@ -27,13 +27,17 @@ class Interrupted(BaseException):
 
 
 def _raise(signum, frame):
+    # once: a second Ctrl-C while unwinding would cut the clean-up short (a staging folder left)
+    for s in SIGNALS:
+        signal.signal(s, signal.SIG_IGN)
     raise Interrupted(signum)
 
 
 @contextlib.contextmanager
 def interruptible():
-    """SIGINT and SIGTERM raise `Interrupted` inside the block (the main thread's only: elsewhere
-    signals cannot be handled and nothing changes); the previous handlers come back after."""
+    """SIGINT and SIGTERM raise `Interrupted` inside the block, once (further signals are ignored
+    while it unwinds); the previous handlers come back after. Only in the main thread (elsewhere
+    signals cannot be handled, and nothing changes)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return

@@ -17,7 +17,7 @@ from ._interrupt import Interrupted
 def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol,
                   resume, out_console, err_console, fail):
     from ..scenario import ScenarioError
-    from ..sweep import GridError, Parts, ResumeError, differences, fingerprint, parse_grid, prepare
+    from ..sweep import GridError, Parts, ResumeError, fingerprint, parse_grid, prepare
 
     if out.exists() and not out.is_dir():
         fail(f"--out {out}: exists and is not a directory")
@@ -29,31 +29,44 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
     except (GridError, ScenarioError) as err:
         fail(str(err))
     mine, parts = fingerprint(sweep, save_trajectories), Parts(out)
-    command = _resume_command(source, out, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol)
     try:
-        if parts.exists() and not resume:
-            m = parts.manifest()
-            fail(f"--out {out}: holds an unfinished sweep ({parts.cases_done()} of {m['n_cases']} cases done); "
-                 "add --resume to finish it, or choose another --out")
-        if not parts.exists() and resume:
-            finished = _finished(out)
-            if finished is not None and not differences(finished, mine):
-                out_console.print(f"nothing to resume: {out} holds this sweep, finished ({sweep.n_cases} cases)",
-                                  markup=False)
-                return
-            if finished is not None:
-                fail(f"--resume: {out} holds another, finished sweep (different: {differences(finished, mine)})")
-            err_console.print(f"--resume: no unfinished sweep in {out}; running all {sweep.n_cases} cases", markup=False)
-        parts.start(mine)
+        if not _may_start(out, parts, mine, resume, sweep.n_cases, out_console, err_console, fail):
+            return
+        started = False
+        try:
+            parts.start(mine)
+            started = True
+            _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, parts, mine,
+                   out_console, err_console)
+        except Interrupted as err:
+            command = _resume_command(source, out, grid, samples, seed, overrides, save_trajectories, scheduler,
+                                      chunk_size, tol)
+            note = (f"{parts.cases_done()} of {sweep.n_cases} cases done; resume with: {command}" if parts.exists()
+                    else "the sweep was written" if started else "nothing written")
+            raise Interrupted(err.signum, note) from None
     except ResumeError as err:
         fail(str(err))
-    try:
-        _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, parts, mine,
-               out_console, err_console)
-    except Interrupted as err:
-        note = f"{parts.cases_done()} of {sweep.n_cases} cases done; resume with: {command}" if parts.exists() else \
-            "the sweep was written"
-        raise Interrupted(err.signum, note) from None
+
+
+def _may_start(out: Path, parts, mine: dict, resume: bool, n_cases: int, out_console, err_console, fail) -> bool:
+    """Whether to run: without --resume, not over an unfinished sweep; with it, the same sweep,
+    and not again when it is finished (ResumeError or `fail` otherwise)."""
+    from ..sweep import differences
+
+    if parts.exists():
+        if not resume:
+            fail(f"--out {out}: holds an unfinished sweep ({parts.cases_done()} of {parts.manifest()['n_cases']} cases "
+                 "done); add --resume to finish it, or choose another --out")
+        return True
+    if resume:
+        finished = _finished(out)
+        if finished is not None and not differences(finished, mine):
+            out_console.print(f"nothing to resume: {out} holds this sweep, finished ({n_cases} cases)", markup=False)
+            return False
+        if finished is not None:
+            fail(f"--resume: {out} holds another, finished sweep (different: {differences(finished, mine)})")
+        err_console.print(f"--resume: no unfinished sweep in {out}; running all {n_cases} cases", markup=False)
+    return True
 
 
 def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, parts, mine,

@@ -236,6 +236,8 @@ def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler: s
     bounds = chunk_bounds(sweep.n_cases, sweep.chunk_size)
     args = lambda i: (text, {k: sweep.cases[k][slice(*bounds[i])] for k in keys},  # noqa: E731
                       bounds[i][1] - bounds[i][0], sweep.chunk_size, sweep.tol, keep)
+    if not indices:
+        return
     if scheduler is None:
         for i in indices:
             yield (i, *_solve_chunk(*args(i)))

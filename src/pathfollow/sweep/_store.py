@@ -9,6 +9,7 @@ import hashlib
 import json
 import os
 import re
+import shutil
 import tempfile
 from pathlib import Path
 
@@ -92,8 +93,14 @@ class Parts:
                                   f"give its own arguments (its fingerprint: {self.path / MANIFEST}) or choose "
                                   "another --out")
             return
-        self.path.mkdir(parents=True)
-        _replace(self.path / MANIFEST, lambda f: f.write((json.dumps(mine, indent=2) + "\n").encode()))
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = Path(tempfile.mkdtemp(prefix=".parts-", dir=self.path.parent))  # parts/ appears with its manifest
+        try:
+            _replace(tmp / MANIFEST, lambda f: f.write((json.dumps(mine, indent=2) + "\n").encode()))
+            os.rename(tmp, self.path)
+        except BaseException:
+            shutil.rmtree(tmp, ignore_errors=True)
+            raise
 
     def done(self) -> list[int]:
         """The indices of the finished chunks."""
