@@ -74,7 +74,8 @@ def last_line(text: str) -> str:
 
 
 def staging_dirs(root: Path) -> list[Path]:
-    return [p for p in root.rglob("*") if p.name.startswith(".pathfollow-") or p.name.endswith(".tmp")]
+    """Staging folders and temporary files (of io.staged, of parts/ and its chunks)."""
+    return [p for p in root.rglob("*") if p.name.startswith((".pathfollow-", ".parts-", ".part-"))]
 
 
 def test_a_sweep_stopped_by_sigterm_resumes_to_the_uninterrupted_sweep(tmp_path, env):

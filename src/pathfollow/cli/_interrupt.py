@@ -7,6 +7,7 @@ of a sweep, a run's solve, a compilation) finishes first."""
 from __future__ import annotations
 
 import contextlib
+import gc
 import signal
 import threading
 
@@ -26,22 +27,47 @@ class Interrupted(BaseException):
         return 128 + self.signum
 
 
-def _raise(signum, frame):
-    # once: a second Ctrl-C while unwinding would cut the clean-up short (a staging folder left)
-    for s in SIGNALS:
-        signal.signal(s, signal.SIG_IGN)
-    raise Interrupted(signum)
+_received: list[int] = []  # the signals that came, in order
+_raised: list[int] = []  # the one raised (at most one: a second Ctrl-C while unwinding would cut the clean-up short)
+
+
+def _swallowed(frame) -> bool:
+    """Whether an exception raised in `frame` would be ignored: inside a garbage-collector
+    callback (JAX has one) or a `__del__`, Python prints it and carries on."""
+    callbacks = {getattr(cb, "__code__", None) for cb in gc.callbacks}
+    while frame is not None:
+        if frame.f_code.co_name == "__del__" or frame.f_code in callbacks:
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _handle(signum, frame):
+    _received.append(signum)
+    if not _raised and not _swallowed(frame):
+        _raised.append(signum)
+        raise Interrupted(_received[0])
+
+
+def check() -> None:
+    """At a safe point (between chunks, after a solve): raise `Interrupted` if a signal came that
+    the handler could not raise where it came, or whose exception was swallowed there."""
+    if _received:
+        raise Interrupted(_received[0])
 
 
 @contextlib.contextmanager
 def interruptible():
-    """SIGINT and SIGTERM raise `Interrupted` inside the block, once (further signals are ignored
-    while it unwinds); the previous handlers come back after. Only in the main thread (elsewhere
-    signals cannot be handled, and nothing changes)."""
+    """SIGINT and SIGTERM raise `Interrupted` inside the block, once (further signals are only
+    recorded), where they come or, where it would be swallowed, at the next `check`; the previous
+    handlers come back after. Only in the main thread (elsewhere signals
+    cannot be handled, and nothing changes)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = {s: signal.signal(s, _raise) for s in SIGNALS}
+    _received.clear()
+    _raised.clear()
+    previous = {s: signal.signal(s, _handle) for s in SIGNALS}
     try:
         yield
     finally:

@@ -28,6 +28,7 @@ from rich.table import Table
 
 from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
 from ._interrupt import Interrupted, interruptible
+from ._interrupt import check as check_interrupted
 
 app = typer.Typer(
     name="pathfollow",
@@ -78,12 +79,12 @@ def _internal_failures():
 def _stop_on_signals():
     """SIGINT and SIGTERM stop the command cleanly: one `interrupted:` line on stderr (what the
     command leaves behind), exit 130 / 143 (cli/_interrupt.py)."""
-    with interruptible():
-        try:
+    try:
+        with interruptible():
             yield
-        except Interrupted as err:
-            err_console.print(f"interrupted: {err.note}", markup=False)
-            raise typer.Exit(err.exit_code) from None
+    except Interrupted as err:
+        err_console.print(f"interrupted: {err.note}", markup=False)
+        raise typer.Exit(err.exit_code) from None
 
 
 @app.command()
@@ -165,6 +166,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
         _fail(str(err))
     start = time.perf_counter()
     result = built.simulate(progress=progress)
+    check_interrupted()
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
 
-from ._interrupt import Interrupted
+from ._interrupt import Interrupted, check
 
 
 def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol,
@@ -87,11 +87,13 @@ def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories
                                  left=f"{sweep.n_cases - before} left", rate="compiling...")
 
         def on_chunk(done, total, first, numbers, metrics, kept, ts):
+            check()
             rate = (done - before) / (time.perf_counter() - start)
             progress.update(task, completed=done, left=f"{total - done} left", rate=f"{rate:.1f} cases/s")
 
         table = run_sweep(sweep, keep_trajectories=save_trajectories, scheduler=scheduler, on_chunk=on_chunk,
                           parts=parts)
+    check()
     with staged(out) as stage:
         if save_trajectories:
             writer = TrajectoryWriter(stage / "trajectories.parquet")

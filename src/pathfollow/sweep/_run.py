@@ -272,7 +272,7 @@ def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: fl
         sweep = prepare(source, specs, overrides, samples, seed, chunk_size, tol)
     n, keys = sweep.n_cases, list(sweep.cases)
     bounds = chunk_bounds(n, sweep.chunk_size)
-    results = {} if parts is None else {i: parts.read(i)[0] for i in parts.done()}
+    results = {} if parts is None else {i: parts.read(i, signals=False)[0] for i in parts.done()}
     done = sum(b - a for i, (a, b) in enumerate(bounds) if i in results)
     todo = [i for i in range(len(bounds)) if i not in results]
     keep = TRAJECTORY_SIGNALS if keep_trajectories else ()

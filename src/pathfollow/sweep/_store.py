@@ -114,11 +114,11 @@ class Parts:
         arrays = {f"metric.{k}": v for k, v in metrics.items()} | {f"signal.{k}": v for k, v in kept.items()}
         _replace(self.path / f"chunk-{index:06d}.npz", lambda f: np.savez(f, ts=ts, **arrays))
 
-    def read(self, index: int) -> tuple[dict, dict, np.ndarray]:
-        """A finished chunk's metrics, kept signals and output times."""
+    def read(self, index: int, signals: bool = True) -> tuple[dict, dict, np.ndarray]:
+        """A finished chunk's metrics, kept signals (unless `signals` is false: {}) and output times."""
         with np.load(self.path / f"chunk-{index:06d}.npz", allow_pickle=False) as z:
             pick = lambda prefix: {k[len(prefix):]: z[k] for k in z.files if k.startswith(prefix)}  # noqa: E731
-            return pick("metric."), pick("signal."), z["ts"]
+            return pick("metric."), pick("signal.") if signals else {}, z["ts"]
 
     def remove(self) -> None:
         """The sweep is written: the parts go, the manifest last (a removal cut short resumes)."""
