@@ -17,7 +17,7 @@ import pytest
 from typer.testing import CliRunner
 
 from pathfollow.cli import app
-from pathfollow.cli._interrupt import Interrupted
+from pathfollow.cli._interrupt import Interrupted, check, interruptible
 from pathfollow.io import staged
 from pathfollow.sweep import MANIFEST, PARTS, Parts, fingerprint, parse_grid, prepare, run_sweep
 
@@ -223,3 +223,20 @@ def test_a_sweep_interrupted_here_resumes_on_a_dask_cluster(tmp_path):
             assert list(v) == list(resumed[k]), k
         else:
             np.testing.assert_array_equal(v, resumed[k], err_msg=k)
+
+
+def test_a_signal_that_would_be_swallowed_is_raised_at_the_next_check(monkeypatch):
+    reached, ignored = [], []
+    monkeypatch.setattr(sys, "unraisablehook", ignored.append)
+
+    class Late:
+        def __del__(self):  # Python ignores what a __del__ raises: the handler must not raise here
+            signal.raise_signal(signal.SIGTERM)
+            sum(range(100))
+
+    with pytest.raises(Interrupted) as err, interruptible():
+        Late()
+        reached.append("after")
+        check()
+    assert reached == ["after"] and err.value.exit_code == 143 and ignored == []
+    assert signal.getsignal(signal.SIGTERM) is signal.SIG_DFL
