@@ -2,7 +2,9 @@
 `Interrupted`, which unwinds like any exception (staging folders and temporary files go, a
 sweep's finished chunks stay) and is turned into one line and exit 130 / 143 (128 + the signal's
 number) at the top. Python runs a handler only between bytecodes: a compiled JAX call (a chunk
-of a sweep, a run's solve, a compilation) finishes first."""
+of a sweep, a run's solve, a compilation) finishes first; and where the exception would be
+swallowed (JAX's garbage-collector callback, a `__del__`) it is raised at the next `check`
+instead (between a sweep's chunks, after a run's solve)."""
 
 from __future__ import annotations
 
@@ -59,9 +61,9 @@ def check() -> None:
 @contextlib.contextmanager
 def interruptible():
     """SIGINT and SIGTERM raise `Interrupted` inside the block, once (further signals are only
-    recorded), where they come or, where it would be swallowed, at the next `check`; the previous
-    handlers come back after. Only in the main thread (elsewhere signals
-    cannot be handled, and nothing changes)."""
+    recorded): where they come or, where it would be swallowed, at the next `check`. The previous
+    handlers come back after. Only in the main thread (elsewhere signals cannot be handled, and
+    nothing changes)."""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
