@@ -1,12 +1,13 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
-# make test:    install if needed, then the test suite without its long tier (~7 minutes on 2 cores, over the 6
-#               aimed at; tests/conftest.py sets EQX_ON_ERROR=nan and a compilation cache in .pytest_cache/jax);
+# make test:    install if needed, then the test suite without its long tier (5 minutes of tests on 2 cores from a
+#               fresh clone, plus ~1 minute to install; tests/conftest.py sets EQX_ON_ERROR=nan, XLA's CPU loop
+#               emitters as the command line does, and a compilation cache in .pytest_cache/jax);
 #               first `make browser`, for the browser tests of view.html (tests/test_view_browser.py)
 # make browser: Debian's chromium where none is installed (apt-get, as root); the browser tests skip, saying
 #               so, where it cannot be installed
 # make test-long: the long tier (pytest -m long: 7-joint end-to-end runs, the paper's figures, MuJoCo on the
-#               Panda, Dask, the robustness study; ~4 minutes); .ci/run runs make test, then make test-long
+#               Panda, Dask, the robustness study; ~3 minutes); .ci/run runs make test, then make test-long
 # make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
 # make lint:    ruff over src, tests, bench and examples
 # make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md,
