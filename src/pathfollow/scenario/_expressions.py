@@ -86,15 +86,7 @@ class _Parser:
         pieces = self._split(text, ops)
         if len(pieces) == 1:
             return part(pieces[0][1])
-        first, rest = part(pieces[0][1]), [(ops[op], part(piece)) for op, piece in pieces[1:]]
-
-        def fold(x):
-            value = first(x)
-            for op, f in rest:
-                value = op(value, f(x))
-            return value
-
-        return fold
+        return _fold(part(pieces[0][1]), [(ops[op], part(piece)) for op, piece in pieces[1:]])
 
     def _split(self, text: str, ops: dict) -> list[tuple[str | None, str]]:
         """`text` cut at its binary operators in `ops` outside parentheses: [(None, first), (op, next), ...]."""
@@ -135,6 +127,18 @@ class _Parser:
             raise ExpressionError(f"{_short(self.text)} is nested more than {MAX_DEPTH} levels deep, the most "
                                   "allowed (a chain of + - or of * / counts as one level)")
         return _compiler(self.variable, self.text)(tree.body)
+
+
+def _fold(first: Callable, rest: list[tuple[Callable, Callable]]) -> Callable:
+    """x -> first(x) op1 f1(x) op2 f2(x) ..., left to right, by a loop (no recursion over the chain)."""
+
+    def fold(x):
+        value = first(x)
+        for op, f in rest:
+            value = op(value, f(x))
+        return value
+
+    return fold
 
 
 def _short(text: str) -> str:
@@ -195,15 +199,7 @@ def _compiler(variable: str, text: str):
             fail(f"the name {node.id!r}")
         chain = _chain(node)
         if chain is not None:
-            first, rest = build(chain[0]), [(_BINARY[op], build(operand)) for op, operand in chain[1:]]
-
-            def fold(x):
-                value = first(x)
-                for op, operand in rest:
-                    value = op(value, operand(x))
-                return value
-
-            return fold
+            return _fold(build(chain[0]), [(_BINARY[op], build(operand)) for op, operand in chain[1:]])
         if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
             op, left, right = _BINARY[type(node.op)], build(node.left), build(node.right)
             return lambda x: op(left(x), right(x))

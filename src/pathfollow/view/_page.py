@@ -50,6 +50,13 @@ def template(name: str) -> str:
     return (resources.files("pathfollow.view") / name).read_text(encoding="utf-8")
 
 
+def fill(name: str, title: str, data: str) -> str:
+    """The page template `name` with its title, its data (JSON text) and plotly.js (`plotly_gz`)
+    with its loader (page-data.html, shared by the pages)."""
+    shared = template("page-data.html").replace("__PLOTLY_GZ__", plotly_gz()).replace("__DATA__", data)
+    return template(name).replace("__TITLE__", html.escape(title)).replace("__PAGE_DATA__", shared)
+
+
 def _rounded(a, decimals: int):
     """Nested lists of `a` rounded to `decimals` places; non-finite numbers as null."""
     a = np.round(np.asarray(a, dtype=float), decimals)
@@ -133,8 +140,7 @@ def page_data(scene: dict) -> dict:
 def view_html(scene: dict) -> str:
     """The page of a scene (`scene`)."""
     data = json.dumps(page_data(scene), separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
-    return (template("view.html").replace("__TITLE__", html.escape(scene["title"] or "pathfollow"))
-            .replace("__PLOTLY_GZ__", plotly_gz()).replace("__DATA__", data))
+    return fill("view.html", scene["title"] or "pathfollow", data)
 
 
 def write_view(path: Path, scene: dict) -> Path:

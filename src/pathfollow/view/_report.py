@@ -4,14 +4,13 @@ with the stopped and invalid cases marked, and the command line that reruns a cl
 
 from __future__ import annotations
 
-import html
 import json
 import shlex
 from pathlib import Path
 
 import numpy as np
 
-from ._page import plotly_gz, template
+from ._page import fill
 
 #: the metrics the report offers, in the order of metrics.parquet (those present)
 METRIC_PREFIXES = ("final_e_", "peak_e_", "t_tol_e_", "peak_u", "t_final", "num_steps", "num_rejected_steps")
@@ -69,8 +68,7 @@ def report_data(table: dict, keys: list[str], commands: list[str], title: str) -
 
 def report_html(data: dict) -> str:
     blob = json.dumps(data, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
-    return (template("report.html").replace("__TITLE__", html.escape(data["title"])).replace("__PLOTLY_GZ__", plotly_gz())
-            .replace("__DATA__", blob))
+    return fill("report.html", data["title"], blob)
 
 
 def write_report(path: Path, table: dict, keys: list[str], source: str, overrides: list[str], scenario,
