@@ -55,7 +55,7 @@ Written by `make bench-large` (`bench/large.py`, {when}); raw figures in `bench/
 {_load(m)}
 **Versions**: python {v['python']}, jax {v['jax']}, jaxlib {v['jaxlib']}, diffrax {v['diffrax']}, equinox {v['equinox']}.
 
-**Case**: `run_sweep("paper-linear", {{"controller.kp": linspace(0.02, 0.1, {m['n']:,})}})`, metrics only
+**Case**: `run_sweep("paper-linear", {{"controller.kp": linspace(0.02, 0.1, {m['n']})}})`, metrics only
 (no trajectories), chunks of 256 cases (the default), 300 s per case, output grid 0.1 s (the metrics' grid),
 one process, no Dask.
 

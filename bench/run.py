@@ -466,7 +466,8 @@ def report(f: dict) -> str:
     if mem:
         total = mem["peak_mb"] if mem["n"] == N_FULL else mem["extrapolated_mb"]
         how = "measured" if mem["n"] == N_FULL else f"extrapolated from {mem['n']:,} cases (a 100 000-case run would take ~{f['batches'][-1]['per_case_s'] * N_FULL / 60:.0f} min here)"
-        lines.append(f"- 100 000-case metrics-only sweep < 2 GB: {_met(total * 2**20 < 2e9)} — {total:.0f} MiB, {how}.")
+        lines.append(f"- 100 000-case metrics-only sweep < 2 GB: {_met(total * 2**20 < 2e9)} — {total:.0f} MiB, {how}; "
+                     "measured whole by `make bench-large`: bench/RESULTS-large.md.")
     else:
         lines.append("- 100 000-case metrics-only sweep < 2 GB: not measured (--quick).")
     lines += ["", "## What bounds the misses", ""] + notes(f) + [""]
