@@ -33,3 +33,13 @@ class Columns:
 
     def peak(self, name: str) -> float:
         return float(np.max(np.abs(self.columns[name])))
+
+
+def one_error_line(res, *words) -> str:
+    """The CLI result's stderr as its one `error:` line (exit 2), holding every one of `words`."""
+    assert res.exit_code == 2, res.output
+    lines = res.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
+    for w in words:
+        assert w in lines[0], lines[0]
+    return lines[0]

@@ -13,6 +13,8 @@ from pathfollow.cli import app
 from pathfollow.io import contract_columns
 from pathfollow.scenario import load_scenario
 
+from support import one_error_line
+
 pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 
 runner = CliRunner()
@@ -65,11 +67,7 @@ def test_stopped_run_writes_results_and_exits_3(tmp_path):
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, args, words):
     out = tmp_path / "never"
     res = runner.invoke(app, [*args, "--out", str(out)])
-    assert res.exit_code == 2, res.output
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
+    one_error_line(res, *words)
     assert not out.exists()
 
 

@@ -28,6 +28,8 @@ from pathfollow.tuning import (
     with_values,
 )
 
+from support import one_error_line
+
 runner = CliRunner()
 KEYS = ("controller.kp", "controller.kd")
 # three points of (K_p, K_d) per case; a 2 cm tolerance is crossed within the short horizons
@@ -166,11 +168,7 @@ def test_top_level_tune_is_the_tuner():
 def test_bad_input_exits_2_with_one_line_and_writes_nothing(tmp_path, args, words):
     out = tmp_path / "never"
     res = runner.invoke(app, ["tune", "paper-linear", "--out", str(out), *args])
-    assert res.exit_code == 2, res.output
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), res.stderr
-    for w in words:
-        assert w in lines[0], lines[0]
+    one_error_line(res, *words)
     assert not out.exists()
 
 

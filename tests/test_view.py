@@ -31,6 +31,8 @@ from pathfollow.view import (
     view_html,
 )
 
+from support import one_error_line
+
 runner = CliRunner()
 
 
@@ -252,10 +254,8 @@ def test_view_rewrites_the_page_of_a_run_and_refuses_a_folder_without_one(tmp_pa
     empty.mkdir()
     (empty / "summary.json").write_text("{}")
     res = runner.invoke(app, ["view", str(empty), "--no-open"])
-    assert res.exit_code == 2 and res.stdout == ""
-    lines = res.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith(f"error: {empty}") and "trajectory.csv" in lines[0]
-    assert "scenario.toml" in lines[0] and "summary.json" not in lines[0]
+    line = one_error_line(res, f"error: {empty}", "trajectory.csv", "scenario.toml")
+    assert res.stdout == "" and "summary.json" not in line
     assert not (empty / "view.html").exists()
 
 
