@@ -1,6 +1,7 @@
 """simulation.ExportedSolveCache: a solve taken from its jax.export file runs the same numbers as
-a traced one, in this process and in a new one; the file's name (a digest) changes with anything
-that decides the computation; a broken file is a miss, not a failure."""
+a traced one, in this process and in a new one; the file's name (a digest of the structure)
+changes with anything that decides the computation and with nothing else (numbers are inputs);
+a broken file is a miss, not a failure."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 
-from pathfollow.scenario import build, load_scenario, to_toml
+from pathfollow.scenario import build, load_scenario
 from pathfollow.simulation import ExportedSolveCache, simulate
 from pathfollow.simulation import _exported as E
 
@@ -36,11 +37,12 @@ def _same(a, b):
 def test_an_exported_solve_runs_as_the_traced_one_and_a_broken_file_is_a_miss(tmp_path):
     built = build(*load_scenario("paper-linear", SHORT))
     plain = _run(built)
-    cache = ExportedSolveCache(tmp_path, to_toml(built.scenario))
+    cache = ExportedSolveCache(tmp_path)
     first = _run(built, cache)  # a miss: exported, written, run from the export
     files = sorted(tmp_path.glob("solve-*.jaxexport"))
     assert len(files) == 1 and not list(tmp_path.glob(".solve-*"))  # written whole, nothing half-written
     second = _run(built, cache)  # a hit
+    assert cache.counts == {"hit": 1, "exported": 1, "traced": 0}
     _same(plain, first)
     _same(plain, second)
     assert sorted(tmp_path.glob("solve-*.jaxexport")) == files
@@ -58,9 +60,9 @@ def _solve_arguments(*overrides):
 
 
 def test_the_digest_tells_apart_what_decides_the_computation(monkeypatch):
-    """The file of a solve is named by the digest: another key (scenario text), another static
+    """The file of a solve is named by the digest: another key (namespace), another static
     value (a numerical choice), other shapes (another output grid's length) or another source of
-    pathfollow is another file; the same arguments again are the same file."""
+    pathfollow is another file; the same arguments again, or other numbers, are the same file."""
     import equinox as eqx
 
     def digest(args, key="k"):
@@ -73,6 +75,7 @@ def test_the_digest_tells_apart_what_decides_the_computation(monkeypatch):
     assert digest(_solve_arguments("simulation.max_steps=5000")) != base  # a static value
     assert digest(_solve_arguments("simulation.t_end=200")) != base  # 401 output rows: another padded grid
     assert digest(_solve_arguments("controller.kp=0.07")) == base  # a number: an input of the same solve
+    assert digest(_solve_arguments("robot.m2=17", "initial.offset=[0.05, 0.02]", "path.radius=1.2")) == base
     monkeypatch.setattr(E, "_source_digest", "another source")
     assert digest(args) != base
 

@@ -11,6 +11,7 @@ import pytest
 
 import pathfollow.scenario
 from pathfollow.scenario import (
+    MAX_NODES,
     ExpressionError,
     Scenario,
     ScenarioError,
@@ -65,12 +66,55 @@ def test_expressions_outside_the_whitelist_are_refused(text):
         parse_expression(text, "t")
 
 
-def test_long_sums_are_evaluated_by_a_loop_and_match_their_closed_form():
-    """5000 terms (far past Python's recursion limit as a left-deep tree) and mixed chains."""
-    text = " + ".join(f"{i}*t" for i in range(5000))
-    assert float(parse_expression(text, "t")(jnp.asarray(2.0))) == 2.0 * sum(range(5000))
+def test_sums_up_to_the_node_limit_are_evaluated_and_match_their_closed_form():
+    """250 terms (999 nodes, the limit is 1000) and mixed chains, evaluated by a loop over the
+    postfix program in the text's order."""
+    text = " + ".join(f"{i}*t" for i in range(250))
+    assert len(parse_expression(text, "t").program) == 999 <= MAX_NODES
+    assert float(parse_expression(text, "t")(jnp.asarray(2.0))) == 2.0 * sum(range(250))
     mixed = "1 - t*2/4*3 - 5 + t**2 - -t"
     assert float(parse_expression(mixed, "t")(jnp.asarray(2.0))) == 1 - 2 * 2 / 4 * 3 - 5 + 2**2 + 2
+
+
+@pytest.mark.parametrize("text", [" + ".join(["t"] * 501), " + ".join(["t"] * 10_000), "t" + "*t" * 600,
+                                  "sin(" * 50 + " + ".join(["t"] * 600) + ")" * 50])
+def test_what_is_compiled_is_bounded_by_the_node_limit(text):
+    """issue 25, class 1: ~10 000 terms under the character limit made XLA's compile crash the
+    process; the bound is on what is compiled, and the error says it."""
+    with pytest.raises(ExpressionError, match=f"at most {MAX_NODES} are allowed") as err:
+        parse_expression(text, "t")
+    assert len(str(err.value)) < 300
+
+
+@pytest.mark.parametrize("text, words", [
+    ("1/0", "division by zero"),
+    ("t + 1/(2 - 2)", "division by zero"),
+    ("10.0**400", "overflow"),
+    ("2**2**2**2**2**2", "overflow"),
+    ("exp(1000) * t", "overflow"),
+    ("1e400 * t", "larger than"),
+    ("1" + "0" * 400 + " * t", "larger than"),
+    ("9" * 5000, "larger than"),
+    ("(-8)**(1/3) * t", "negative number to a fractional power"),
+    ("log(0) + t", "log of 0 is outside its domain"),
+    ("sqrt(-1) * t", "sqrt of -1 is outside its domain"),
+])
+def test_constant_parts_are_checked_when_parsed(text, words):
+    """issue 25, class 3: constant parts were evaluated as Python floats inside the build
+    (ZeroDivisionError, OverflowError: exit 1) or silently became a complex number's real part."""
+    with pytest.raises(ExpressionError, match=words) as err:
+        parse_expression(text, "t")
+    assert len(str(err.value)) < 300
+
+
+def test_a_formula_is_its_parsed_tree_compared_and_shown_by_value():
+    """The program cache finds a solve by what its static parts print: a formula must print the
+    same in every process (no address) and compare equal however its text is spaced."""
+    a, b, c = parse_expression("0.1*u + sin(2*u)", "u"), parse_expression(" 0.1 * u+sin( 2*u ) ", "u"), \
+        parse_expression("0.1*u + sin(3*u)", "u")
+    assert a == b and hash(a) == hash(b) and repr(a) == repr(b) and a != c
+    assert " at 0x" not in repr(a) and "0.1" in repr(a)
+    assert float(a(jnp.asarray(0.3))) == pytest.approx(0.03 + math.sin(0.6), rel=1e-15)
 
 
 @pytest.mark.parametrize("text, words", [

@@ -17,6 +17,17 @@ def exported_dir() -> Path | None:
     return None if _enabled is None else _enabled / "exported"
 
 
+def exported_solves():
+    """The exported solves of this process's runs (`simulation.ExportedSolveCache`), or None
+    where the cache is off."""
+    directory = exported_dir()
+    if directory is None:
+        return None
+    from ..simulation import ExportedSolveCache
+
+    return ExportedSolveCache(directory)
+
+
 def enable_compilation_cache() -> Path | None:
     global _enabled
     if os.environ.get("PATHFOLLOW_NO_CACHE"):

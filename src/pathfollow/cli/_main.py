@@ -164,14 +164,17 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
         built = build(scenario, label)
     except ScenarioError as err:
         _fail(str(err))
-    from ._cache import exported_dir
+    from ._cache import exported_solves
 
     start = time.perf_counter()
-    result = built.simulate(progress=progress, exported_in=exported_dir())
+    cache = exported_solves()
+    result = built.simulate(progress=progress, exported=cache)
     check_interrupted()
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop)
+    if cache is not None:
+        summary["program_cache"] = dict(cache.counts)
     draws = [d for d, wanted in ((_figures(built, name), figures), (_view(built, name, result), view)) if wanted]
     write_run(out, result, summary, to_toml(built.scenario),
               extra=(lambda stage, columns: [d(stage, columns) for d in draws]) if draws else None,

@@ -13,15 +13,19 @@ from ._build import (
     resolve,
     start_arguments,
 )
-from ._expressions import ExpressionError, parse_expression
+from ._expressions import MAX_DEPTH, MAX_LENGTH, MAX_NODES, ExpressionError, Formula, parse_expression
 from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._schema import Scenario
 
 __all__ = [
     "BUNDLED",
     "KIND_KEYS",
+    "MAX_DEPTH",
+    "MAX_LENGTH",
+    "MAX_NODES",
     "Built",
     "ExpressionError",
+    "Formula",
     "Scenario",
     "ScenarioError",
     "apply_overrides",

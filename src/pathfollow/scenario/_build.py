@@ -55,7 +55,7 @@ from ..simulation import (
     simulate_sampled,
 )
 from ._expressions import parse_expression
-from ._load import ScenarioError, to_toml
+from ._load import ScenarioError
 from ._schema import Scenario
 
 
@@ -76,15 +76,13 @@ class Built:
         return dict(t_end=sim.t_end, output_dt=sim.output_dt, solver=self.solver,
                     stepsize_controller=self.stepsize_controller, max_steps=sim.max_steps)
 
-    def simulate(self, progress: bool | None = False, exported_in=None) -> Result:
+    def simulate(self, progress: bool | None = False, exported: ExportedSolveCache | None = None) -> Result:
         """The run: `simulation.simulate` (continuous), or `simulate_sampled` with [control] period,
-        or `simulate_mujoco` with [plant] engine = "mujoco". `exported_in`: a directory of
-        exported solves (`simulation.ExportedSolveCache`, keyed by this scenario's TOML) for the
-        continuous loop."""
+        or `simulate_mujoco` with [plant] engine = "mujoco". `exported`: the exported solves
+        (`simulation.ExportedSolveCache`, found by their structure) for the continuous loop."""
         control, sim = self.scenario.control, self.scenario.simulation
         if control.period is None:
-            cache = None if exported_in is None else ExportedSolveCache(exported_in, to_toml(self.scenario))
-            return simulate(self.loop, self.state0, progress=progress, exported=cache, **self.simulate_kwargs())
+            return simulate(self.loop, self.state0, progress=progress, exported=exported, **self.simulate_kwargs())
         if self.scenario.plant.engine == "mujoco":
             return simulate_mujoco(self.loop, self.state0, sim.t_end, sim.output_dt, period=control.period,
                                    progress=progress)

@@ -6,18 +6,26 @@ case on 2 cores); JAX's persistent compilation cache skips only XLA's compile af
 exported solve is the traced and lowered computation itself: deserializing it takes
 milliseconds, and its compile is then a hit in the persistent cache.
 
-A solve is found by a digest of everything that decides the computation: the caller's `key`
-(the command line passes the scenario's TOML), the argument tree (its structure, static values,
-shapes and dtypes), pathfollow's own source, the platform (cpu, gpu) and the versions of the
-libraries that trace it.
-Anything the digest cannot describe for certain (a lambda, an object without a stable name)
-makes the solve uncacheable: it is solved as usual. A difference is a miss - a new export -
-never another scenario's solve; an unreadable file is a miss too."""
+A solve is found by a digest of its structure, everything that decides the traced program: the
+argument tree (its structure and static values, printed exactly: a parsed formula by its
+program, numbers in full), the arrays' shapes and dtypes, pathfollow's own source, the platform
+(cpu, gpu) and the versions of the libraries that trace it. The numbers - every array of the
+loop: gains, masses, points, offsets, the start - are inputs of the exported program, not part
+of its digest: a scenario run again with other numbers (`--set controller.kp=...`) finds the
+same program. Anything the digest cannot describe for certain (a lambda, an object known by its
+address) makes the solve uncacheable: it is solved as usual. A difference is a miss - a new
+export - never another structure's solve; an unreadable file is a miss too.
+
+LAPACK calls (a QR in lineax's least squares, say) have no compatibility guarantee across
+jaxlib versions, so `jax.export` refuses them by default; the digest holds jaxlib's version and
+the platform, so a file is only ever read by the jaxlib that wrote it, and they are allowed."""
 
 from __future__ import annotations
 
 import hashlib
 import os
+import re
+import sys
 import tempfile
 import types
 from importlib import metadata
@@ -67,10 +75,10 @@ def _describe(x) -> str:
 
 def _digest(key: str, dyn, static) -> str:
     leaves, treedef = jax.tree.flatten(dyn)
-    text = str(treedef)
+    with np.printoptions(threshold=sys.maxsize, floatmode="unique"):  # a static array in full, exactly
+        text, static_tree = str(treedef), str(jax.tree.structure(static))
     if " at 0x" in text:  # a static field shown by its address
         raise _Uncacheable("an object in the tree is known by its address only")
-    static_tree = str(jax.tree.structure(static))
     if " at 0x" in static_tree:
         raise _Uncacheable("an object in the tree is known by its address only")
     parts = [key, text, static_tree, *(_describe(s) for s in jax.tree.leaves(static)),
@@ -85,32 +93,58 @@ def _normalized(out):
     return ts, ys, observed, fired, result, {k: stats[k] for k in _STATS}
 
 
-class ExportedSolveCache:
-    """Exported closed-loop solves in `directory`, told apart by `key` (a full description of
-    the scenario being solved) and the arguments. `solve` takes and returns what
-    `simulation._solve` does (stats: the step counts only)."""
+def _export_allowing_lapack(fn, shapes, attempts: int = 4):
+    """`jax.export.export(fn)(*shapes)`, with the LAPACK calls that its error names allowed (see
+    the module's docstring; an error may name only some of them, so up to `attempts` rounds)."""
+    targets: set[str] = set()
+    for _ in range(attempts):
+        checks = [jax.export.DisabledSafetyCheck.custom_call(t) for t in sorted(targets)]
+        try:
+            return jax.export.export(fn, disabled_checks=checks)(*shapes)
+        except ValueError as err:
+            more = set(re.findall(r"custom_call @(lapack_\w+)", str(err))) - targets
+            if not more:
+                raise
+            targets |= more
+    raise ValueError(f"custom calls still refused after allowing {sorted(targets)}")
 
-    def __init__(self, directory: str | os.PathLike, key: str):
+
+class ExportedSolveCache:
+    """Exported closed-loop solves in `directory`, found by the digest of their structure (and
+    `key`, a namespace: "" for pathfollow's own solves). `solve` takes and returns what
+    `simulation._solve` does (stats: the step counts only). `counts` says how each solve was
+    served: "hit" (read, not traced), "exported" (traced and written), "traced" (not cacheable:
+    a progress bar, a lambda, a program that cannot be exported)."""
+
+    def __init__(self, directory: str | os.PathLike, key: str = ""):
         self.directory = Path(directory)
         self.key = key
+        self.counts = {"hit": 0, "exported": 0, "traced": 0}
 
     def solve(self, *args):
         if not isinstance(args[-1], diffrax.NoProgressMeter):  # a progress bar calls back into Python
-            return _normalized(_solve(*args))
+            return self._traced(args)
         dyn, static = eqx.partition(args, eqx.is_array)
         try:
             digest = _digest(self.key, dyn, static)
         except _Uncacheable:
-            return _normalized(_solve(*args))
+            return self._traced(args)
         leaves, treedef = jax.tree.flatten(dyn)
         path = self.directory / f"solve-{digest}.jaxexport"
         out_tree = self._out_tree(args)
         exported = self._read(path)
-        if exported is None or len(exported.out_avals) != out_tree.num_leaves:
+        if exported is not None and len(exported.out_avals) == out_tree.num_leaves:
+            self.counts["hit"] += 1
+        else:
             exported = self._export(path, treedef, static, leaves, out_tree)
             if exported is None:
-                return _normalized(_solve(*args))
+                return self._traced(args)
+            self.counts["exported"] += 1
         return jax.tree.unflatten(out_tree, exported.call(*leaves))
+
+    def _traced(self, args):
+        self.counts["traced"] += 1
+        return _normalized(_solve(*args))
 
     @staticmethod
     def _out_tree(args):
@@ -138,8 +172,9 @@ class ExportedSolveCache:
             traced.append(jax.tree.structure(out))
             return jax.tree.leaves(out)
 
+        shapes = [jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves]
         try:
-            exported = jax.export.export(jax.jit(flat))(*(jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves))
+            exported = _export_allowing_lapack(jax.jit(flat), shapes)
             data = exported.serialize()
         except (ValueError, TypeError, NotImplementedError, ImportError):  # e.g. host callbacks
             return None

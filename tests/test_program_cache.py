@@ -1,0 +1,102 @@
+"""The program cache (issue 20, item 3): a solve's exported program is found by its structure's
+digest, so that a second process of every bundled scenario - and a `--set` of a number -
+neither traces nor compiles it. The digest of a structure must be the same in every process: a
+parsed formula is its program, never an address."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+import pytest
+
+from pathfollow.scenario import build, bundled_names, load_scenario
+
+#: bundled scenarios run by the sampled loop ([control] period): not a diffrax solve of the
+#: continuous loop, so not (yet) an exported program
+SAMPLED = {"robustness"}
+
+_DIGESTS = """
+import json, sys
+import equinox as eqx
+from pathfollow.scenario import build, load_scenario
+from pathfollow.simulation import _exported as E
+from pathfollow.simulation._solve import first_solve_arguments
+out = {}
+for name in sys.argv[1:]:
+    built = build(*load_scenario(name))
+    args = first_solve_arguments(built.loop, built.state0, **built.simulate_kwargs())
+    out[name] = E._digest("", *eqx.partition(args, eqx.is_array))
+print(json.dumps(out))
+"""
+
+
+def _env(cache=None):
+    env = {k: v for k, v in os.environ.items() if not k.startswith("PATHFOLLOW_")}
+    if cache is not None:
+        env["PATHFOLLOW_CACHE_DIR"] = str(cache)
+    return env
+
+
+def _digests(names):
+    proc = subprocess.run([sys.executable, "-c", _DIGESTS, *names], capture_output=True, text=True, timeout=600,
+                          env=_env())
+    assert proc.returncode == 0, proc.stderr
+    return json.loads(proc.stdout.strip().splitlines()[-1])
+
+
+def test_a_formula_path_has_one_digest_in_every_process():
+    """inflection and erratum: paths given by formulas (they were uncacheable: a closure known by
+    its address); two new processes name their solves alike, and other numbers in the formula's
+    scenario do not change the name."""
+    names = ["inflection", "erratum"]
+    first, second = _digests(names), _digests(names)
+    assert first == second and len(set(first.values())) == 2
+
+
+@pytest.mark.long  # every bundled scenario run twice in new processes (~5 minutes): `make test-long`
+@pytest.mark.parametrize("name", sorted(set(bundled_names()) - SAMPLED))
+def test_the_second_process_of_every_bundled_scenario_neither_traces_nor_compiles(tmp_path, name):
+    """`pathfollow run NAME` twice with one cache: the second takes every solve from the cache
+    (summary.json's program_cache: hits only) and writes the same trajectory.csv."""
+    outs = []
+    for i in range(2):
+        out = tmp_path / f"out{i}"
+        proc = subprocess.run([sys.executable, "-m", "pathfollow.cli", "run", name, "--out", str(out), "--no-view"],
+                              capture_output=True, text=True, timeout=600, env=_env(tmp_path / "cache"))
+        assert proc.returncode in (0, 3), proc.stderr
+        outs.append(json.loads((out / "summary.json").read_text())["program_cache"])
+    assert outs[0]["traced"] == 0 and outs[0]["exported"] >= 1, outs[0]
+    assert outs[1] == {"hit": outs[0]["exported"], "exported": 0, "traced": 0}
+    assert (tmp_path / "out0" / "trajectory.csv").read_text() == (tmp_path / "out1" / "trajectory.csv").read_text()
+
+
+@pytest.mark.long  # three new processes: `make test-long`
+def test_a_set_of_a_number_hits_the_program_of_the_scenario(tmp_path):
+    """inflection (a formula path), then with another K_p, K_d and formula-free numbers: the
+    second and third processes hit the first's program and compute their own numbers."""
+    runs = [[], ["controller.kp=0.07", "controller.kd=40"], ["initial.offset=[0.05, 0.02]"]]
+    summaries = []
+    for i, sets in enumerate(runs):
+        out = tmp_path / f"out{i}"
+        proc = subprocess.run([sys.executable, "-m", "pathfollow.cli", "run", "inflection", "--out", str(out),
+                               "--no-view", *sum((["--set", s] for s in sets), [])],
+                              capture_output=True, text=True, timeout=600, env=_env(tmp_path / "cache"))
+        assert proc.returncode in (0, 3), proc.stderr
+        summaries.append(json.loads((out / "summary.json").read_text()))
+    assert [s["program_cache"]["hit"] for s in summaries] == [0, 1, 1]
+    assert all(s["program_cache"]["traced"] == 0 for s in summaries)
+    assert len({json.dumps(s["final"]) for s in summaries}) == 3  # other numbers, other results
+
+
+def test_the_built_loop_of_a_formula_scenario_is_equal_when_built_again():
+    """Two builds of one formula scenario are equal structures in one process too (equinox's jit
+    cache then reuses the traced solve instead of tracing it again)."""
+    import equinox as eqx
+    import jax
+
+    a, b = (build(*load_scenario("inflection")) for _ in range(2))
+    sa, sb = (jax.tree.structure(eqx.partition(x.loop, eqx.is_array)[1]) for x in (a, b))
+    assert sa == sb
