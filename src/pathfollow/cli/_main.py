@@ -24,9 +24,11 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
+from ..sweep import KEY_HELP
 from ._interrupt import Interrupted, interruptible
 from ._interrupt import check as check_interrupted
 
@@ -327,12 +329,9 @@ def sweep(
     scenario: Annotated[str, typer.Argument(help="The base scenario: a file or a bundled name.", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="Directory for metrics.parquet (one row per case), "
                                       "sweep.json and scenario.toml.", show_default=False)],
-    grid: Annotated[list[str], typer.Option("--grid", help="KEY=VALUES: a list 0.02,0.05,0.1 or a range lo:hi:n "
-                                            "(n points, ends included). Several --grid form the product. Keys: "
-                                            "controller.kp, kp[0..2] (s, q2, q3), controller.kd, kd[i] (one per joint), "
-                                            "reference.rate/c0/c1/c2/q2d/q3d, robot.l2/l3/m2/m3/g, path.radius/rise, "
-                                            "initial.s0, initial.offset[0|1], initial.dtheta[i], "
-                                            "simulation.rtol/atol/tube/singular_margin/kappa_min.",
+    grid: Annotated[list[str], typer.Option("--grid", help=escape(
+        "KEY=VALUES: a list 0.02,0.05,0.1 or a range lo:hi:n (n points, ends included). Several --grid form the "
+        f"product. Keys ([i]: one per joint; [a..b]: the indices a to b): {KEY_HELP}."),
                                             show_default=False)] = [],
     samples: Annotated[int | None, typer.Option("--samples", help="Draw N random cases from the grids' ranges "
                                                 "(uniform) and lists (uniform choice) instead of their product.",

@@ -3,7 +3,7 @@ here or on a dask.distributed cluster; one row of metrics per case; an unfinishe
 on disk, to resume it."""
 
 from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
-from ._keys import KEY_HELP, Key, case_overrides, sweepable_keys
+from ._keys import KEY_HELP, NEEDS, SWEEPABLE, Key, Sweepable, case_overrides, key_names, sweepable_keys
 from ._run import (
     TRAJECTORY_SIGNALS,
     Sweep,
@@ -19,7 +19,7 @@ from ._run import (
 )
 from ._store import MANIFEST, PARTS, Parts, ResumeError, differences, fingerprint
 
-__all__ = ["KEY_HELP", "MANIFEST", "PARTS", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Parts", "ResumeError",
-           "Sweep", "Template", "apply_case", "case_overrides", "case_start", "cases_from_specs", "chunk_bounds",
-           "differences", "fingerprint", "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep",
-           "solve_chunks", "sweepable_keys"]
+__all__ = ["KEY_HELP", "MANIFEST", "NEEDS", "PARTS", "SWEEPABLE", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key",
+           "Parts", "ResumeError", "Sweep", "Sweepable", "Template", "apply_case", "case_overrides", "case_start",
+           "cases_from_specs", "chunk_bounds", "differences", "fingerprint", "key_names", "make_template", "parse_grid",
+           "prepare", "run_chunk", "run_sweep", "solve_chunks", "sweepable_keys"]

@@ -96,50 +96,123 @@ _ref = lambda l: l.controller.kinematic.reference  # noqa: E731
 _frame = lambda l: l.controller.kinematic.frame  # noqa: E731
 
 
+#: what the base scenario must be for a key (`Key.needs`), in the words of the scenario file
+NEEDS = {
+    "any": "—",
+    "rtr": 'robot.model = "rtr"',
+    "helix": 'path.type = "helix"',
+    "linear": 'reference.s_d = "linear"',
+    "quadratic": 'reference.s_d = "quadratic"',
+    "frenet": 'path.frame = "frenet"',
+    "payload": "an arm that carries a payload (not the RTR)",
+    "noise": "measurement noise (`plant.noise_theta` / `noise_dtheta`)",
+    "adaptive": 'controller.law = "adaptive"',
+}
+
+
+@dataclasses.dataclass(frozen=True)
+class Sweepable:
+    """One entry of the list of sweepable keys (`SWEEPABLE`): `name` as the help and the docs write
+    it (`key[i]`: one key per joint, key[0] .. key[n-1]; `key[a..b]`: the indices a to b inclusive),
+    what the base scenario needs (a key of `NEEDS`), what it means, and `setter(i, n_joints)`: the
+    `Key.apply` of the key at index i (None for a name without an index)."""
+
+    name: str
+    needs: str
+    meaning: str
+    setter: Callable[[int | None, int], Callable]
+
+
+def _fixed(apply: Callable) -> Callable[[int | None, int], Callable]:
+    return lambda i, n: apply
+
+
+#: the one list of sweepable keys: `sweepable_keys`, `KEY_PATTERN` (the --grid check), `KEY_HELP`
+#: (the command line's help and the error for an unknown key) and docs/reference/sweepable-keys.md
+#: are made from it
+SWEEPABLE: tuple[Sweepable, ...] = (
+    *(Sweepable(f"robot.{k}", "rtr", f"{what}; set in the plant's arm and the controller's model alike",
+                _fixed(_arm(k)))
+      for k, what in zip(ARM_KEYS, ("link length", "link length", "link mass", "link mass", "gravity"))),
+    Sweepable("path.radius", "helix", "helix radius", _fixed(_at(lambda l: _frame(l).curve.radius))),
+    Sweepable("path.rise", "helix", "helix rise", _fixed(_at(lambda l: _frame(l).curve.rise))),
+    Sweepable("reference.rate", "linear", "rate of s_d", _fixed(_at(lambda l: _ref(l).s_d.c1))),
+    Sweepable("reference.c0", "quadratic", "s_d coefficient", _fixed(_at(lambda l: _ref(l).s_d.c0))),
+    Sweepable("reference.c1", "quadratic", "s_d coefficient", _fixed(_at(lambda l: _ref(l).s_d.c1))),
+    Sweepable("reference.c2", "quadratic", "s_d coefficient", _fixed(_at(lambda l: _ref(l).s_d.c2))),
+    Sweepable("reference.q2d", "any", "desired offset q2d", _fixed(_at(lambda l: _ref(l).q2d))),
+    Sweepable("reference.q3d", "any", "desired offset q3d", _fixed(_at(lambda l: _ref(l).q3d))),
+    Sweepable("controller.kp", "any", "K_p on all three axes", lambda i, n: _vector(_kp, None)),
+    Sweepable("controller.kp[0..2]", "any", "K_p on one axis (0: s, 1: q2, 2: q3)", lambda i, n: _vector(_kp, i)),
+    Sweepable("controller.kd", "any", "K_d on every joint", lambda i, n: _vector(_kd, None)),
+    Sweepable("controller.kd[i]", "any", "K_d of one joint", lambda i, n: _vector(_kd, i)),
+    Sweepable("initial.s0", "any", "start's arc length", lambda i, n: _item("s0")),
+    Sweepable("initial.offset[0..1]", "any", "start's offset q2 (0) or q3 (1); an offset start only",
+              lambda i, n: _item("offset", i)),
+    Sweepable("initial.dtheta[i]", "any", "initial velocity of one joint", lambda i, n: _item("dtheta", i)),
+    Sweepable("simulation.rtol", "any", "relative tolerance", lambda i, n: _item("rtol")),
+    Sweepable("simulation.atol", "any", "absolute tolerance", lambda i, n: _item("atol")),
+    Sweepable("simulation.singular_margin", "any", "arm-singularity stop",
+              _fixed(_at(lambda l: l.controller.singular_margin))),
+    Sweepable("simulation.tube", "any", "tube stop", _fixed(_at(lambda l: _frame(l).tube))),
+    Sweepable("simulation.kappa_min", "frenet", "curvature stop", _fixed(_at(lambda l: _frame(l).kappa_min))),
+    Sweepable("plant.mass_scale", "any", "every link's mass and inertia in the plant's arm (the controller's "
+              "model keeps the robot's): a model error", lambda i, n: _plant("mass_scale", None, n)),
+    Sweepable("plant.mass_scale[i]", "any", "one link's (the RTR: joints 1, 2 scale m2, m3)",
+              lambda i, n: _plant("mass_scale", i, n)),
+    Sweepable("plant.payload.mass", "payload", "kg, the unknown payload on the plant's tool",
+              lambda i, n: _plant("payload_mass")),
+    Sweepable("plant.payload.com[0..2]", "payload", "m, the payload's position in the tool frame",
+              lambda i, n: _plant("payload_com", i)),
+    Sweepable("plant.seed", "noise", "the noise's seed: a Monte-Carlo over draws (integers; the same draws as "
+              "a single run with that seed)", _fixed(_seed)),
+    Sweepable("controller.gamma", "adaptive", "Γ on every adapted parameter",
+              lambda i, n: _vector(lambda l: l.controller.gamma, None)),
+)
+
+_INDEX = re.compile(r"^(?P<base>[^\[]+)\[(?P<index>i|\d+\.\.\d+)\]$")
+
+
+def expand(name: str, n_joints: int) -> list[tuple[str, int | None]]:
+    """The keys a name of `SWEEPABLE` stands for with an arm of `n_joints` joints, with their index."""
+    m = _INDEX.match(name)
+    if m is None:
+        return [(name, None)]
+    base, index = m.group("base"), m.group("index")
+    if index == "i":
+        indices = range(n_joints)
+    else:
+        a, b = map(int, index.split(".."))
+        indices = range(a, b + 1)
+    return [(f"{base}[{k}]", k) for k in indices]
+
+
+def key_names() -> tuple[str, ...]:
+    """The sweepable keys as written in the help and the docs (`key[i]`: one per joint)."""
+    return tuple(entry.name for entry in SWEEPABLE)
+
+
 def sweepable_keys(n_joints: int) -> dict[str, Key]:
     """Every sweepable key of a scenario whose arm has `n_joints` joints."""
-    return {
-        **{f"robot.{k}": Key(_arm(k), "rtr") for k in ARM_KEYS},
-        "path.radius": Key(_at(lambda l: _frame(l).curve.radius), "helix"),
-        "path.rise": Key(_at(lambda l: _frame(l).curve.rise), "helix"),
-        "reference.rate": Key(_at(lambda l: _ref(l).s_d.c1), "linear"),
-        "reference.c0": Key(_at(lambda l: _ref(l).s_d.c0), "quadratic"),
-        "reference.c1": Key(_at(lambda l: _ref(l).s_d.c1), "quadratic"),
-        "reference.c2": Key(_at(lambda l: _ref(l).s_d.c2), "quadratic"),
-        "reference.q2d": Key(_at(lambda l: _ref(l).q2d)),
-        "reference.q3d": Key(_at(lambda l: _ref(l).q3d)),
-        "controller.kp": Key(_vector(_kp, None)),
-        **{f"controller.kp[{i}]": Key(_vector(_kp, i)) for i in range(3)},
-        "controller.kd": Key(_vector(_kd, None)),
-        **{f"controller.kd[{i}]": Key(_vector(_kd, i)) for i in range(n_joints)},
-        "initial.s0": Key(_item("s0")),
-        **{f"initial.offset[{i}]": Key(_item("offset", i)) for i in range(2)},
-        **{f"initial.dtheta[{i}]": Key(_item("dtheta", i)) for i in range(n_joints)},
-        "simulation.rtol": Key(_item("rtol")),
-        "simulation.atol": Key(_item("atol")),
-        "simulation.singular_margin": Key(_at(lambda l: l.controller.singular_margin)),
-        "simulation.tube": Key(_at(lambda l: _frame(l).tube)),
-        "simulation.kappa_min": Key(_at(lambda l: _frame(l).kappa_min), "frenet"),
-        "plant.mass_scale": Key(_plant("mass_scale", None, n_joints)),
-        **{f"plant.mass_scale[{i}]": Key(_plant("mass_scale", i, n_joints)) for i in range(n_joints)},
-        "plant.payload.mass": Key(_plant("payload_mass"), "payload"),
-        **{f"plant.payload.com[{i}]": Key(_plant("payload_com", i), "payload") for i in range(3)},
-        "plant.seed": Key(_seed, "noise"),
-        "controller.gamma": Key(_vector(lambda l: l.controller.gamma, None), "adaptive"),
-    }
+    return {key: Key(entry.setter(i, n_joints), entry.needs)
+            for entry in SWEEPABLE for key, i in expand(entry.name, n_joints)}
 
 
-#: the keys' shapes, for the command line's help and for checking a --grid before the arm is built
-KEY_PATTERN = re.compile(
-    r"^(robot\.(l2|l3|m2|m3|g)|path\.(radius|rise)|reference\.(rate|c0|c1|c2|q2d|q3d)|controller\.(kp|kd)"
-    r"|controller\.kp\[[0-2]\]|controller\.kd\[\d+\]|initial\.s0|initial\.offset\[[01]\]|initial\.dtheta\[\d+\]"
-    r"|simulation\.(rtol|atol|singular_margin|tube|kappa_min)|plant\.mass_scale(\[\d+\])?|plant\.payload\.mass"
-    r"|plant\.payload\.com\[[0-2]\]|plant\.seed|controller\.gamma)$"
-)
-KEY_HELP = ("robot.l2/l3/m2/m3/g, path.radius/rise, reference.rate/c0/c1/c2/q2d/q3d, controller.kp, kp[0..2], "
-            "controller.kd, kd[i] (one per joint), initial.s0, initial.offset[0|1], initial.dtheta[i], "
-            "simulation.rtol/atol/singular_margin/tube/kappa_min, plant.mass_scale, mass_scale[i], plant.payload.mass, "
-            "payload.com[0..2], plant.seed, controller.gamma")
+def _pattern(name: str) -> str:
+    m = _INDEX.match(name)
+    if m is None:
+        return re.escape(name)
+    index = m.group("index")
+    if index == "i":
+        return re.escape(m.group("base")) + r"\[\d+\]"
+    a, b = map(int, index.split(".."))
+    return re.escape(m.group("base")) + r"\[(" + "|".join(str(k) for k in range(a, b + 1)) + r")\]"
+
+
+#: the keys' shapes, for checking a --grid before the arm is built (an index per joint: any number)
+KEY_PATTERN = re.compile("^(" + "|".join(_pattern(name) for name in key_names()) + ")$")
+#: the sweepable keys in words, for the command line's help and the error for an unknown key
+KEY_HELP = ", ".join(key_names())
 
 
 def override_for(key: str, value: float, scenario) -> str:
