@@ -14,6 +14,15 @@ import signal
 import threading
 
 SIGNALS = (signal.SIGINT, signal.SIGTERM)
+#: what exit 128 + a signal means (Markdown; docs/reference/outcomes.md is generated from this)
+SIGNAL_MEANINGS = {
+    signal.SIGINT: "interrupted by SIGINT (Ctrl-C), `run` and `sweep`: one `interrupted:` line on stderr; a run writes "
+                   "nothing, a sweep keeps its finished chunks and the line gives the command that resumes it; no "
+                   "staging folder stays. The signal takes effect when Python regains control: a compiled solve (a "
+                   "sweep's chunk) finishes first (and where Python would swallow the exception, inside a "
+                   "garbage-collector callback, at the next chunk)",
+    signal.SIGTERM: "interrupted by SIGTERM (a batch scheduler's): as SIGINT",
+}
 
 
 class Interrupted(BaseException):

@@ -3,6 +3,8 @@ here, and only here. SI units, the paper's symbols; n joints give theta1..n, dth
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..simulation import Result
@@ -10,6 +12,71 @@ from ..simulation import Result
 ERRORS = ("e_s", "e_2", "e_3")
 POSITION = ("x", "y", "z")
 FOOT = ("r_x", "r_y", "r_z")
+
+
+class ColumnDoc(NamedTuple):
+    """Columns in words (Markdown): `names` as written, `theta1..n` one per joint, several separated
+    by ", "; docs/reference/trajectory-columns.md is generated from these (`make docs`)."""
+
+    names: str
+    symbol: str
+    unit: str
+    meaning: str
+
+
+#: the contract columns in words, in the order of `contract_columns`
+CONTRACT_DOCS: tuple[ColumnDoc, ...] = (
+    ColumnDoc('t', 't', 's', 'time'),
+    ColumnDoc('theta1..n', 'θᵢ', 'rad or m', 'measured joint positions (RTR: θ1 rad, θ2 m, θ3 rad)'),
+    ColumnDoc('dtheta1..n', 'θ̇ᵢ', 'rad/s or m/s', 'measured joint velocities'),
+    ColumnDoc('s', 's', 'm', 'arc length of the foot point (integrated)'),
+    ColumnDoc('s_d', 's_d', 'm', 'desired arc length'),
+    ColumnDoc('e_s, e_2, e_3', 'e_ξ = ξ − ξ_d', 'm', 's − s_d, q2 − q2d, q3 − q3d'),
+    ColumnDoc('x, y, z', 'p', 'm', "end-effector position (the controller's model's fk of the measured θ)"),
+    ColumnDoc('u1..n', 'u', 'N·m or N', 'torques (forces) the plant receives (RTR: u1 N·m, u2 N, u3 N·m)'),
+)
+#: the further columns in words, in the order of `more_columns` (the Frenet frame's observables), then the optional ones
+MORE_DOCS: tuple[ColumnDoc, ...] = (
+    ColumnDoc(
+        'q2, q3',
+        'q2, q3',
+        'm',
+        'offsets along N1, N2 of the frame in use (Frenet: N, B; rotation-minimizing: its transported '
+        'normals), = `e_2`, `e_3` + q2d, q3d',
+    ),
+    ColumnDoc('q1', 'q1 = (T, p − r)', 'm', 'residual of the orthogonal projection (7); ≈ 0 all along'),
+    ColumnDoc('r_x, r_y, r_z', 'r(s)', 'm', 'the foot point on the path'),
+    ColumnDoc('u_path', 'u', 'unit of u (helix: m, u = s)', 'curve parameter of the foot point'),
+    ColumnDoc('ds', 'ṡ', 'm/s', 'rate of the foot point'),
+    ColumnDoc('dtheta1_ref..n', 'θ̇_ref', 'rad/s or m/s', "the kinematic controller's (36) joint velocities"),
+    ColumnDoc('V', 'V = ½ ėᵀMė', 'J', "Lyapunov function (39), controller's model"),
+    ColumnDoc('dV_expected', '−ėᵀK_d ė', 'W', 'its rate by (40)'),
+    ColumnDoc('kappa_q', '√(k1² + k2²)·|(q2, q3)|', '—', 'tube measure; 1 on the focal surface'),
+    ColumnDoc('kappa', 'κ', '1/m', 'curvature at the foot point (Frenet)'),
+    ColumnDoc('det_P', 'det P = −1/(κ q2)', '—', "the paper's matrix (29)–(32); infinite on the path (Frenet)"),
+    ColumnDoc('det_Pbar', 'det P̄ = 1/(1 − κ q2)', '—', 'the consistent matrix'),
+    ColumnDoc('singularity_margin', '—', '—', "the model's distance from an arm singularity"),
+    ColumnDoc(
+        'w_nullspace',
+        '—',
+        'see `controller.nullspace`',
+        'the secondary objective w(θ) that the null-space motion climbs (0 for n = 3 or `"none"`)',
+    ),
+    ColumnDoc(
+        'saturated1..n',
+        '—',
+        '0 or 1',
+        "only with `[plant] torque_limit`: 1 where the joint's commanded torque exceeded its limit (the `u` "
+        'columns are what the plant received, clipped)',
+    ),
+    ColumnDoc(
+        'e_rot',
+        '|e_R| = |log(R R_dᵀ)^∨|',
+        'rad',
+        'only with `[task] orientation = "path"`: the angle between the tool\'s rotation R and the desired R_d '
+        '= Q R_t',
+    ),
+)
 
 
 def contract_columns(n: int) -> list[str]:
@@ -51,6 +118,11 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
         cols.update({f"saturated{i + 1}": np.asarray(sig.saturated[:, i], dtype=np.int8) for i in range(n)})
     return cols
 
+
+#: parameters.csv in words (Markdown), for docs/reference/trajectory-columns.md
+PARAMETERS_DOC = ("**parameters.csv** (adaptive law only, beside trajectory.csv): `t`, then one column per adapted "
+                  "inertial parameter by its name (`controller.adapt`), the estimate π̂ at each output row, SI units "
+                  "(kg, kg·m, kg·m²).")
 
 def parameter_columns(result: Result, loop) -> dict[str, np.ndarray] | None:
     """parameters.csv of an adaptive law: t and its estimate pi_hat, one column per inertial

@@ -10,6 +10,48 @@ from .. import __version__
 from ..simulation import Result
 from ._columns import ERRORS, parameter_columns, time_to_tolerance, trajectory_columns
 
+#: summary.json's keys in words (Markdown), in the order they are written (the last ones only where
+#: they apply); docs/reference/summary-json.md is generated from this (`make docs`)
+SUMMARY_DOCS: dict[str, str] = {
+    "scenario": "the scenario's `name` (or the file's stem)",
+    "status": '`"done"`, `"stopped"` or `"invalid"` (the outcome\'s `Kind.status`)',
+    "reason": "the outcome's message with the run's numbers, `null` when completed",
+    "event": "the outcome's event name (outcomes.md), `null` when completed",
+    "t_final": 's, where the run ended (t_end, or the stop)',
+    "t_switch": "s, when the paper's form handed over to the consistent form (`null` if never)",
+    "rows": 'number of rows of trajectory.csv',
+    "final": '`{e_s, e_2, e_3}` at the last row, m',
+    "peak": '`{e_s, e_2, e_3}`: max |e| over the rows, m',
+    "time_to_1e-3": '`{e_s, e_2, e_3}`: first time after which |e| < 1e-3 m stays, s (`null` if never)',
+    "peak_torque": '`{u1, …, un}`: max |u| over the rows',
+    "min_q2": 'minimum of q2 over the rows, m',
+    "min_q3": 'minimum of q3 over the rows, m',
+    "initial_state": '`{theta, dtheta, s, u}`: the checked start (lists per joint)',
+    "solver": (
+        '`{num_steps, num_accepted_steps, num_rejected_steps, solver}`: statistics summed over the phases, '
+        'and the numerical choices in words'
+    ),
+    "versions": '`{pathfollow, python, jax, diffrax, equinox, numpy}`',
+    "saturated_fraction": (
+        "`{u1, …, un}`: with `[plant] torque_limit`, the fraction of the run's time each joint's torque was "
+        'clipped'
+    ),
+    "path": (
+        "`{type, frame, closed, length}`: the curve's class, the frame in use, whether the path is closed, "
+        'its length L in m (`null`: unbounded) — written by the command line'
+    ),
+    "reference": (
+        '`{s_d, …}`: the kind of s_d (`quadratic` for linear and quadratic, `profile`, `expression`) and its '
+        'numbers (a profile: `s0`, `s1`, `v_max`, `a_max`, `tolerance`, `t_final`)'
+    ),
+    "law": '`"computed"` or `"adaptive"`: the dynamic law (`controller.law`) — written by the command line',
+    "estimate": (
+        'adaptive only: `{<parameter>: {initial, final}}`, the estimate π̂ at the start and the end (its '
+        'history: parameters.csv)'
+    ),
+    "wall_s": 's, wall time of the solve, compilation included (written by the command line)',
+}
+
 
 def versions() -> dict:
     """Versions of pathfollow, Python and the numerical stack."""

@@ -14,14 +14,17 @@ from ._build import (
     start_arguments,
 )
 from ._expressions import ExpressionError, parse_expression
+from ._keys import KEY_DOCS, KeyDoc
 from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._schema import Scenario
 
 __all__ = [
     "BUNDLED",
+    "KEY_DOCS",
     "KIND_KEYS",
     "Built",
     "ExpressionError",
+    "KeyDoc",
     "Scenario",
     "ScenarioError",
     "apply_overrides",

@@ -77,7 +77,31 @@ KINDS: dict[str, Kind] = {
     "solver_failed": Kind("stopped", "solver", EXIT_STOPPED),
     "invalid_start": Kind("invalid", "initial", EXIT_BAD_INPUT),
 }
+#: when each outcome happens, in words (Markdown; docs/reference/outcomes.md is generated from this)
+WHEN: dict[str, str] = {
+    "completed": "reached t_end, or (a profile) arrived at the end of the path within `reference.tolerance`",
+    "singular": "the arm model's singularity margin fell below `simulation.singular_margin`",
+    "tube": "the tube measure reached `simulation.tube`: the projection is about to stop being unique",
+    "curvature": "κ fell below `simulation.kappa_min`: no Frenet frame",
+    "curvature_zero": "the foot point reached a zero of κ located before the run",
+    "joint_limit": "a joint came within `simulation.limit_margin` of its position limit (arms with joint limits)",
+    "velocity_limit": "a joint velocity exceeded the model's velocity limit (arms that give one)",
+    "paper_singular": 'paper\'s form with near_path = "stop": |q2| fell below q2_switch',
+    "path_end": "s_d passed the end L of an open path (any reference but a profile)",
+    "max_steps": "more than `simulation.max_steps` solver steps",
+    "solver_failed": "the solver failed (non-finite values)",
+    "invalid_start": "the start is not valid (a sweep row; a single run reports it as bad input before solving)",
+}
+#: the command line's exit codes in words (Markdown; 128 + a signal: `cli._interrupt.SIGNALS`)
+EXIT_MEANINGS: dict[int, str] = {
+    EXIT_DONE: "done",
+    EXIT_INTERNAL: "internal failure: one `error: internal failure: ...` line on stderr (`PATHFOLLOW_DEBUG=1` shows "
+                   "the traceback)",
+    EXIT_BAD_INPUT: "bad input: one line on stderr starting `error:` that names the file and the key; nothing written",
+    EXIT_STOPPED: "stopped by an event: results written, the reason in summary.json and on stderr",
+}
 _NAMES = {int(getattr(RESULTS, name)._value): name for name in KINDS}
+assert set(WHEN) == set(KINDS), "every outcome needs a WHEN"
 assert len(_NAMES) == len(RESULTS), "every member of RESULTS needs a Kind"
 
 

@@ -2,6 +2,7 @@
 here or on a dask.distributed cluster; one row of metrics per case; an unfinished sweep's chunks
 on disk, to resume it."""
 
+from ._columns import INVALID_DOC, METRIC_DOCS, TRAJECTORIES_DOCS
 from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
 from ._keys import KEY_HELP, NEEDS, SWEEPABLE, Key, Sweepable, case_overrides, key_names, sweepable_keys
 from ._run import (
@@ -19,7 +20,8 @@ from ._run import (
 )
 from ._store import MANIFEST, PARTS, Parts, ResumeError, differences, fingerprint
 
-__all__ = ["KEY_HELP", "MANIFEST", "NEEDS", "PARTS", "SWEEPABLE", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key",
-           "Parts", "ResumeError", "Sweep", "Sweepable", "Template", "apply_case", "case_overrides", "case_start",
-           "cases_from_specs", "chunk_bounds", "differences", "fingerprint", "key_names", "make_template", "parse_grid",
-           "prepare", "run_chunk", "run_sweep", "solve_chunks", "sweepable_keys"]
+__all__ = ["INVALID_DOC", "KEY_HELP", "MANIFEST", "METRIC_DOCS", "NEEDS", "PARTS", "SWEEPABLE", "TRAJECTORIES_DOCS",
+           "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Parts", "ResumeError", "Sweep", "Sweepable", "Template",
+           "apply_case", "case_overrides", "case_start", "cases_from_specs", "chunk_bounds", "differences", "fingerprint",
+           "key_names", "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep", "solve_chunks",
+           "sweepable_keys"]
