@@ -10,6 +10,8 @@
 #               Panda, Dask, the robustness study; ~3 minutes); .ci/run runs make test, then make test-long
 # make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
 # make lint:    ruff over src, tests, bench and examples
+# make docs:    regenerate docs/reference/ (scenario keys, columns, outcomes, sweepable keys, public names) from the
+#               code (docs/generate.py; tests/test_design_contracts.py checks the committed files equal a fresh one)
 # make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md,
 #               and a 7-joint arm against Pinocchio and panda-helix against native C (~6 minutes), writes bench/RESULTS-arms.md
 # make bench-large: the 100 000-case metrics-only sweep measured once (~40 minutes), writes bench/RESULTS-large.md
@@ -18,7 +20,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: install browser demo test test-long test-fast lint bench bench-large clean
+.PHONY: install browser demo test test-long test-fast lint docs bench bench-large clean
 
 install: $(STAMP)
 
@@ -48,6 +50,9 @@ test-fast: install
 
 lint: install
 	$(BIN)/ruff check src tests bench examples
+
+docs: install
+	$(BIN)/python docs/generate.py
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
