@@ -1,4 +1,4 @@
-"""The pages (docs/design.md, "Files a run writes"): view.html is self-contained and light, its
+"""The pages (docs/pages.md): view.html is self-contained and light, its
 body poses are the arm's forward kinematics, the downsampling keeps the ends; report.html picks
 its plot by the number of swept keys, marks stopped and invalid cases and gives the command that
 reruns each. No closed-loop run here but the last tests (marked slow)."""

@@ -1,6 +1,6 @@
 """`pathfollow run SCENARIO --out DIR [--set key=value ...]` and friends.
 
-Exit codes (docs/design.md, from `simulation.RESULTS`): 0 done; 2 bad input (one `error:` line on stderr naming the
+Exit codes (docs/reference/outcomes.md, from `simulation.RESULTS`): 0 done; 2 bad input (one `error:` line on stderr naming the
 file and key, nothing written); 3 stopped by an event (results written, reason in summary.json);
 1 internal failure; 130 / 143 interrupted by SIGINT / SIGTERM (`run` and `sweep`: one `interrupted:` line)."""
 

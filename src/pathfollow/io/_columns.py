@@ -80,7 +80,7 @@ MORE_DOCS: tuple[ColumnDoc, ...] = (
 
 
 def contract_columns(n: int) -> list[str]:
-    """The trajectory-file contract (docs/design.md): these columns first, in this order."""
+    """The trajectory-file contract (docs/reference/trajectory-columns.md): these columns first, in this order."""
     return (["t"] + [f"theta{i}" for i in range(1, n + 1)] + [f"dtheta{i}" for i in range(1, n + 1)]
             + ["s", "s_d", *ERRORS, *POSITION] + [f"u{i}" for i in range(1, n + 1)])
 

@@ -1,4 +1,4 @@
-"""Scenario files (TOML, docs/design.md): validated, then built into a closed loop."""
+"""Scenario files (TOML, docs/reference/scenario-keys.md): validated, then built into a closed loop."""
 
 from ._build import (
     Built,

@@ -1,4 +1,4 @@
-"""The scenario file contract (docs/design.md, "Scenario files"), validated by pydantic: unknown
+"""The scenario file contract (docs/reference/scenario-keys.md), validated by pydantic: unknown
 keys, wrong types, non-finite numbers and impossible values are errors. Keys left out take the
 paper's values. Lists with one entry per joint are checked against the built arm (`build`)."""
 
