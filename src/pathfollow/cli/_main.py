@@ -1,6 +1,6 @@
 """`pathfollow run SCENARIO --out DIR [--set key=value ...]` and friends.
 
-Exit codes (docs/design.md, from `simulation.RESULTS`): 0 done; 2 bad input (one `error:` line on stderr naming the
+Exit codes (docs/reference/outcomes.md, from `simulation.RESULTS`): 0 done; 2 bad input (one `error:` line on stderr naming the
 file and key, nothing written); 3 stopped by an event (results written, reason in summary.json);
 1 internal failure; 130 / 143 interrupted by SIGINT / SIGTERM (`run` and `sweep`: one `interrupted:` line)."""
 
@@ -24,9 +24,11 @@ from typing import Annotated
 import numpy as np
 import typer
 from rich.console import Console
+from rich.markup import escape
 from rich.table import Table
 
 from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
+from ..sweep import KEY_HELP
 from ._interrupt import Interrupted, interruptible
 from ._interrupt import check as check_interrupted
 
@@ -172,9 +174,8 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     check_interrupted()
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
-    summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop)
-    if cache is not None:
-        summary["program_cache"] = dict(cache.counts)
+    summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop,
+                        program_cache=None if cache is None else cache.counts)
     draws = [d for d, wanted in ((_figures(built, name), figures), (_view(built, name, result), view)) if wanted]
     write_run(out, result, summary, to_toml(built.scenario),
               extra=(lambda stage, columns: [d(stage, columns) for d in draws]) if draws else None,
@@ -330,12 +331,9 @@ def sweep(
     scenario: Annotated[str, typer.Argument(help="The base scenario: a file or a bundled name.", show_default=False)],
     out: Annotated[Path, typer.Option("--out", help="Directory for metrics.parquet (one row per case), "
                                       "sweep.json and scenario.toml.", show_default=False)],
-    grid: Annotated[list[str], typer.Option("--grid", help="KEY=VALUES: a list 0.02,0.05,0.1 or a range lo:hi:n "
-                                            "(n points, ends included). Several --grid form the product. Keys: "
-                                            "controller.kp, kp[0..2] (s, q2, q3), controller.kd, kd[i] (one per joint), "
-                                            "reference.rate/c0/c1/c2/q2d/q3d, robot.l2/l3/m2/m3/g, path.radius/rise, "
-                                            "initial.s0, initial.offset[0|1], initial.dtheta[i], "
-                                            "simulation.rtol/atol/tube/singular_margin/kappa_min.",
+    grid: Annotated[list[str], typer.Option("--grid", help=escape(
+        "KEY=VALUES: a list 0.02,0.05,0.1 or a range lo:hi:n (n points, ends included). Several --grid form the "
+        f"product. Keys ([i]: one per joint; [a..b]: the indices a to b): {KEY_HELP}."),
                                             show_default=False)] = [],
     samples: Annotated[int | None, typer.Option("--samples", help="Draw N random cases from the grids' ranges "
                                                 "(uniform) and lists (uniform choice) instead of their product.",

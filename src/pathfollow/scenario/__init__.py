@@ -1,4 +1,4 @@
-"""Scenario files (TOML, docs/design.md): validated, then built into a closed loop."""
+"""Scenario files (TOML, docs/reference/scenario-keys.md): validated, then built into a closed loop."""
 
 from ._build import (
     Built,
@@ -14,11 +14,13 @@ from ._build import (
     start_arguments,
 )
 from ._expressions import MAX_DEPTH, MAX_LENGTH, MAX_NODES, ExpressionError, Formula, parse_expression
+from ._keys import KEY_DOCS, KeyDoc
 from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._schema import Scenario
 
 __all__ = [
     "BUNDLED",
+    "KEY_DOCS",
     "KIND_KEYS",
     "MAX_DEPTH",
     "MAX_LENGTH",
@@ -26,6 +28,7 @@ __all__ = [
     "Built",
     "ExpressionError",
     "Formula",
+    "KeyDoc",
     "Scenario",
     "ScenarioError",
     "apply_overrides",
