@@ -91,8 +91,10 @@ def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories
             rate = (done - before) / (time.perf_counter() - start)
             progress.update(task, completed=done, left=f"{total - done} left", rate=f"{rate:.1f} cases/s")
 
+        from ._cache import exported_dir
+
         table = run_sweep(sweep, keep_trajectories=save_trajectories, scheduler=scheduler, on_chunk=on_chunk,
-                          parts=parts)
+                          parts=parts, exported=exported_dir())
     check()
     with staged(out) as stage:
         if save_trajectories:

@@ -22,6 +22,7 @@ the platform, so a file is only ever read by the jaxlib that wrote it, and they 
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import os
 import re
@@ -146,6 +147,51 @@ class ExportedSolveCache:
         self.counts["traced"] += 1
         return _normalized(_solve(*args))
 
+    def call(self, fn, jitted, *args):
+        """`jitted(*args)` (the compiled form of `fn`, a module-level function), taken from the
+        exported program of `fn` for the structure of `args` where there is one (and exported
+        where there is none). `fn`'s outputs must be dicts, lists and tuples of arrays (what
+        `jax.export` rebuilds by itself), e.g. a sweep chunk's metrics."""
+        dyn, static = eqx.partition(args, eqx.is_array)
+        try:
+            digest = _digest(f"{self.key}\n{_describe(fn)}", dyn, static)
+        except _Uncacheable:
+            self.counts["traced"] += 1
+            return jitted(*args)
+        leaves, treedef = jax.tree.flatten(dyn)
+        path = self.directory / f"{fn.__name__.strip('_')}-{digest}.jaxexport"
+        exported = self._read(path)
+        if exported is not None:
+            self.counts["hit"] += 1
+            return exported.call(*leaves)
+
+        def flat(*values):
+            return fn(*eqx.combine(jax.tree.unflatten(treedef, values), static))
+
+        try:
+            exported = _export_allowing_lapack(jax.jit(flat), [jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves])
+            data = exported.serialize()
+        except (ValueError, TypeError, NotImplementedError, ImportError):  # e.g. host callbacks
+            self.counts["traced"] += 1
+            return jitted(*args)
+        self._write(path, data)
+        self.counts["exported"] += 1
+        return exported.call(*leaves)
+
+    def _write(self, path: Path, data: bytes) -> None:
+        """`data` into `path`, whole or not at all (an unwritable cache is no reason to fail)."""
+        tmp = None
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=".solve-", suffix=".tmp")
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+            os.replace(tmp, path)
+        except OSError:
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
+
     @staticmethod
     def _out_tree(args):
         """The structure of `_solve`'s normalized outputs, from the loop's signals alone (tracing
@@ -180,12 +226,5 @@ class ExportedSolveCache:
             return None
         if traced[-1] != out_tree:
             return None
-        try:
-            self.directory.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=".solve-", suffix=".tmp")
-            with os.fdopen(fd, "wb") as f:
-                f.write(data)
-            os.replace(tmp, path)
-        except OSError:
-            pass  # an unwritable cache is no reason to fail
+        self._write(path, data)
         return exported

@@ -21,6 +21,7 @@ from ..robots import AbstractArm
 from ..scenario import Scenario, ScenarioError, build, build_loop, load_scenario, make_arm, path_u0, to_toml
 from ..simulation import (
     ClosedLoop,
+    ExportedSolveCache,
     LoopState,
     check_start,
     code_of,
@@ -116,8 +117,7 @@ def case_start(tpl: Template, case):
     return jax.tree.map(lambda a, b: jnp.where(ok, a, b), check.state, tpl.state0), ok
 
 
-@functools.partial(eqx.filter_jit, donate="none")
-def run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: float, keep: tuple[str, ...], rows=None):
+def _run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: float, keep: tuple[str, ...], rows=None):
     """Metrics (and kept signals) of a chunk of cases: numbers[key] has one entry per case; a
     sampled template runs `simulate_sampled`'s scan with output rows at the sample indices `rows`."""
     solver, root_finder = default_solver(), default_root_finder()
@@ -137,6 +137,9 @@ def run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: floa
         return m, kept
 
     return jax.vmap(one)(numbers)
+
+
+run_chunk = functools.partial(eqx.filter_jit, donate="none")(_run_chunk)
 
 
 @dataclasses.dataclass
@@ -206,8 +209,10 @@ def _template_from_toml(text: str) -> tuple[Template, Scenario]:
 
 
 def _solve_chunk(scenario_toml: str, numbers: dict[str, np.ndarray], n: int, chunk_size: int, tol: float,
-                 keep: tuple[str, ...]):
-    """One chunk, padded to chunk_size with its last case: numpy in, numpy out (also on a worker)."""
+                 keep: tuple[str, ...], exported: str | None = None):
+    """One chunk, padded to chunk_size with its last case: numpy in, numpy out (also on a worker).
+    `exported`: a directory of exported programs (`simulation.ExportedSolveCache`) to take the
+    compiled chunk from, so that a new process does not trace it again."""
     tpl, scenario = _template_from_toml(scenario_toml)
     sim = scenario.simulation
     padded = {k: jnp.asarray(np.concatenate([v, np.repeat(v[-1:], chunk_size - n)])) for k, v in numbers.items()}
@@ -217,10 +222,17 @@ def _solve_chunk(scenario_toml: str, numbers: dict[str, np.ndarray], n: int, chu
     else:
         rows = jnp.asarray(sample_rows(sim.t_end, sim.output_dt, period))
         ts = rows * period
-    m, kept = run_chunk(tpl, padded, jnp.asarray(float(sim.t_end)), ts, sim.max_steps, tol, keep, rows)
+    args = (tpl, padded, jnp.asarray(float(sim.t_end)), ts, sim.max_steps, tol, keep, rows)
+    m, kept = run_chunk(*args) if exported is None else _exported_programs(exported).call(_run_chunk, run_chunk, *args)
     m = {k: np.asarray(v)[:n] for k, v in m.items()}
     kept = {k: np.asarray(v)[:n] for k, v in kept.items()}
     return m, kept, np.asarray(ts)
+
+
+@functools.lru_cache(maxsize=4)
+def _exported_programs(directory: str) -> ExportedSolveCache:
+    """One cache per directory and process (its counts are the process's)."""
+    return ExportedSolveCache(directory)
 
 
 def chunk_bounds(n_cases: int, chunk_size: int) -> list[tuple[int, int]]:
@@ -228,14 +240,15 @@ def chunk_bounds(n_cases: int, chunk_size: int) -> list[tuple[int, int]]:
     return [(i, min(i + chunk_size, n_cases)) for i in range(0, n_cases, chunk_size)]
 
 
-def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler: str | None = None):
+def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler: str | None = None,
+                 exported: str | None = None):
     """Yields (index, metrics, kept signals, ts) of the chunks `indices` (of `chunk_bounds`) as
     they finish: in order here, in order of completion on a Dask cluster (closed, its client
-    closes and the chunks still queued are dropped)."""
+    closes and the chunks still queued are dropped). `exported`: see `_solve_chunk`."""
     text, keys = to_toml(sweep.scenario), list(sweep.cases)
     bounds = chunk_bounds(sweep.n_cases, sweep.chunk_size)
     args = lambda i: (text, {k: sweep.cases[k][slice(*bounds[i])] for k in keys},  # noqa: E731
-                      bounds[i][1] - bounds[i][0], sweep.chunk_size, sweep.tol, keep)
+                      bounds[i][1] - bounds[i][0], sweep.chunk_size, sweep.tol, keep, exported)
     if not indices:
         return
     if scheduler is None:
@@ -255,7 +268,8 @@ def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler: s
 
 def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: float = 1e-3, samples=None, seed=0,
               keep_trajectories: bool = False, scheduler: str | None = None,
-              on_chunk: Callable | None = None, parts: Parts | None = None) -> dict[str, np.ndarray]:
+              on_chunk: Callable | None = None, parts: Parts | None = None,
+              exported: str | None = None) -> dict[str, np.ndarray]:
     """Run a sweep and return one column per metric, one row per case.
 
     `source` is a scenario file or bundled name, or a prepared `Sweep`; `grid` maps keys to
@@ -264,7 +278,8 @@ def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: fl
     streaming output; on a Dask cluster in order of completion): cases first..first+len-1 are
     done, `numbers` are their swept values, `done` counts every finished case. With `parts`
     (a `Parts` started for this sweep), the chunks already there are read, not run, and each
-    chunk is written there as it finishes."""
+    chunk is written there as it finishes. `exported`: a directory of exported programs, where a
+    chunk's compiled program is taken from (and kept for the next process)."""
     if isinstance(source, Sweep):
         sweep = source
     else:
@@ -276,7 +291,7 @@ def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: fl
     done = sum(b - a for i, (a, b) in enumerate(bounds) if i in results)
     todo = [i for i in range(len(bounds)) if i not in results]
     keep = TRAJECTORY_SIGNALS if keep_trajectories else ()
-    with contextlib.closing(solve_chunks(sweep, todo, keep, scheduler)) as chunks:
+    with contextlib.closing(solve_chunks(sweep, todo, keep, scheduler, None if exported is None else str(exported))) as chunks:
         for i, m, kept, ts in chunks:
             if parts is not None:
                 parts.write(i, m, kept, ts)
