@@ -25,6 +25,7 @@ import numpy as np
 import typer
 from rich.console import Console
 from rich.table import Table
+from rich.text import Text
 
 from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
 from ._interrupt import Interrupted, interruptible
@@ -43,18 +44,36 @@ app = typer.Typer(
     add_completion=False,
     pretty_exceptions_enable=False,
 )
-out_console = Console(soft_wrap=True)
-err_console = Console(stderr=True, highlight=False, soft_wrap=True)
+# emoji codes off: a `:b:` in a name or a path stays text (lines about user input go through `_say`)
+out_console = Console(soft_wrap=True, emoji=False)
+err_console = Console(stderr=True, highlight=False, soft_wrap=True, emoji=False)
+
+
+def one_line(text) -> str:
+    """User-supplied text as the terminal shows it: literally and on one line. Every character that
+    is not printable (newlines, tabs, ESC and its ANSI sequences, other controls, bidirectional
+    overrides, line separators) becomes its Python escape (`\\n`, `\\x1b`, `\\u202e`)."""
+    text = str(text)
+    if text.isprintable():
+        return text
+    return "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
+def _say(prefix: str, message) -> None:
+    """The one place the command line prints a line about something the user gave (error,
+    warning, interrupted, stopped) on stderr: no markup, no emoji, no highlighting, no wrapping,
+    control characters escaped (`one_line`)."""
+    err_console.print(f"{prefix}{one_line(message)}", markup=False, emoji=False, highlight=False)
 
 
 def _show_warning(message, category, filename, lineno, file=None, line=None):
     # a warning is one line on stderr too (e.g. a mesh the dynamics do not need is missing)
-    err_console.print(f"warning: {message}", markup=False)
+    _say("warning: ", message)
 
 
 def _fail(message: str, code: int = EXIT_BAD_INPUT):
-    # one line, no markup interpretation, no wrapping
-    err_console.print(f"error: {message}", markup=False)
+    # one line, printed literally (`_say`)
+    _say("error: ", message)
     raise typer.Exit(code)
 
 
@@ -83,7 +102,7 @@ def _stop_on_signals():
         with interruptible():
             yield
     except Interrupted as err:
-        err_console.print(f"interrupted: {err.note}", markup=False)
+        _say("interrupted: ", err.note)
         raise typer.Exit(err.exit_code) from None
 
 
@@ -178,7 +197,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
               parameters=parameter_columns(result, built.loop))
     _report(summary, out, figures, view)
     if result.status != "done":
-        err_console.print(f"stopped at t = {result.t_final:.6g} s: {result.reason}", markup=False)
+        _say("stopped ", f"at t = {result.t_final:.6g} s: {result.reason}")
     if result.exit_code:
         raise typer.Exit(result.exit_code)
 
@@ -236,7 +255,8 @@ def _frames(built, columns, name: str):
 
 
 def _report(summary: dict, out: Path, figures: bool = False, view: bool = False):
-    table = Table(title=f"{summary['scenario']}: {summary['status']} at t = {summary['t_final']:.6g} s")
+    title = f"{one_line(summary['scenario'])}: {summary['status']} at t = {summary['t_final']:.6g} s"
+    table = Table(title=Text(title))  # the scenario's name as text, not markup
     table.add_column("error")
     table.add_column("final", justify="right")
     table.add_column("peak |e|", justify="right")
@@ -252,7 +272,7 @@ def _report(summary: dict, out: Path, figures: bool = False, view: bool = False)
     files = ("trajectory.csv, summary.json, scenario.toml" + (", parameters.csv" if "estimate" in summary else "")
              + (", run.png, run.svg" if figures else "") + (", view.html" if view else ""))
     out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); "
-                      f"wrote {out}/{{{files}}}", markup=False)
+                      f"wrote {one_line(out)}/{{{files}}}", markup=False)
 
 
 @app.command()
@@ -280,7 +300,7 @@ def view(
             path = write_folder_view(out)
         except ViewError as err:
             _fail(str(err))
-    out_console.print(f"wrote {path}", markup=False)
+    out_console.print(f"wrote {one_line(path)}", markup=False)
     if open_:
         webbrowser.open(path.resolve().as_uri())
 
