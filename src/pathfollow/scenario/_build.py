@@ -133,29 +133,35 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
 
 def read_points(file: str, label: str) -> np.ndarray:
     """The x, y, z columns of a CSV file (a header naming them; other columns are ignored) as an
-    N x 3 array [m]; a missing, empty or non-numeric file is a ScenarioError naming [path] file."""
+    N x 3 array [m]; a missing, empty or non-numeric file is a ScenarioError naming [path] file and
+    the line, never the line's text (the file may be anything the scenario names)."""
     def bad(message):
         return ScenarioError(label, "[path] file", f"{file}: {message}")
 
     try:
-        with open(file, newline="") as handle:
-            rows = [row for row in csv.reader(handle) if row and any(cell.strip() for cell in row)]
+        with open(file, newline="", encoding="utf-8") as handle:
+            reader = csv.reader(handle)
+            rows = [(reader.line_num, row) for row in reader if row and any(cell.strip() for cell in row)]
     except FileNotFoundError:
         raise bad("no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise bad(f"cannot read it ({err})") from None
+    except UnicodeDecodeError as err:
+        raise bad(f"cannot read it: not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise bad(f"cannot read it ({err.strerror or type(err).__name__})") from None
+    except csv.Error as err:  # its messages name the line, never its text
+        raise bad(f"cannot read it as CSV (line {reader.line_num}: {err})") from None
     if not rows:
         raise bad("is empty; write a header x,y,z and one point per line")
-    header = [cell.strip().lower() for cell in rows[0]]
+    first, header = rows[0][0], [cell.strip().lower() for cell in rows[0][1]]
     if not {"x", "y", "z"} <= set(header):
-        raise bad(f"the first line must name the columns x, y, z (got {', '.join(rows[0])})")
+        raise bad(f"line {first}: the first line must name the columns x, y, z (a header x,y,z, then one point per line)")
     columns = [header.index(k) for k in ("x", "y", "z")]
     points = []
-    for line, row in enumerate(rows[1:], start=2):
+    for line, row in rows[1:]:
         try:
             point = [float(row[c]) for c in columns]
         except (IndexError, ValueError):
-            raise bad(f"line {line}: x, y, z must be numbers, got {','.join(row)}") from None
+            raise bad(f"line {line}: x, y, z must be numbers") from None
         if not all(np.isfinite(point)):
             raise bad(f"line {line}: x, y, z must be finite (NaN or inf found)")
         points.append(point)

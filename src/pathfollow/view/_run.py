@@ -20,11 +20,33 @@ class ViewError(ValueError):
 
 
 def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """trajectory.csv as one array per column."""
+    """trajectory.csv as one array per column. A line that is not numbers is a ValueError naming
+    the file and the line, never the line's text."""
     with open(path, encoding="utf-8") as f:
         names = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    try:
+        data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+    except UnicodeDecodeError as err:
+        raise ValueError(f"{Path(path).name}: not UTF-8 text (byte {err.start})") from None
+    except ValueError:  # numpy's message quotes the text it could not convert
+        raise ValueError(f"{Path(path).name}: line {_bad_line(path, len(names))}: not {len(names)} comma-separated "
+                         "numbers") from None
     return {name: data[:, i] for i, name in enumerate(names)}
+
+
+def _bad_line(path: Path, width: int) -> int:
+    """The number of the first line after the header that is not `width` numbers (blank lines pass)."""
+    number = 0
+    with open(path, encoding="utf-8") as f:
+        for number, line in enumerate(f, start=1):
+            if number == 1 or not line.strip():
+                continue
+            try:
+                if len([float(x) for x in line.split(",")]) != width:
+                    return number
+            except ValueError:
+                return number
+    return number
 
 
 def run_scene(arm, frame, columns: dict, robot, name: str, status: str, reason: str | None) -> dict:
