@@ -9,7 +9,17 @@ from ._bundled import bundled_file, example_robot_data_file, panda, ur5, xarm7
 from ._dh import DHRow, from_dh
 from ._energy import EnergyArm, christoffel_coriolis, christoffel_coriolis_times, stick_kinetic_energy
 from ._ik import damped_least_squares
-from ._load import ArmFileError, MissingMeshWarning, from_mjcf, from_mjmodel, from_urdf, mujoco_model, mujoco_spec, resolve_mesh
+from ._load import (
+    ArmFileError,
+    MissingMeshWarning,
+    from_mjcf,
+    from_mjmodel,
+    from_urdf,
+    mesh_root,
+    mujoco_model,
+    mujoco_spec,
+    resolve_mesh,
+)
 from ._rtr import RTR, rtr_as_sticks
 from ._tree import TreeArm
 from ._visual import MAX_FACES, LinkMesh, capsule, file_meshes, rtr_meshes, stick_meshes
@@ -35,6 +45,7 @@ __all__ = [
     "from_mjcf",
     "from_mjmodel",
     "from_urdf",
+    "mesh_root",
     "mujoco_model",
     "mujoco_spec",
     "panda",

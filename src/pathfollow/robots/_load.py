@@ -98,15 +98,34 @@ def _file_kind(path: Path, kind: str | None) -> str:
     return "urdf" if path.suffix.lower() == ".urdf" else "mjcf"
 
 
+def _inertia_from_geoms(spec, body, urdf: bool) -> bool:
+    """Whether MuJoCo's compiler computes `body`'s inertia from its geoms (never for a URDF)."""
+    mujoco = _mujoco()
+    from_geoms = spec.compiler.inertiafromgeom
+    return not urdf and body.name != "world" and (
+        from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+        or (from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO and not body.explicitinertial)
+    )
+
+
+def _needed_meshes(spec, urdf: bool) -> dict[str, str]:
+    """{mesh name: body name} of the meshes the dynamics need: those of the geoms of bodies whose
+    inertia the compiler computes from their geoms (MJCF only: a URDF's inertia is explicit)."""
+    mujoco = _mujoco()
+    out: dict[str, str] = {}
+    for body in spec.bodies:
+        if _inertia_from_geoms(spec, body, urdf):
+            for geom in body.geoms:
+                if geom.type in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_SDF) and geom.meshname:
+                    out.setdefault(geom.meshname, body.name)
+    return out
+
+
 def _strip_for_dynamics(spec, urdf: bool) -> None:
     """Delete the geometry that M, C, D do not depend on, and every asset that reads a file."""
     mujoco = _mujoco()
-    from_geoms = spec.compiler.inertiafromgeom
     for body in spec.bodies:
-        needs = not urdf and body.name != "world" and (
-            from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
-            or (from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO and not body.explicitinertial)
-        )
+        needs = _inertia_from_geoms(spec, body, urdf)
         for geom in list(body.geoms):
             if needs and geom.type != mujoco.mjtGeom.mjGEOM_HFIELD:
                 geom.material = ""
@@ -123,33 +142,86 @@ def _strip_for_dynamics(spec, urdf: bool) -> None:
             spec.delete(item)
 
 
-def resolve_mesh(model_file, filename: str, meshdir: str = "") -> Path | None:
-    """The file a mesh reference of `model_file` names, or None where it does not exist.
-    `package://<package>/<rest>` is looked up under the model file's ancestors: an ancestor
-    named <package> (a ROS package's folder, or example-robot-data's share/<package>) or one that
-    holds a folder <package>; `file://` paths are absolute; other paths are relative to the model
-    file's folder and the compiler's `meshdir`."""
+#: the file that makes a folder a ROS package (its meshes' root; example-robot-data's share folder has one)
+PACKAGE_FILE = "package.xml"
+
+
+def mesh_root(model_file) -> Path:
+    """The folder an arm file's meshes must lie in (relative, absolute and file:// paths alike):
+    the nearest folder holding the file that is a ROS package (a `package.xml` in it: a URDF in
+    <package>/urdf/ may name ../meshes/), else the file's own folder."""
+    folder = Path(model_file).resolve().parent
+    for candidate in (folder, *folder.parents):
+        if (candidate / PACKAGE_FILE).is_file():
+            return candidate
+    return folder
+
+
+def _inside(path: Path, root: Path) -> bool:
+    return path.resolve().is_relative_to(root.resolve())  # links followed: one out of the folder is outside
+
+
+def _locate_mesh(model_file, filename: str, meshdir: str = "") -> tuple[Path | None, Path | None]:
+    """(the mesh file, or None where it does not exist; the folder it must lie in where it lies
+    outside it, else None). See `resolve_mesh`."""
     model_file = Path(model_file).resolve()
     if filename.startswith("package://"):
         package, _, rest = filename[len("package://"):].partition("/")
         for folder in model_file.parents:
-            for root in (folder, folder / package) if folder.name != package else (folder,):
-                if root.name == package and (root / rest).is_file():
-                    return root / rest
-        return None
+            if folder.name == package:
+                root = folder  # a package that holds the file
+            elif (folder / package / PACKAGE_FILE).is_file():
+                root = folder / package  # a ROS package beside one that holds it
+            else:
+                continue
+            candidate = root / rest
+            if candidate.is_file():
+                return (candidate, None) if _inside(candidate, root) else (None, root)
+        return None, None
     if filename.startswith("file://"):
         candidate = Path(filename[len("file://"):])
     else:
-        candidate = model_file.parent / meshdir / filename
-    return candidate if candidate.is_file() else None
+        candidate = model_file.parent / meshdir / filename  # an absolute meshdir or filename replaces the rest
+    root = mesh_root(model_file)
+    if not _inside(candidate, root):
+        return None, root
+    return (candidate, None) if candidate.is_file() else (None, None)
 
 
-def _warn_missing_meshes(path: Path, spec) -> None:
-    """One `MissingMeshWarning` per mesh the file names that cannot be found."""
+def resolve_mesh(model_file, filename: str, meshdir: str = "") -> Path | None:
+    """The file a mesh reference of `model_file` names, or None where it does not exist or lies
+    outside the folders an arm file may read meshes from. `package://<package>/<rest>` is looked
+    up in a package folder: an ancestor of the model file named <package> (example-robot-data's
+    share/<package>), or a ROS package <package> (a folder with a package.xml) beside one of its
+    ancestors; `file://` paths are absolute; other paths are relative to the model file's folder
+    and the compiler's `meshdir`. Every mesh must lie in its package folder (package://) or under
+    `mesh_root(model_file)` (the others), links followed: an arm file cannot make a 3-D view, a
+    page sent to others, embed a file from elsewhere."""
+    return _locate_mesh(model_file, filename, meshdir)[0]
+
+
+def _check_meshes(path: Path, spec, urdf: bool) -> None:
+    """Every mesh the file names: one outside its folder (`resolve_mesh`) is an `ArmFileError`; a
+    missing one that the inertia is computed from too; another missing one is one
+    `MissingMeshWarning`. The meshes the dynamics need are then read from the paths checked here."""
+    needed = _needed_meshes(spec, urdf)
     for mesh in spec.meshes:
-        if mesh.file and resolve_mesh(path, mesh.file, spec.meshdir) is None:
+        if not mesh.file:
+            continue
+        found, outside = _locate_mesh(path, mesh.file, spec.meshdir)
+        if outside is not None:
+            raise ArmFileError(path, f"mesh '{mesh.name}'", f"{mesh.file} lies outside {outside}: an arm file reads "
+                               "meshes only under its own folder (or its ROS package's, the folder with package.xml; "
+                               "package:// from the package's folder); copy the mesh there")
+        if found is None and mesh.name in needed:
+            raise ArmFileError(path, f"mesh '{mesh.name}'", f"{mesh.file} not found, and the inertia of body "
+                               f"'{needed[mesh.name]}' is computed from it (the body has no <inertial>): add the "
+                               "mesh, or give the body an <inertial>")
+        if found is None:
             warnings.warn(MissingMeshWarning(f"{path}: mesh {mesh.name!r}: {mesh.file} not found; the dynamics do not "
                                              "need it, a 3-D view will not show it"), stacklevel=3)
+        elif mesh.name in needed:
+            mesh.file = str(found)
 
 
 def mujoco_spec(source, kind: str | None = None):
@@ -174,7 +246,7 @@ def mujoco_spec(source, kind: str | None = None):
         raise _mujoco_error(label, exc) from None
     spec.compiler.fusestatic = False
     if not text:
-        _warn_missing_meshes(path, spec)
+        _check_meshes(path, spec, urdf)
     _strip_for_dynamics(spec, urdf)
     return spec
 
