@@ -134,13 +134,15 @@ class MuJoCoPlant(AbstractPlant):
     `integrator` ("RK4" by default, so that against the JAX plant the engines are compared, not
     Euler's error; "Euler", "implicit", "implicitfast"). `torque_limit` (one per joint, > 0; None:
     none): the received torque is the commanded one clipped to [-limit, limit], as
-    `RigidBodyPlant`. State: `JointState`; MuJoCo integrates it itself, so there is no
+    `RigidBodyPlant`. `balance_inertia`: read the file with MuJoCo's compiler option
+    balanceinertia, as the arm was (`robots.from_urdf`). State: `JointState`; MuJoCo integrates it itself, so there is no
     `vector_field` - run the loop with `simulation.simulate_mujoco`."""
 
     source: str = eqx.field(static=True)
     joint_names: tuple[str, ...] = eqx.field(static=True)
     kind: str | None = eqx.field(static=True, default=None)
     locked: tuple[tuple[str, float], ...] = eqx.field(static=True, default=())
+    balance_inertia: bool = eqx.field(static=True, default=False)
     tool: tuple[str, tuple[float, float, float]] | None = eqx.field(static=True, default=None)
     payload: tuple[float, tuple[float, float, float]] | None = eqx.field(static=True, default=None)
     mass_scale: tuple[float, ...] | None = eqx.field(static=True, default=None)
@@ -155,11 +157,12 @@ class MuJoCoPlant(AbstractPlant):
             raise ValueError(f"timestep must be > 0 s, got {self.timestep!r}")
 
     @classmethod
-    def of_arm(cls, arm: TreeArm, source, *, kind: str | None = None, locked=None, **kwargs) -> MuJoCoPlant:
+    def of_arm(cls, arm: TreeArm, source, *, kind: str | None = None, locked=None, balance_inertia: bool = False,
+               **kwargs) -> MuJoCoPlant:
         """The plant of a `TreeArm` read from `source` (`robots.from_urdf` / `from_mjcf` with the
-        same `locked`): its joints, its tool (for a payload)."""
+        same `locked` and `balance_inertia`): its joints, its tool (for a payload)."""
         return cls(source=str(source), joint_names=tuple(arm.joint_names), kind=kind,
-                   locked=tuple(sorted((locked or {}).items())),
+                   locked=tuple(sorted((locked or {}).items())), balance_inertia=bool(balance_inertia),
                    tool=(arm.tool_body, tuple(float(x) for x in np.asarray(arm.tool_offset))), **kwargs)
 
     @classmethod
@@ -223,7 +226,7 @@ class MuJoCoPlant(AbstractPlant):
         mujoco = _mujoco()
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", MissingMeshWarning)  # the model's reading has warned already
-            spec = mujoco_spec(self.source, self.kind)
+            spec = mujoco_spec(self.source, self.kind, balance_inertia=self.balance_inertia)
         label, ours, locked = self.label, set(self.joint_names), dict(self.locked)
         names = [j.name for j in spec.joints]
         missing = [n for n in self.joint_names if n not in names]

@@ -44,6 +44,31 @@ def _rot_z(t):
     return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
 
 
+def _rot_y(t):
+    c, s = math.cos(t), math.sin(t)
+    return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+
+
+def _tool_rotation(value) -> np.ndarray:
+    """The tool's axes in the last frame: identity for None, [roll, pitch, yaw] (URDF's rpy) or a
+    3 x 3 rotation matrix; anything else is an `ArmFileError` naming tool_rotation."""
+    if value is None:
+        return np.eye(3)
+    try:
+        R = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        R = np.full(1, np.nan)
+    if R.shape == (3,) and np.all(np.isfinite(R)):
+        roll, pitch, yaw = (float(x) for x in R)
+        return _rot_z(yaw) @ _rot_y(pitch) @ _rot_x(roll)
+    if R.shape != (3, 3) or not np.all(np.isfinite(R)):
+        raise ArmFileError(DH_TABLE, "tool_rotation", "must be [roll, pitch, yaw] (rad) or a 3 x 3 rotation matrix")
+    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-6) and np.linalg.det(R) > 0):
+        raise ArmFileError(DH_TABLE, "tool_rotation", "must be a rotation matrix (R^T R = I to 1e-6, det R = +1); its "
+                           "columns are the tool's axes in the last frame")
+    return R
+
+
 def _row(i: int, row) -> DHRow:
     try:
         if isinstance(row, Mapping):
@@ -78,6 +103,7 @@ def from_dh(
     gravity: float = 9.81,
     tool_offset: Sequence[float] = (0.0, 0.0, 0.0),
     home: Sequence[float] | None = None,
+    tool_rotation: Sequence | None = None,
 ) -> TreeArm:
     """A serial arm from a Denavit-Hartenberg table, built directly (no file, no MuJoCo: a thin
     stick's zero inertia about its own axis is allowed here).
@@ -97,8 +123,12 @@ def from_dh(
     convention="standard" (distal): ^{i-1}T_i = Rot_z(theta_i) Trans_z(d_i) Trans_x(a_i) Rot_x(alpha_i),
     joint i moves along or about z_{i-1}; "modified" (proximal, Craig): ^{i-1}T_i = Rot_x(alpha_{i-1})
     Trans_x(a_{i-1}) Rot_z(theta_i) Trans_z(d_i), row i holding a_{i-1} and alpha_{i-1}, joint i on z_i.
-    Frame 0 is the base; the tool frame is frame n with `tool_offset` in it; gravity is `gravity`
-    m/s^2 along -z_0. home defaults to zeros moved into the limits."""
+    Frame 0 is the base; the tool frame is frame n moved by `tool_offset` (m, along frame n's
+    axes) and turned by `tool_rotation`: [roll, pitch, yaw] (rad, R = Rz(yaw) Ry(pitch) Rx(roll)
+    about frame n's axes, as a URDF joint's rpy) or a 3 x 3 rotation matrix whose columns are the
+    tool's axes in frame n (RTB's Panda: tool_offset (0, 0, 0.107 + 0.1034), tool_rotation
+    (0, 0, -pi/4)); default none: the tool's axes are frame n's. gravity is `gravity` m/s^2 along
+    -z_0. home defaults to zeros moved into the limits."""
     if convention not in ("standard", "modified"):
         raise ArmFileError(DH_TABLE, "convention", f"{convention!r} is not a DH convention; valid: standard, modified")
     rows = [_row(i, r) for i, r in enumerate(rows)]
@@ -128,6 +158,8 @@ def from_dh(
             raise ArmFileError(DH_TABLE, f"row {i}", "com must be 3 numbers")
         com.append(c)
         inertia.append(_inertia(i, r))
+    tool_rot = _tool_rotation(tool_rotation)
+    tool_offset = tool_rot.T @ np.broadcast_to(np.asarray(tool_offset, dtype=float), (3,))  # along the tool's axes
     lower = np.array([r.lower for r in rows], dtype=float)
     upper = np.array([r.upper for r in rows], dtype=float)
     home = np.clip(np.zeros(len(rows)), lower, upper) if home is None else np.asarray(home, dtype=float)
@@ -147,8 +179,8 @@ def from_dh(
         inertia=f64(inertia),
         armature=f64(np.zeros(len(rows))),
         tool_pos=f64(np.zeros(3)),
-        tool_rot=f64(np.eye(3)),
-        tool_offset=f64(np.broadcast_to(np.asarray(tool_offset, dtype=float), (3,))),
+        tool_rot=f64(tool_rot),
+        tool_offset=f64(tool_offset),
         gravity_vector=f64([0.0, 0.0, -float(gravity)]),
         lower=f64(lower),
         upper=f64(upper),

@@ -224,12 +224,41 @@ def _check_meshes(path: Path, spec, urdf: bool) -> None:
             mesh.file = str(found)
 
 
-def mujoco_spec(source, kind: str | None = None):
+#: the suffixes MuJoCo's parser decodes (it refuses any other: "could not find decoder")
+MUJOCO_SUFFIXES = (".urdf", ".xml")
+#: how much of an arm file is looked at for what it is (XML at all, unexpanded xacro)
+_SNIFF = 1 << 16
+
+
+def _check_readable(path: Path, urdf: bool) -> None:
+    """An arm file MuJoCo can decode, or an `ArmFileError` saying what to do: a xacro file
+    (its suffix, or xacro elements in it) must be expanded into a URDF first; a file that is no
+    XML is named as such (its text is never quoted); another suffix than .urdf or .xml renamed."""
+    with open(path, "rb") as f:
+        head = f.read(_SNIFF)
+    text = head.decode("utf-8", errors="replace").lstrip("\ufeff \t\r\n")
+    name = path.name
+    stem = name[: -len(".xacro")] if name.lower().endswith(".xacro") else path.stem
+    if name.lower().endswith(".xacro") or "<xacro:" in text:  # an expanded file may keep xmlns:xacro
+        urdf_name = stem if stem.lower().endswith(".urdf") else f"{Path(stem).stem}.urdf"
+        raise ArmFileError(path, "file", f"a xacro file must be expanded into a URDF first: xacro {name} > {urdf_name} "
+                           "(ROS's xacro, or `pip install xacro`), then name the .urdf")
+    if not text.startswith("<"):
+        raise ArmFileError(path, "file", "is not an XML file (a URDF or an MJCF)")
+    if path.suffix not in MUJOCO_SUFFIXES:
+        wanted = f"{path.stem}{'.urdf' if urdf else '.xml'}"
+        raise ArmFileError(path, "file", f"MuJoCo reads arm files named *.urdf (URDF) or *.xml (MJCF), this one is "
+                           f"{path.suffix or 'without a suffix'}: rename it, e.g. to {wanted}")
+
+
+def mujoco_spec(source, kind: str | None = None, *, balance_inertia: bool = False):
     """The `mujoco.MjSpec` of an arm file, or of its XML text (a string starting with "<"),
     parsed by MuJoCo with the geometry the dynamics do not need deleted (see the module's
     docstring) and static bodies kept; `mujoco_model` compiles it, `plants.MuJoCoPlant` edits it
     first. kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF), for text from
-    its root element (<robot>: URDF)."""
+    its root element (<robot>: URDF). balance_inertia: MuJoCo's compiler option balanceinertia,
+    for files whose inertias violate the triangle inequality (A + B >= C of the principal
+    moments): the moments are made to satisfy it."""
     mujoco = _mujoco()
     text = isinstance(source, str) and source.lstrip().startswith("<")
     label = "<XML text>" if text else Path(source)
@@ -240,25 +269,64 @@ def mujoco_spec(source, kind: str | None = None):
         if not path.is_file():
             raise ArmFileError(path, "file", "no such file" if not path.exists() else "not a file")
         urdf = _file_kind(path, kind) == "urdf"
+        _check_readable(path, urdf)
     try:
         spec = mujoco.MjSpec.from_string(source) if text else mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError with its parser's message
         raise _mujoco_error(label, exc) from None
     spec.compiler.fusestatic = False
+    spec.compiler.balanceinertia = bool(balance_inertia)
     if not text:
         _check_meshes(path, spec, urdf)
     _strip_for_dynamics(spec, urdf)
     return spec
 
 
-def mujoco_model(path, kind: str | None = None):
+def _massless_bodies(spec) -> list[str]:
+    """The bodies with a joint that, with the bodies fixed to them, have no mass (URDF links
+    without <inertial>): what MuJoCo's "larger than mjMINVAL" is about."""
+    children: dict[str, list] = {}
+    for body in spec.bodies:
+        if body.name != "world" and body.parent is not None:
+            children.setdefault(body.parent.name, []).append(body)
+
+    def welded_mass(body) -> float:
+        fixed = [c for c in children.get(body.name, []) if not c.joints]
+        return float(body.mass) + (1.0 if list(body.geoms) else 0.0) + sum(welded_mass(c) for c in fixed)
+
+    return [b.name for b in spec.bodies if b.name != "world" and b.joints and not welded_mass(b) > 0]
+
+
+def _compile_error(path, kind, urdf: bool, exc: Exception) -> ArmFileError:
+    """MuJoCo's compile error, said in the file's terms where it is one of the known ones."""
+    err = _mujoco_error(path, exc)
+    if "mjMINVAL" in err.message:
+        with warnings.catch_warnings():  # a spec whose compile failed keeps failing: read it again
+            warnings.simplefilter("ignore", MissingMeshWarning)
+            massless = _massless_bodies(mujoco_spec(Path(path), kind))
+        if massless:
+            what = "links without mass (no <inertial>)" if urdf else "bodies without mass (no <inertial>, no geoms)"
+            return ArmFileError(path, f"{'link' if urdf else 'body'} '{massless[0]}'",
+                                f"{what}: {', '.join(massless)}; a body a joint moves needs a positive mass and "
+                                "inertia: give each an <inertial> (mass, inertia)")
+    if "balanceinertia" in err.message:
+        return ArmFileError(path, err.element, "its inertia violates the triangle inequality (A + B >= C of the "
+                            "principal moments, as no rigid body can): correct the file, or set balance_inertia = true "
+                            "([robot] balance_inertia = true in a scenario: MuJoCo's compiler option balanceinertia "
+                            "makes the moments satisfy it)")
+    return err
+
+
+def mujoco_model(path, kind: str | None = None, *, balance_inertia: bool = False):
     """The `mujoco.MjModel` that `from_urdf` / `from_mjcf` read: `mujoco_spec` compiled.
-    kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF)."""
-    spec = mujoco_spec(Path(path), kind)
+    kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF). A compile error is an
+    `ArmFileError`; links without mass are named, an inertia that violates the triangle
+    inequality names `balance_inertia`."""
+    spec = mujoco_spec(Path(path), kind, balance_inertia=balance_inertia)
     try:
         return spec.compile()
     except Exception as exc:
-        raise _mujoco_error(path, exc) from None
+        raise _compile_error(path, kind, _file_kind(Path(path), kind) == "urdf", exc) from None
 
 
 # -- from the compiled model -------------------------------------------------------------------
@@ -324,6 +392,8 @@ def from_mjmodel(
     if unknown:
         raise ArmFileError(file, f"locked joint '{unknown[0]}'", f"no such joint; valid: {', '.join(j for j in joints if j)}")
 
+    if end_effector not in bodies[1:] and end_effector not in sites and end_effector in joints:
+        end_effector = bodies[int(model.jnt_bodyid[joints.index(end_effector)])]  # a joint: the body it moves
     if end_effector in bodies[1:]:
         ee_body = bodies.index(end_effector, 1)
         ee_frame = (np.eye(3), np.zeros(3))
@@ -333,7 +403,8 @@ def from_mjmodel(
         ee_frame = (_quat_to_mat(model.site_quat[s]), np.array(model.site_pos[s], dtype=float))
     else:
         valid = [b for b in bodies[1:] if b] + [s for s in sites if s]
-        raise ArmFileError(file, f"end_effector '{end_effector}'", f"no such body or site; valid: {', '.join(valid)}")
+        names = f"valid: {', '.join(valid)} (or a joint: its child)" if valid else "the file has no bodies or sites"
+        raise ArmFileError(file, f"end_effector '{end_effector}'", f"no such body, site or joint; {names}")
     chain = set()
     b = ee_body
     while b != 0:
@@ -502,10 +573,12 @@ def _effort_limits(model, ids) -> np.ndarray:
 # -- the files ---------------------------------------------------------------------------------
 
 
-def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None) -> TreeArm:
+def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None,
+              balance_inertia: bool = False) -> TreeArm:
     """A `TreeArm` from an MJCF (MuJoCo XML) file; see `from_mjmodel` for the arguments and
-    `mujoco_model` for how the file is read. No velocity limits (MJCF has none: inf)."""
-    model = mujoco_model(path, "mjcf")
+    `mujoco_model` for how the file is read (`balance_inertia`). No velocity limits (MJCF has
+    none: inf)."""
+    model = mujoco_model(path, "mjcf", balance_inertia=balance_inertia)
     return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path), home=home)
 
 
@@ -523,12 +596,26 @@ def _urdf_velocity_limits(path: Path) -> dict[str, float]:
     return out
 
 
-def from_urdf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None) -> TreeArm:
-    """A `TreeArm` from a URDF file; end_effector is a link name. Fixed joints are merged into
-    their parent link (their mass and inertia kept, their frames available as end effectors);
-    joints off the chain to the end effector (a gripper's fingers, mimic joints among them) are
-    locked at `locked.get(name, 0.0)`. See `from_mjmodel`; `mujoco_model` for how it is read
-    (visual and collision geometry dropped, so `package://` meshes need not exist)."""
-    model = mujoco_model(path, "urdf")
-    return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path),
+def _urdf_joint_child(path: Path, name: str) -> str:
+    """The child link of the URDF joint `name` where it is a joint's and no link's name, else `name`."""
+    root = ET.parse(path).getroot()
+    if any(link.get("name") == name for link in root.findall("link")):
+        return name
+    for joint in root.findall("joint"):
+        child = joint.find("child")
+        if joint.get("name") == name and child is not None and child.get("link"):
+            return child.get("link")
+    return name
+
+
+def from_urdf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None,
+              balance_inertia: bool = False) -> TreeArm:
+    """A `TreeArm` from a URDF file; end_effector is a link name, or a joint's (a fixed joint
+    such as ee_fixed_joint: its child link). Fixed joints are merged into their parent link
+    (their mass and inertia kept, their frames available as end effectors); joints off the chain
+    to the end effector (a gripper's fingers, mimic joints among them) are locked at
+    `locked.get(name, 0.0)`. See `from_mjmodel`; `mujoco_model` for how it is read (visual and
+    collision geometry dropped, so `package://` meshes need not exist; `balance_inertia`)."""
+    model = mujoco_model(path, "urdf", balance_inertia=balance_inertia)
+    return from_mjmodel(model, _urdf_joint_child(Path(path), end_effector), tool_offset, locked, file=str(path),
                         velocity_limits=_urdf_velocity_limits(Path(path)), home=home)

@@ -119,11 +119,13 @@ def _primitive(mujoco, kind: int, size) -> tuple[np.ndarray, np.ndarray] | None:
 
 
 def _geometry_model(path: Path):
-    """The file compiled with its geometry kept: meshes MuJoCo cannot find or read removed with
-    their geoms (the loader warns of missing ones), textures and materials dropped."""
+    """The file compiled with its geometry kept: meshes MuJoCo cannot find or read, or that lie
+    outside the arm's folder (`resolve_mesh`: never embedded in a page), removed with their geoms
+    (the loader warns of missing ones and refuses outside ones), textures and materials dropped."""
     mujoco = _mujoco()
     spec = mujoco.MjSpec.from_file(str(path))
     spec.compiler.fusestatic = False
+    spec.compiler.balanceinertia = True  # geometry only: an inertia that the arm's reading balanced need not be valid
     unreadable = set()
     for mesh in list(spec.meshes):
         found = resolve_mesh(path, mesh.file, spec.meshdir) if mesh.file else None

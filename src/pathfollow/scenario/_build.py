@@ -111,10 +111,11 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
         if robot.model in ("urdf", "mjcf"):
             read = robots.from_urdf if robot.model == "urdf" else robots.from_mjcf
             return read(robot.file, end_effector=robot.end_effector, tool_offset=offset or (0.0, 0.0, 0.0),
-                        locked=robot.locked)
+                        locked=robot.locked, balance_inertia=bool(robot.balance_inertia))
         if robot.model == "dh":
             rows = [row.model_dump() for row in robot.joints]
-            return robots.from_dh(rows, convention=robot.convention, gravity=robot.g)
+            return robots.from_dh(rows, convention=robot.convention, gravity=robot.g, tool_offset=offset or (0.0, 0.0, 0.0),
+                                  tool_rotation=robot.tool_rotation)
         arm = getattr(robots, robot.model)()
         if offset is not None:
             arm = eqx.tree_at(lambda a: a.tool_offset, arm, jnp.asarray(offset, dtype=float))
@@ -125,7 +126,7 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
         element = getattr(err, "element", "")
         key = next((k for k in ("end_effector", "locked") if element.startswith(k)), "file")
         if robot.model == "dh":
-            key = "joints"
+            key = "tool_rotation" if element == "tool_rotation" else "joints"
         elif robot.model not in ("urdf", "mjcf"):
             key = "model"
         raise ScenarioError(label, f"[robot] {key}", str(err)) from None
@@ -287,9 +288,16 @@ def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) ->
     limit = None
     if plant.torque_limit == "model":
         effort = getattr(arm, "effort_limits", None)
-        if effort is None or not np.all(np.isfinite(np.asarray(effort))):
-            raise ScenarioError(label, "[plant] torque_limit", '"model": the arm gives no (finite) effort limits; '
+        if effort is None:
+            raise ScenarioError(label, "[plant] torque_limit", f'"model": {type(arm).__name__} gives no effort limits; '
                                                               "give one number per joint")
+        names = getattr(arm, "joint_names", None) or [f"joint{i + 1}" for i in range(n)]
+        unlimited = [name for name, e in zip(names, np.asarray(effort)) if not np.isfinite(e)]
+        if unlimited:
+            several = len(unlimited) > 1
+            raise ScenarioError(label, "[plant] torque_limit", f'"model": joint{"s" if several else ""} '
+                                f"{', '.join(unlimited)} (of {n}) {'have' if several else 'has'} no effort limit (a "
+                                'URDF\'s effort="0", or none given, means none); give one number per joint')
         limit = jnp.asarray(effort, dtype=float)
     elif plant.torque_limit is not None:
         limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit", label), dtype=float)
@@ -339,7 +347,8 @@ def make_mujoco_plant(plant, robot, control, arm: AbstractArm, scale, limit, lab
             raise ValueError('a DH table has no file for MuJoCo to simulate: write the arm as a URDF or MJCF '
                              '(robot.model = "urdf" or "mjcf"), or use engine = "jax"')
         elif robot.model in ("urdf", "mjcf"):
-            simulated = MuJoCoPlant.of_arm(arm, robot.file, kind=robot.model, locked=robot.locked, **options)
+            simulated = MuJoCoPlant.of_arm(arm, robot.file, kind=robot.model, locked=robot.locked,
+                                           balance_inertia=bool(robot.balance_inertia), **options)
         else:
             simulated = MuJoCoPlant.of_arm(arm, bundled_file(robot.model), kind="urdf", **options)
     except ValueError as err:

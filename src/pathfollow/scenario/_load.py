@@ -31,7 +31,7 @@ KIND_KEYS = {
     "initial.theta": ("offset",),
     "initial.offset": ("theta",),
     "robot.model": ("variant", "l2", "l3", "m2", "m3", "g", "file", "end_effector", "tool_offset", "locked",
-                    "convention", "joints"),
+                    "convention", "joints", "balance_inertia", "tool_rotation"),
 }
 
 

@@ -80,9 +80,14 @@ class DHRow(Section):
 class Robot(Section):
     """[robot]: model "rtr" (the paper's RTR, section 5; variant "physical" (default) or "paper"
     ((41) as printed), l2, l3, m2, m3, g); "urdf" or "mjcf" (file relative to the scenario file,
-    end_effector: a link/body (or MJCF site) name, tool_offset [m] in its frame, locked = {joint =
-    value} for joints off the chain); "dh" (convention "standard" or "modified", joints = [[...]]
-    rows, g); or a bundled arm "panda", "ur5", "xarm7" (tool_offset)."""
+    end_effector: a link/body (or MJCF site) name, or a joint's (its child link), tool_offset [m]
+    in its frame, locked = {joint = value} for joints off the chain, balance_inertia = true:
+    MuJoCo's compiler option balanceinertia, for a file whose inertias violate the triangle
+    inequality A + B >= C (default false: such a file is an error)); "dh" (convention "standard"
+    or "modified", joints = [[...]] rows, g, tool_offset [m] along the last frame's axes,
+    tool_rotation: the tool's axes in the last frame, [roll, pitch, yaw] (rad, R = Rz(yaw)
+    Ry(pitch) Rx(roll), as URDF's rpy) or a 3x3 matrix whose columns are the axes, as [task]
+    tool_rotation); or a bundled arm "panda", "ur5", "xarm7" (tool_offset)."""
 
     model: Literal["rtr", "urdf", "mjcf", "dh", "panda", "ur5", "xarm7"] = "rtr"
     variant: Literal["physical", "paper"] | None = None
@@ -97,9 +102,17 @@ class Robot(Section):
     locked: dict[str, float] | None = None
     convention: Literal["standard", "modified"] | None = None
     joints: list[DHRow] | None = None
+    balance_inertia: bool | None = None
+    tool_rotation: Triple | Annotated[list[Triple], Field(min_length=3, max_length=3)] | None = None
 
     @model_validator(mode="after")
     def _by_model(self):
+        if self.model != "dh" and self.tool_rotation is not None:
+            raise ValueError(f'tool_rotation: not used with model = "{self.model}" (a DH table\'s; an arm file\'s tool '
+                             "has its end_effector's axes: name a link, body or site with the tool's)")
+        if self.model not in ARM_FILES and self.balance_inertia is not None:
+            raise ValueError(f'balance_inertia: not used with model = "{self.model}" (MuJoCo\'s option for an arm file, '
+                             'model = "urdf" or "mjcf")')
         if self.model == "rtr":
             _forbid(self, FILE_KEYS + ("tool_offset", "locked", "convention", "joints"), 'model = "rtr"')
             for k, v in zip(RTR_KEYS, ("physical", 0.9, 1.0, 20.0, 20.0, 9.81)):
@@ -110,8 +123,9 @@ class Robot(Section):
             for k in FILE_KEYS:
                 if getattr(self, k) is None:
                     raise ValueError(f"{k}: model = \"{self.model}\" needs file and end_effector")
+            self.balance_inertia = bool(self.balance_inertia)
         elif self.model == "dh":
-            _forbid(self, RTR_KEYS[:-1] + FILE_KEYS + ("tool_offset", "locked"), 'model = "dh"')
+            _forbid(self, RTR_KEYS[:-1] + FILE_KEYS + ("locked",), 'model = "dh"')
             if not self.joints:
                 raise ValueError('joints: model = "dh" needs a table of joints ([[robot.joints]] rows)')
             self.convention = self.convention or "standard"
