@@ -4,16 +4,22 @@ How a file is read (`mujoco_model`): MuJoCo parses it into an `mujoco.MjSpec`; b
 every geom is deleted that the dynamics do not need (URDF: all of them, since URDF inertia is the
 `<inertial>` element only; MJCF: those of bodies whose inertia is explicit, unless the compiler
 computes inertia from geoms), and with them every mesh, texture, material, skin and height field
-asset, so a missing or `package://` mesh file is no error; fixed joints are kept as bodies
+asset, so a missing mesh file is no error for the dynamics; fixed joints are kept as bodies
 (`fusestatic` off: a URDF's tool links such as tool0 stay). A mesh that the inertia is computed
-from (MJCF without an `<inertial>`) stays, and must load. `TreeArm` is then built from the
+from (MJCF without an `<inertial>`) stays, and must load. Meshes are read only from the arm
+file's folder or its ROS package's (`mesh_root`), a `package://` URI from its package's folder
+(`resolve_mesh`): one outside is an `ArmFileError`, needed or not, so that no page made from the
+arm (view.html) embeds a file from elsewhere. Before MuJoCo reads a file, it must be one MuJoCo
+decodes (*.urdf, *.xml; a xacro file must be expanded first); MuJoCo's compile errors that a file
+can cause (links without mass, inertias against the triangle inequality: `balance_inertia`) are
+said in the file's terms. `TreeArm` is then built from the
 compiled model's arrays (`from_mjmodel`): the joints on the chain from the base to the end
 effector, in the file's order, are the arm's; every other joint is locked (`locked`, default 0)
 and its bodies' inertia added to the moving body they hang from; bodies fixed to the base, or to
 no part of the arm (a free object), do not enter.
 
 Velocity limits come from a URDF's `<limit velocity>` (MuJoCo keeps none; inf for MJCF); effort
-limits from MuJoCo's `actuatorfrcrange` (a URDF's `<limit effort>`) and from force-limited joint
+limits from MuJoCo's `actuatorfrcrange` (a URDF's `<limit effort>`; effort="0": none, inf) and from force-limited joint
 actuators; damping, friction loss and gravity compensation are not part of M, C, D and are
 left out."""
 
