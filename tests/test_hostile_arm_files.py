@@ -1,10 +1,11 @@
 """Hostile input, arm files as they come (issue 25, item 8): a xacro file, a file MuJoCo cannot
-decode, links without <inertial>, an inertia that violates the triangle inequality, effort="0"
-under torque_limit = "model", an MJCF whose inertia needs a missing mesh, keys of another model -
-each is exit 2 with one `error:` line naming the key, the file and what to do, nothing written, no
-traceback. What can be read is: `[robot] balance_inertia = true` (MuJoCo's balanceinertia), an
-end_effector naming a joint (its child link), a DH table's `tool_rotation` (checked against the
-same tool as a fixed joint of a URDF: the Panda's hand)."""
+decode, links without <inertial>, an inertia that violates the triangle inequality or is not
+positive definite (TIAGo's), effort="0" under torque_limit = "model", an MJCF whose inertia needs
+a missing mesh, keys of another model - each is exit 2 with one `error:` line naming the key, the
+file and what to do, nothing written, no traceback. What can be read is: `[robot]
+balance_inertia = true` (MuJoCo's balanceinertia), an end_effector naming a joint (its child
+link), a DH table's `tool_rotation` (checked against the same tool as a fixed joint of a URDF:
+the Panda's hand)."""
 
 import math
 import shutil
@@ -52,11 +53,15 @@ MESH_MJCF = ('<mujoco><asset><mesh name="shell" file="meshes/shell.stl"/></asset
              '<joint name="j1" type="hinge" axis="0 0 1"/><geom type="mesh" mesh="shell"/></body></worldbody></mujoco>')
 SCENARIO = '[robot]\nmodel = "{model}"\nfile = "{file}"\nend_effector = "{ee}"\n'
 
-# name: (arm file name, its text (None: the real xacro file of example-robot-data), model, extra scenario lines,
+# name: (arm file name, its text (None: the name is example-robot-data's file), model, extra scenario lines,
 #        what the error line must hold)
 CASES = {
-    "a .xacro file": (None, None, "urdf", "", ["[robot] file", "quadrotor_base.urdf.xacro", "expanded",
-                                               "xacro quadrotor_base.urdf.xacro > quadrotor_base.urdf"]),
+    "a .xacro file": ("hector_description/robots/quadrotor_base.urdf.xacro", None, "urdf", "",
+                      ["[robot] file", "quadrotor_base.urdf.xacro", "expanded",
+                       "xacro quadrotor_base.urdf.xacro > quadrotor_base.urdf"]),
+    "an inertia that is not positive definite (TIAGo)": ("tiago_description/robots/tiago.urdf", None, "urdf", "",
+                                                         ["[robot] file", "tiago.urdf", "base_antenna_left_link",
+                                                          "not positive definite"]),
     "xacro elements in a .urdf": ("arm.urdf", '<robot xmlns:xacro="x" name="r"><xacro:macro name="m"/></robot>', "urdf",
                                   "", ["[robot] file", "arm.urdf", "xacro arm.urdf > arm.urdf"]),
     "no XML at all": ("arm.xml", "not xml at all\n", "mjcf", "", ["[robot] file", "arm.xml", "not an XML file"]),
@@ -79,7 +84,7 @@ CASES = {
 @pytest.mark.parametrize("name, text, model, extra, words", list(CASES.values()), ids=list(CASES))
 def test_an_arm_file_that_cannot_be_read_says_what_to_do(tmp_path, name, text, model, extra, words):
     if text is None:
-        arm = example_robot_data_file("hector_description/robots/quadrotor_base.urdf.xacro")
+        arm = example_robot_data_file(name)
     else:
         arm = tmp_path / name
         arm.write_text(text)

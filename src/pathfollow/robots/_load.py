@@ -315,6 +315,9 @@ def _compile_error(path, kind, urdf: bool, exc: Exception) -> ArmFileError:
             return ArmFileError(path, f"{'link' if urdf else 'body'} '{massless[0]}'",
                                 f"{what}: {', '.join(massless)}; a body a joint moves needs a positive mass and "
                                 "inertia: give each an <inertial> (mass, inertia)")
+    if "positive eigenvalues" in err.message:  # e.g. TIAGo's antenna links
+        return ArmFileError(path, err.element, "its <inertia> is not positive definite (no rigid body's is; its "
+                            "eigenvalues must be > 0): correct ixx .. izz in the file")
     if "balanceinertia" in err.message:
         return ArmFileError(path, err.element, "its inertia violates the triangle inequality (A + B >= C of the "
                             "principal moments, as no rigid body can): correct the file, or set balance_inertia = true "
