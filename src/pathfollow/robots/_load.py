@@ -4,16 +4,22 @@ How a file is read (`mujoco_model`): MuJoCo parses it into an `mujoco.MjSpec`; b
 every geom is deleted that the dynamics do not need (URDF: all of them, since URDF inertia is the
 `<inertial>` element only; MJCF: those of bodies whose inertia is explicit, unless the compiler
 computes inertia from geoms), and with them every mesh, texture, material, skin and height field
-asset, so a missing or `package://` mesh file is no error; fixed joints are kept as bodies
+asset, so a missing mesh file is no error for the dynamics; fixed joints are kept as bodies
 (`fusestatic` off: a URDF's tool links such as tool0 stay). A mesh that the inertia is computed
-from (MJCF without an `<inertial>`) stays, and must load. `TreeArm` is then built from the
+from (MJCF without an `<inertial>`) stays, and must load. Meshes are read only from the arm
+file's folder or its ROS package's (`mesh_root`), a `package://` URI from its package's folder
+(`resolve_mesh`): one outside is an `ArmFileError`, needed or not, so that no page made from the
+arm (view.html) embeds a file from elsewhere. Before MuJoCo reads a file, it must be one MuJoCo
+decodes (*.urdf, *.xml; a xacro file must be expanded first); MuJoCo's compile errors that a file
+can cause (links without mass, inertias against the triangle inequality: `balance_inertia`) are
+said in the file's terms. `TreeArm` is then built from the
 compiled model's arrays (`from_mjmodel`): the joints on the chain from the base to the end
 effector, in the file's order, are the arm's; every other joint is locked (`locked`, default 0)
 and its bodies' inertia added to the moving body they hang from; bodies fixed to the base, or to
 no part of the arm (a free object), do not enter.
 
 Velocity limits come from a URDF's `<limit velocity>` (MuJoCo keeps none; inf for MJCF); effort
-limits from MuJoCo's `actuatorfrcrange` (a URDF's `<limit effort>`) and from force-limited joint
+limits from MuJoCo's `actuatorfrcrange` (a URDF's `<limit effort>`; effort="0": none, inf) and from force-limited joint
 actuators; damping, friction loss and gravity compensation are not part of M, C, D and are
 left out."""
 
@@ -98,15 +104,34 @@ def _file_kind(path: Path, kind: str | None) -> str:
     return "urdf" if path.suffix.lower() == ".urdf" else "mjcf"
 
 
+def _inertia_from_geoms(spec, body, urdf: bool) -> bool:
+    """Whether MuJoCo's compiler computes `body`'s inertia from its geoms (never for a URDF)."""
+    mujoco = _mujoco()
+    from_geoms = spec.compiler.inertiafromgeom
+    return not urdf and body.name != "world" and (
+        from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
+        or (from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO and not body.explicitinertial)
+    )
+
+
+def _needed_meshes(spec, urdf: bool) -> dict[str, str]:
+    """{mesh name: body name} of the meshes the dynamics need: those of the geoms of bodies whose
+    inertia the compiler computes from their geoms (MJCF only: a URDF's inertia is explicit)."""
+    mujoco = _mujoco()
+    out: dict[str, str] = {}
+    for body in spec.bodies:
+        if _inertia_from_geoms(spec, body, urdf):
+            for geom in body.geoms:
+                if geom.type in (mujoco.mjtGeom.mjGEOM_MESH, mujoco.mjtGeom.mjGEOM_SDF) and geom.meshname:
+                    out.setdefault(geom.meshname, body.name)
+    return out
+
+
 def _strip_for_dynamics(spec, urdf: bool) -> None:
     """Delete the geometry that M, C, D do not depend on, and every asset that reads a file."""
     mujoco = _mujoco()
-    from_geoms = spec.compiler.inertiafromgeom
     for body in spec.bodies:
-        needs = not urdf and body.name != "world" and (
-            from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_TRUE
-            or (from_geoms == mujoco.mjtInertiaFromGeom.mjINERTIAFROMGEOM_AUTO and not body.explicitinertial)
-        )
+        needs = _inertia_from_geoms(spec, body, urdf)
         for geom in list(body.geoms):
             if needs and geom.type != mujoco.mjtGeom.mjGEOM_HFIELD:
                 geom.material = ""
@@ -123,41 +148,123 @@ def _strip_for_dynamics(spec, urdf: bool) -> None:
             spec.delete(item)
 
 
-def resolve_mesh(model_file, filename: str, meshdir: str = "") -> Path | None:
-    """The file a mesh reference of `model_file` names, or None where it does not exist.
-    `package://<package>/<rest>` is looked up under the model file's ancestors: an ancestor
-    named <package> (a ROS package's folder, or example-robot-data's share/<package>) or one that
-    holds a folder <package>; `file://` paths are absolute; other paths are relative to the model
-    file's folder and the compiler's `meshdir`."""
+#: the file that makes a folder a ROS package (its meshes' root; example-robot-data's share folder has one)
+PACKAGE_FILE = "package.xml"
+
+
+def mesh_root(model_file) -> Path:
+    """The folder an arm file's meshes must lie in (relative, absolute and file:// paths alike):
+    the nearest folder holding the file that is a ROS package (a `package.xml` in it: a URDF in
+    <package>/urdf/ may name ../meshes/), else the file's own folder."""
+    folder = Path(model_file).resolve().parent
+    for candidate in (folder, *folder.parents):
+        if (candidate / PACKAGE_FILE).is_file():
+            return candidate
+    return folder
+
+
+def _inside(path: Path, root: Path) -> bool:
+    return path.resolve().is_relative_to(root.resolve())  # links followed: one out of the folder is outside
+
+
+def _locate_mesh(model_file, filename: str, meshdir: str = "") -> tuple[Path | None, Path | None]:
+    """(the mesh file, or None where it does not exist; the folder it must lie in where it lies
+    outside it, else None). See `resolve_mesh`."""
     model_file = Path(model_file).resolve()
     if filename.startswith("package://"):
         package, _, rest = filename[len("package://"):].partition("/")
         for folder in model_file.parents:
-            for root in (folder, folder / package) if folder.name != package else (folder,):
-                if root.name == package and (root / rest).is_file():
-                    return root / rest
-        return None
+            if folder.name == package:
+                root = folder  # a package that holds the file
+            elif (folder / package / PACKAGE_FILE).is_file():
+                root = folder / package  # a ROS package beside one that holds it
+            else:
+                continue
+            candidate = root / rest
+            if candidate.is_file():
+                return (candidate, None) if _inside(candidate, root) else (None, root)
+        return None, None
     if filename.startswith("file://"):
         candidate = Path(filename[len("file://"):])
     else:
-        candidate = model_file.parent / meshdir / filename
-    return candidate if candidate.is_file() else None
+        candidate = model_file.parent / meshdir / filename  # an absolute meshdir or filename replaces the rest
+    root = mesh_root(model_file)
+    if not _inside(candidate, root):
+        return None, root
+    return (candidate, None) if candidate.is_file() else (None, None)
 
 
-def _warn_missing_meshes(path: Path, spec) -> None:
-    """One `MissingMeshWarning` per mesh the file names that cannot be found."""
+def resolve_mesh(model_file, filename: str, meshdir: str = "") -> Path | None:
+    """The file a mesh reference of `model_file` names, or None where it does not exist or lies
+    outside the folders an arm file may read meshes from. `package://<package>/<rest>` is looked
+    up in a package folder: an ancestor of the model file named <package> (example-robot-data's
+    share/<package>), or a ROS package <package> (a folder with a package.xml) beside one of its
+    ancestors; `file://` paths are absolute; other paths are relative to the model file's folder
+    and the compiler's `meshdir`. Every mesh must lie in its package folder (package://) or under
+    `mesh_root(model_file)` (the others), links followed: an arm file cannot make a 3-D view, a
+    page sent to others, embed a file from elsewhere."""
+    return _locate_mesh(model_file, filename, meshdir)[0]
+
+
+def _check_meshes(path: Path, spec, urdf: bool) -> None:
+    """Every mesh the file names: one outside its folder (`resolve_mesh`) is an `ArmFileError`; a
+    missing one that the inertia is computed from too; another missing one is one
+    `MissingMeshWarning`. The meshes the dynamics need are then read from the paths checked here."""
+    needed = _needed_meshes(spec, urdf)
     for mesh in spec.meshes:
-        if mesh.file and resolve_mesh(path, mesh.file, spec.meshdir) is None:
+        if not mesh.file:
+            continue
+        found, outside = _locate_mesh(path, mesh.file, spec.meshdir)
+        if outside is not None:
+            raise ArmFileError(path, f"mesh '{mesh.name}'", f"{mesh.file} lies outside {outside}: an arm file reads "
+                               "meshes only under its own folder (or its ROS package's, the folder with package.xml; "
+                               "package:// from the package's folder); copy the mesh there")
+        if found is None and mesh.name in needed:
+            raise ArmFileError(path, f"mesh '{mesh.name}'", f"{mesh.file} not found, and the inertia of body "
+                               f"'{needed[mesh.name]}' is computed from it (the body has no <inertial>): add the "
+                               "mesh, or give the body an <inertial>")
+        if found is None:
             warnings.warn(MissingMeshWarning(f"{path}: mesh {mesh.name!r}: {mesh.file} not found; the dynamics do not "
                                              "need it, a 3-D view will not show it"), stacklevel=3)
+        elif mesh.name in needed:
+            mesh.file = str(found)
 
 
-def mujoco_spec(source, kind: str | None = None):
+#: the suffixes MuJoCo's parser decodes (it refuses any other: "could not find decoder")
+MUJOCO_SUFFIXES = (".urdf", ".xml")
+#: how much of an arm file is looked at for what it is (XML at all, unexpanded xacro)
+_SNIFF = 1 << 16
+
+
+def _check_readable(path: Path, urdf: bool) -> None:
+    """An arm file MuJoCo can decode, or an `ArmFileError` saying what to do: a xacro file
+    (its suffix, or xacro elements in it) must be expanded into a URDF first; a file that is no
+    XML is named as such (its text is never quoted); another suffix than .urdf or .xml renamed."""
+    with open(path, "rb") as f:
+        head = f.read(_SNIFF)
+    text = head.decode("utf-8", errors="replace").lstrip("\ufeff \t\r\n")
+    name = path.name
+    stem = name[: -len(".xacro")] if name.lower().endswith(".xacro") else path.stem
+    if name.lower().endswith(".xacro") or "<xacro:" in text:  # an expanded file may keep xmlns:xacro
+        urdf_name = stem if stem.lower().endswith(".urdf") else f"{Path(stem).stem}.urdf"
+        raise ArmFileError(path, "file", f"a xacro file must be expanded into a URDF first: xacro {name} > {urdf_name} "
+                           "(ROS's xacro, or `pip install xacro`), then name the .urdf")
+    if not text.startswith("<"):
+        raise ArmFileError(path, "file", "is not an XML file (a URDF or an MJCF)")
+    if path.suffix not in MUJOCO_SUFFIXES:
+        wanted = f"{path.stem}{'.urdf' if urdf else '.xml'}"
+        raise ArmFileError(path, "file", f"MuJoCo reads arm files named *.urdf (URDF) or *.xml (MJCF), this one is "
+                           f"{path.suffix or 'without a suffix'}: rename it, e.g. to {wanted}")
+
+
+def mujoco_spec(source, kind: str | None = None, *, balance_inertia: bool = False):
     """The `mujoco.MjSpec` of an arm file, or of its XML text (a string starting with "<"),
     parsed by MuJoCo with the geometry the dynamics do not need deleted (see the module's
     docstring) and static bodies kept; `mujoco_model` compiles it, `plants.MuJoCoPlant` edits it
     first. kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF), for text from
-    its root element (<robot>: URDF)."""
+    its root element (<robot>: URDF). balance_inertia: MuJoCo's compiler option balanceinertia,
+    for files whose inertias violate the triangle inequality (A + B >= C of the principal
+    moments): the moments are made to satisfy it."""
     mujoco = _mujoco()
     text = isinstance(source, str) and source.lstrip().startswith("<")
     label = "<XML text>" if text else Path(source)
@@ -168,25 +275,67 @@ def mujoco_spec(source, kind: str | None = None):
         if not path.is_file():
             raise ArmFileError(path, "file", "no such file" if not path.exists() else "not a file")
         urdf = _file_kind(path, kind) == "urdf"
+        _check_readable(path, urdf)
     try:
         spec = mujoco.MjSpec.from_string(source) if text else mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError with its parser's message
         raise _mujoco_error(label, exc) from None
     spec.compiler.fusestatic = False
+    spec.compiler.balanceinertia = bool(balance_inertia)
     if not text:
-        _warn_missing_meshes(path, spec)
+        _check_meshes(path, spec, urdf)
     _strip_for_dynamics(spec, urdf)
     return spec
 
 
-def mujoco_model(path, kind: str | None = None):
+def _massless_bodies(spec) -> list[str]:
+    """The bodies with a joint that, with the bodies fixed to them, have no mass (URDF links
+    without <inertial>): what MuJoCo's "larger than mjMINVAL" is about."""
+    children: dict[str, list] = {}
+    for body in spec.bodies:
+        if body.name != "world" and body.parent is not None:
+            children.setdefault(body.parent.name, []).append(body)
+
+    def welded_mass(body) -> float:
+        fixed = [c for c in children.get(body.name, []) if not c.joints]
+        return float(body.mass) + (1.0 if list(body.geoms) else 0.0) + sum(welded_mass(c) for c in fixed)
+
+    return [b.name for b in spec.bodies if b.name != "world" and b.joints and not welded_mass(b) > 0]
+
+
+def _compile_error(path, kind, urdf: bool, exc: Exception) -> ArmFileError:
+    """MuJoCo's compile error, said in the file's terms where it is one of the known ones."""
+    err = _mujoco_error(path, exc)
+    if "mjMINVAL" in err.message:
+        with warnings.catch_warnings():  # a spec whose compile failed keeps failing: read it again
+            warnings.simplefilter("ignore", MissingMeshWarning)
+            massless = _massless_bodies(mujoco_spec(Path(path), kind))
+        if massless:
+            what = "links without mass (no <inertial>)" if urdf else "bodies without mass (no <inertial>, no geoms)"
+            return ArmFileError(path, f"{'link' if urdf else 'body'} '{massless[0]}'",
+                                f"{what}: {', '.join(massless)}; a body a joint moves needs a positive mass and "
+                                "inertia: give each an <inertial> (mass, inertia)")
+    if "positive eigenvalues" in err.message:  # e.g. TIAGo's antenna links
+        return ArmFileError(path, err.element, "its <inertia> is not positive definite (no rigid body's is; its "
+                            "eigenvalues must be > 0): correct ixx .. izz in the file")
+    if "balanceinertia" in err.message:
+        return ArmFileError(path, err.element, "its inertia violates the triangle inequality (A + B >= C of the "
+                            "principal moments, as no rigid body can): correct the file, or set balance_inertia = true "
+                            "([robot] balance_inertia = true in a scenario: MuJoCo's compiler option balanceinertia "
+                            "makes the moments satisfy it)")
+    return err
+
+
+def mujoco_model(path, kind: str | None = None, *, balance_inertia: bool = False):
     """The `mujoco.MjModel` that `from_urdf` / `from_mjcf` read: `mujoco_spec` compiled.
-    kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF)."""
-    spec = mujoco_spec(Path(path), kind)
+    kind: "urdf" or "mjcf"; by default from the suffix (.urdf, else MJCF). A compile error is an
+    `ArmFileError`; links without mass are named, an inertia that violates the triangle
+    inequality names `balance_inertia`."""
+    spec = mujoco_spec(Path(path), kind, balance_inertia=balance_inertia)
     try:
         return spec.compile()
     except Exception as exc:
-        raise _mujoco_error(path, exc) from None
+        raise _compile_error(path, kind, _file_kind(Path(path), kind) == "urdf", exc) from None
 
 
 # -- from the compiled model -------------------------------------------------------------------
@@ -252,6 +401,8 @@ def from_mjmodel(
     if unknown:
         raise ArmFileError(file, f"locked joint '{unknown[0]}'", f"no such joint; valid: {', '.join(j for j in joints if j)}")
 
+    if end_effector not in bodies[1:] and end_effector not in sites and end_effector in joints:
+        end_effector = bodies[int(model.jnt_bodyid[joints.index(end_effector)])]  # a joint: the body it moves
     if end_effector in bodies[1:]:
         ee_body = bodies.index(end_effector, 1)
         ee_frame = (np.eye(3), np.zeros(3))
@@ -261,7 +412,8 @@ def from_mjmodel(
         ee_frame = (_quat_to_mat(model.site_quat[s]), np.array(model.site_pos[s], dtype=float))
     else:
         valid = [b for b in bodies[1:] if b] + [s for s in sites if s]
-        raise ArmFileError(file, f"end_effector '{end_effector}'", f"no such body or site; valid: {', '.join(valid)}")
+        names = f"valid: {', '.join(valid)} (or a joint: its child)" if valid else "the file has no bodies or sites"
+        raise ArmFileError(file, f"end_effector '{end_effector}'", f"no such body, site or joint; {names}")
     chain = set()
     b = ee_body
     while b != 0:
@@ -430,10 +582,12 @@ def _effort_limits(model, ids) -> np.ndarray:
 # -- the files ---------------------------------------------------------------------------------
 
 
-def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None) -> TreeArm:
+def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None,
+              balance_inertia: bool = False) -> TreeArm:
     """A `TreeArm` from an MJCF (MuJoCo XML) file; see `from_mjmodel` for the arguments and
-    `mujoco_model` for how the file is read. No velocity limits (MJCF has none: inf)."""
-    model = mujoco_model(path, "mjcf")
+    `mujoco_model` for how the file is read (`balance_inertia`). No velocity limits (MJCF has
+    none: inf)."""
+    model = mujoco_model(path, "mjcf", balance_inertia=balance_inertia)
     return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path), home=home)
 
 
@@ -451,12 +605,26 @@ def _urdf_velocity_limits(path: Path) -> dict[str, float]:
     return out
 
 
-def from_urdf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None) -> TreeArm:
-    """A `TreeArm` from a URDF file; end_effector is a link name. Fixed joints are merged into
-    their parent link (their mass and inertia kept, their frames available as end effectors);
-    joints off the chain to the end effector (a gripper's fingers, mimic joints among them) are
-    locked at `locked.get(name, 0.0)`. See `from_mjmodel`; `mujoco_model` for how it is read
-    (visual and collision geometry dropped, so `package://` meshes need not exist)."""
-    model = mujoco_model(path, "urdf")
-    return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path),
+def _urdf_joint_child(path: Path, name: str) -> str:
+    """The child link of the URDF joint `name` where it is a joint's and no link's name, else `name`."""
+    root = ET.parse(path).getroot()
+    if any(link.get("name") == name for link in root.findall("link")):
+        return name
+    for joint in root.findall("joint"):
+        child = joint.find("child")
+        if joint.get("name") == name and child is not None and child.get("link"):
+            return child.get("link")
+    return name
+
+
+def from_urdf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None, *, home=None,
+              balance_inertia: bool = False) -> TreeArm:
+    """A `TreeArm` from a URDF file; end_effector is a link name, or a joint's (a fixed joint
+    such as ee_fixed_joint: its child link). Fixed joints are merged into their parent link
+    (their mass and inertia kept, their frames available as end effectors); joints off the chain
+    to the end effector (a gripper's fingers, mimic joints among them) are locked at
+    `locked.get(name, 0.0)`. See `from_mjmodel`; `mujoco_model` for how it is read (visual and
+    collision geometry dropped, so `package://` meshes need not exist; `balance_inertia`)."""
+    model = mujoco_model(path, "urdf", balance_inertia=balance_inertia)
+    return from_mjmodel(model, _urdf_joint_child(Path(path), end_effector), tool_offset, locked, file=str(path),
                         velocity_limits=_urdf_velocity_limits(Path(path)), home=home)

@@ -109,10 +109,11 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
         if robot.model in ("urdf", "mjcf"):
             read = robots.from_urdf if robot.model == "urdf" else robots.from_mjcf
             return read(robot.file, end_effector=robot.end_effector, tool_offset=offset or (0.0, 0.0, 0.0),
-                        locked=robot.locked)
+                        locked=robot.locked, balance_inertia=bool(robot.balance_inertia))
         if robot.model == "dh":
             rows = [row.model_dump() for row in robot.joints]
-            return robots.from_dh(rows, convention=robot.convention, gravity=robot.g)
+            return robots.from_dh(rows, convention=robot.convention, gravity=robot.g, tool_offset=offset or (0.0, 0.0, 0.0),
+                                  tool_rotation=robot.tool_rotation)
         arm = getattr(robots, robot.model)()
         if offset is not None:
             arm = eqx.tree_at(lambda a: a.tool_offset, arm, jnp.asarray(offset, dtype=float))
@@ -123,7 +124,7 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
         element = getattr(err, "element", "")
         key = next((k for k in ("end_effector", "locked") if element.startswith(k)), "file")
         if robot.model == "dh":
-            key = "joints"
+            key = "tool_rotation" if element == "tool_rotation" else "joints"
         elif robot.model not in ("urdf", "mjcf"):
             key = "model"
         raise ScenarioError(label, f"[robot] {key}", str(err)) from None
@@ -131,29 +132,35 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
 
 def read_points(file: str, label: str) -> np.ndarray:
     """The x, y, z columns of a CSV file (a header naming them; other columns are ignored) as an
-    N x 3 array [m]; a missing, empty or non-numeric file is a ScenarioError naming [path] file."""
+    N x 3 array [m]; a missing, empty or non-numeric file is a ScenarioError naming [path] file and
+    the line, never the line's text (the file may be anything the scenario names)."""
     def bad(message):
         return ScenarioError(label, "[path] file", f"{file}: {message}")
 
     try:
-        with open(file, newline="") as handle:
-            rows = [row for row in csv.reader(handle) if row and any(cell.strip() for cell in row)]
+        with open(file, newline="", encoding="utf-8") as handle:
+            reader = csv.reader(handle)
+            rows = [(reader.line_num, row) for row in reader if row and any(cell.strip() for cell in row)]
     except FileNotFoundError:
         raise bad("no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise bad(f"cannot read it ({err})") from None
+    except UnicodeDecodeError as err:
+        raise bad(f"cannot read it: not UTF-8 text (byte {err.start})") from None
+    except OSError as err:
+        raise bad(f"cannot read it ({err.strerror or type(err).__name__})") from None
+    except csv.Error as err:  # its messages name the line, never its text
+        raise bad(f"cannot read it as CSV (line {reader.line_num}: {err})") from None
     if not rows:
         raise bad("is empty; write a header x,y,z and one point per line")
-    header = [cell.strip().lower() for cell in rows[0]]
+    first, header = rows[0][0], [cell.strip().lower() for cell in rows[0][1]]
     if not {"x", "y", "z"} <= set(header):
-        raise bad(f"the first line must name the columns x, y, z (got {', '.join(rows[0])})")
+        raise bad(f"line {first}: the first line must name the columns x, y, z (a header x,y,z, then one point per line)")
     columns = [header.index(k) for k in ("x", "y", "z")]
     points = []
-    for line, row in enumerate(rows[1:], start=2):
+    for line, row in rows[1:]:
         try:
             point = [float(row[c]) for c in columns]
         except (IndexError, ValueError):
-            raise bad(f"line {line}: x, y, z must be numbers, got {','.join(row)}") from None
+            raise bad(f"line {line}: x, y, z must be numbers") from None
         if not all(np.isfinite(point)):
             raise bad(f"line {line}: x, y, z must be finite (NaN or inf found)")
         points.append(point)
@@ -279,9 +286,16 @@ def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) ->
     limit = None
     if plant.torque_limit == "model":
         effort = getattr(arm, "effort_limits", None)
-        if effort is None or not np.all(np.isfinite(np.asarray(effort))):
-            raise ScenarioError(label, "[plant] torque_limit", '"model": the arm gives no (finite) effort limits; '
+        if effort is None:
+            raise ScenarioError(label, "[plant] torque_limit", f'"model": {type(arm).__name__} gives no effort limits; '
                                                               "give one number per joint")
+        names = getattr(arm, "joint_names", None) or [f"joint{i + 1}" for i in range(n)]
+        unlimited = [name for name, e in zip(names, np.asarray(effort)) if not np.isfinite(e)]
+        if unlimited:
+            several = len(unlimited) > 1
+            raise ScenarioError(label, "[plant] torque_limit", f'"model": joint{"s" if several else ""} '
+                                f"{', '.join(unlimited)} (of {n}) {'have' if several else 'has'} no effort limit (a "
+                                'URDF\'s effort="0", or none given, means none); give one number per joint')
         limit = jnp.asarray(effort, dtype=float)
     elif plant.torque_limit is not None:
         limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit", label), dtype=float)
@@ -331,7 +345,8 @@ def make_mujoco_plant(plant, robot, control, arm: AbstractArm, scale, limit, lab
             raise ValueError('a DH table has no file for MuJoCo to simulate: write the arm as a URDF or MJCF '
                              '(robot.model = "urdf" or "mjcf"), or use engine = "jax"')
         elif robot.model in ("urdf", "mjcf"):
-            simulated = MuJoCoPlant.of_arm(arm, robot.file, kind=robot.model, locked=robot.locked, **options)
+            simulated = MuJoCoPlant.of_arm(arm, robot.file, kind=robot.model, locked=robot.locked,
+                                           balance_inertia=bool(robot.balance_inertia), **options)
         else:
             simulated = MuJoCoPlant.of_arm(arm, bundled_file(robot.model), kind="urdf", **options)
     except ValueError as err:

@@ -65,13 +65,30 @@ KEY_DOCS: dict[str, KeyDoc] = {
         'name',
         '— (required)',
         '—',
-        'urdf, mjcf: the link/body (or MJCF site) whose frame carries the tool point',
+        "urdf, mjcf: the link/body (or MJCF site) whose frame carries the tool point; a joint's name (a URDF's "
+        "`ee_fixed_joint`) means its child link (MJCF: the joint's body)",
     ),
     "robot.tool_offset": KeyDoc(
         '3 numbers',
         "[0, 0, 0] (bundled: the arm's documented tool point)",
         'm',
-        "urdf, mjcf, bundled: the tool point in the end-effector's frame",
+        "urdf, mjcf, bundled: the tool point in the end-effector's frame; dh: along the last DH frame's axes",
+    ),
+    "robot.tool_rotation": KeyDoc(
+        '[roll, pitch, yaw] or 3×3 matrix',
+        "none: the last frame's axes",
+        'rad',
+        "dh only: the tool's axes in the last DH frame, turned after `tool_offset`, R = Rz(yaw) Ry(pitch) Rx(roll) "
+        "(URDF's rpy) or a rotation matrix whose columns are the axes (as `task.tool_rotation`); e.g. RTB's Panda: "
+        "`tool_offset = [0, 0, 0.2104]`, `tool_rotation = [0, 0, -π/4]` is the bundled Panda's tool",
+    ),
+    "robot.balance_inertia": KeyDoc(
+        'boolean',
+        'false (urdf, mjcf)',
+        '—',
+        "urdf, mjcf: read the file with MuJoCo's compiler option `balanceinertia`, which makes every body's principal "
+        "moments satisfy the triangle inequality A + B ≥ C (e.g. pybullet's xArm6 URDF); false: such a file is bad "
+        "input naming this key. The MuJoCo plant and the 3-D view read the file the same way",
     ),
     "robot.locked": KeyDoc(
         'table joint = value',
