@@ -29,9 +29,11 @@ from rich.table import Table
 from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
 from ._interrupt import Interrupted, interruptible
 from ._interrupt import check as check_interrupted
+from ._usage import OneLineUsageErrors
 
 app = typer.Typer(
     name="pathfollow",
+    cls=OneLineUsageErrors,
     help=(
         "A manipulator's end-effector follows a 3D path (Mazur, Plaskonka, Kaczmarek 2015): "
         "Serret-Frenet (or rotation-minimizing) frame with orthogonal projection, kinematic controller (36), "
@@ -56,6 +58,15 @@ def _fail(message: str, code: int = EXIT_BAD_INPUT):
     # one line, no markup interpretation, no wrapping
     err_console.print(f"error: {message}", markup=False)
     raise typer.Exit(code)
+
+
+def _check_out(out: Path):
+    """--out can be created and written, checked before any work (cli/_out.py)."""
+    from ._out import out_problem
+
+    problem = out_problem(out)
+    if problem is not None:
+        _fail(problem)
 
 
 @contextlib.contextmanager
@@ -157,8 +168,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     from ..io import parameter_columns, summarize, write_run
     from ..scenario import ScenarioError, build, load_scenario, to_toml
 
-    if out.exists() and not out.is_dir():
-        _fail(f"--out {out}: exists and is not a directory")
+    _check_out(out)
     try:
         scenario, label = load_scenario(source, overrides)
         built = build(scenario, label)
@@ -312,8 +322,7 @@ def reproduce(
     from ..paper import reproduce as run_reproduce
 
     matplotlib.use("Agg")  # files only, no window
-    if out.exists() and not out.is_dir():
-        _fail(f"--out {out}: exists and is not a directory")
+    _check_out(out)
     start = time.perf_counter()
     with _internal_failures():
         figures = run_reproduce(out, err_console, beyond=beyond)
@@ -471,8 +480,7 @@ def study(
         _fail(f'--engine {engine}: must be "mujoco" or "jax"')
     if t_end is not None and not t_end > 0:
         _fail(f"--t-end {t_end:g}: must be > 0 s")
-    if out.exists() and not out.is_dir():
-        _fail(f"--out {out}: exists and is not a directory")
+    _check_out(out)
     start = time.perf_counter()
     with _internal_failures():
         try:

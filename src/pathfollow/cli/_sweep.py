@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+from typer import Exit
 
 from ._interrupt import Interrupted, check
 
@@ -17,35 +18,71 @@ from ._interrupt import Interrupted, check
 def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol,
                   resume, out_console, err_console, fail):
     from ..scenario import ScenarioError
-    from ..sweep import GridError, Parts, ResumeError, fingerprint, parse_grid, prepare
+    from ..simulation import EXIT_ENVIRONMENT
+    from ..sweep import GridError, Parts, ResumeError, SchedulerError, check_scheduler, connect, fingerprint, parse_grid, prepare
+    from ._out import out_problem
 
-    if out.exists() and not out.is_dir():
-        fail(f"--out {out}: exists and is not a directory")
+    if (problem := out_problem(out)) is not None:
+        fail(problem)
     if not grid:
         fail("--grid: give at least one KEY=VALUES, e.g. --grid controller.kp=0.02:0.1:64")
     try:
+        if scheduler is not None:
+            check_scheduler(scheduler)
         specs = [parse_grid(g) for g in grid]
         sweep = prepare(source, specs, overrides, samples, seed, chunk_size, tol)
     except (GridError, ScenarioError) as err:
         fail(str(err))
     mine, parts = fingerprint(sweep, save_trajectories), Parts(out)
+    command = lambda: _resume_command(source, out, grid, samples, seed, overrides, save_trajectories, scheduler,  # noqa: E731
+                                      chunk_size, tol)
+    created = [p for p in (out, *out.parents) if not p.exists()]
+    started = False
     try:
         if not _may_start(out, parts, mine, resume, sweep.n_cases, out_console, err_console, fail):
             return
-        started = False
+        client = None if scheduler is None else connect(scheduler)  # before parts/ exists: nothing left if none answers
         try:
             parts.start(mine)
             started = True
-            _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, parts, mine,
-                   out_console, err_console)
+            _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, client, parts,
+                   mine, out_console, err_console)
         except Interrupted as err:
-            command = _resume_command(source, out, grid, samples, seed, overrides, save_trajectories, scheduler,
-                                      chunk_size, tol)
-            note = (f"{parts.cases_done()} of {sweep.n_cases} cases done; resume with: {command}" if parts.exists()
+            note = (f"{parts.cases_done()} of {sweep.n_cases} cases done; resume with: {command()}" if parts.exists()
                     else "the sweep was written" if started else "nothing written")
             raise Interrupted(err.signum, note) from None
-    except ResumeError as err:
-        fail(str(err))
+        finally:
+            if client is not None:
+                client.close()
+    except (ResumeError, SchedulerError) as err:
+        code = EXIT_ENVIRONMENT if isinstance(err, SchedulerError) else None
+        note = _left_behind(out, parts, started, created, sweep.n_cases, command) if started else ""
+        fail(str(err) + note, *(() if code is None else (code,)))
+    except Exit:
+        raise
+    except Exception as err:  # an internal failure (memory, ...): --out as it was, or resumable, and the line says which
+        if started:
+            err.args = (f"{err}{_left_behind(out, parts, started, created, sweep.n_cases, command)}",)
+        raise
+
+
+def _left_behind(out: Path, parts, started: bool, created: list[Path], n_cases: int, command) -> str:
+    """After a failure: with no chunk finished, parts/ goes (and the folders made for --out), and
+    the note says --out is as it was; with some, they stay and the note gives the command that
+    resumes them."""
+    try:
+        done = parts.cases_done() if parts.exists() else 0
+    except Exception:  # a manifest that cannot be read: leave it for the user
+        return f"; {parts.path} left as it is"
+    if done:
+        return f"; {done} of {n_cases} cases kept in {parts.path}, resume with: {command()}"
+    try:
+        parts.remove()
+        for p in created:
+            p.rmdir()
+    except OSError:
+        pass
+    return f"; {out} left as it was"
 
 
 def _may_start(out: Path, parts, mine: dict, resume: bool, n_cases: int, out_console, err_console, fail) -> bool:
@@ -69,7 +106,7 @@ def _may_start(out: Path, parts, mine: dict, resume: bool, n_cases: int, out_con
     return True
 
 
-def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, parts, mine,
+def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, client, parts, mine,
            out_console, err_console):
     from ..io import TrajectoryWriter, staged, versions, write_json, write_parquet
     from ..scenario import resolve, to_toml
@@ -91,7 +128,7 @@ def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories
             rate = (done - before) / (time.perf_counter() - start)
             progress.update(task, completed=done, left=f"{total - done} left", rate=f"{rate:.1f} cases/s")
 
-        table = run_sweep(sweep, keep_trajectories=save_trajectories, scheduler=scheduler, on_chunk=on_chunk,
+        table = run_sweep(sweep, keep_trajectories=save_trajectories, scheduler=client, on_chunk=on_chunk,
                           parts=parts)
     check()
     with staged(out) as stage:
@@ -111,7 +148,8 @@ def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories
         counts = {s: int((table["status"] == s).sum()) for s in ("done", "stopped", "invalid")}
         write_json(stage / "sweep.json", {
             "scenario": sweep.label, "grid": list(grid), "samples": samples, "seed": seed, "set": list(overrides),
-            "n_cases": sweep.n_cases, "chunk_size": sweep.chunk_size, "tol": sweep.tol, "scheduler": scheduler,
+            "n_cases": sweep.n_cases, "chunk_size": sweep.chunk_size, "tol": sweep.tol,
+            "scheduler": scheduler,
             "counts": counts, "resumed": before, "wall_s": wall, "cases_per_s": (sweep.n_cases - before) / wall,
             "fingerprint": mine, "versions": versions(),
         })
@@ -123,11 +161,21 @@ def _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories
 
 
 def _finished(out: Path) -> dict | None:
-    """The fingerprint of the finished sweep in `out` (sweep.json), if any."""
-    try:
-        return json.loads((out / "sweep.json").read_text(encoding="utf-8")).get("fingerprint")
-    except (OSError, ValueError):
+    """The fingerprint of the finished sweep in `out` (sweep.json), if any; ResumeError for a
+    sweep.json that is not a finished sweep's (not a JSON object with a fingerprint)."""
+    from ..sweep import ResumeError
+
+    path = out / "sweep.json"
+    if not path.exists():
         return None
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        data = None
+    if not (isinstance(data, dict) and isinstance(data.get("fingerprint"), dict)):
+        raise ResumeError(f"{path}: not a finished sweep's (a JSON object with its fingerprint); move it away or "
+                          "choose another --out")
+    return data["fingerprint"]
 
 
 def _resume_command(source, out, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol) -> str:

@@ -24,9 +24,10 @@ def tune_command(source, out: Path, params, objective, max_torque, max_error, it
                  overrides, figures, out_console, err_console, fail):
     from ..scenario import ScenarioError
     from ..tuning import TuneError, parse_objective, tune, write_tune
+    from ._out import out_problem
 
-    if out.exists() and not out.is_dir():
-        fail(f"--out {out}: exists and is not a directory")
+    if (problem := out_problem(out)) is not None:
+        fail(problem)
     keys = [p.partition("=")[0].strip() for p in params]
     try:
         result = tune(source, params, parse_objective(objective, width), overrides=overrides, max_torque=max_torque,

@@ -74,7 +74,7 @@ class Spline(AbstractCurve):
         h = np.diff(k)
         x = 0.5 * (_GL_X + 1.0)[None, :] * h[:, None]  # (m, n) nodes in each piece
         d = c[:, 1:] * np.arange(1, c.shape[1])[None, :, None]  # r' coefficients (m, d, 3)
-        dr = horner(np.moveaxis(d, 1, 0)[:, :, None, :], x[:, :, None])  # (m, n, 3)
+        dr = np.broadcast_to(horner(np.moveaxis(d, 1, 0)[:, :, None, :], x[:, :, None]), x.shape + (3,))  # (m, n, 3)
         return 0.5 * h * (np.linalg.norm(dr, axis=-1) @ _GL_W)
 
     def cumulative_length(self) -> np.ndarray:

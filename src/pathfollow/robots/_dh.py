@@ -9,6 +9,7 @@ from typing import Literal, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .._limits import MAX_JOINTS
 from ._load import ArmFileError
 from ._tree import JOINT_TYPES, TreeArm
 
@@ -69,6 +70,9 @@ def _inertia(i: int, row: DHRow) -> np.ndarray:
     eig = np.linalg.eigvalsh(I)
     if eig.min() < -1e-12 * max(1.0, eig.max()):
         raise ArmFileError(DH_TABLE, f"row {i}", f"inertia must be positive semi-definite, has eigenvalue {eig.min()!r}")
+    if eig[2] > eig[0] + eig[1] + 1e-12 * max(1.0, eig[2]):  # a rigid body's principal moments: I3 <= I1 + I2
+        raise ArmFileError(DH_TABLE, f"row {i}", f"inertia violates the triangle inequality: principal moment {eig[2]!r} "
+                           f"exceeds the sum of the others {eig[0]!r} + {eig[1]!r} (no rigid body has it)")
     return 0.5 * (I + I.T)
 
 
@@ -104,10 +108,14 @@ def from_dh(
     rows = [_row(i, r) for i, r in enumerate(rows)]
     if not rows:
         raise ArmFileError(DH_TABLE, "rows", "a DH table needs at least one row")
+    if len(rows) > MAX_JOINTS:
+        raise ArmFileError(DH_TABLE, "rows", f"{len(rows)} rows, more than the limit of {MAX_JOINTS} joints (MAX_JOINTS)")
     pos, rot, axis, anchor, mass, com, inertia = [], [], [], [], [], [], []
     for i, r in enumerate(rows):
         if not (math.isfinite(r.mass) and r.mass >= 0):
             raise ArmFileError(DH_TABLE, f"row {i}", f"mass must be >= 0, got {r.mass!r}")
+        if not (r.velocity >= 0 and r.effort >= 0):
+            raise ArmFileError(DH_TABLE, f"row {i}", f"velocity and effort limits must be >= 0, got {r.velocity!r}, {r.effort!r}")
         if not r.lower <= r.upper:
             raise ArmFileError(DH_TABLE, f"row {i}", f"lower limit {r.lower!r} above upper limit {r.upper!r}")
         Rx, px = _rot_x(r.alpha), np.array([r.a, 0.0, 0.0])

@@ -26,9 +26,12 @@ import xml.etree.ElementTree as ET
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
+import defusedxml
+import defusedxml.ElementTree as SafeET
 import jax.numpy as jnp
 import numpy as np
 
+from .._limits import MAX_JOINTS, MAX_LOCKED, regular_file
 from ._tree import TreeArm
 
 INSTALL_HINT = "pip install pathfollow[robots]"
@@ -165,9 +168,11 @@ def mujoco_spec(source, kind: str | None = None):
         urdf = (kind or ("urdf" if source.lstrip().split(None, 1)[0].startswith("<robot") else "mjcf")) == "urdf"
     else:
         path = Path(source)
-        if not path.is_file():
-            raise ArmFileError(path, "file", "no such file" if not path.exists() else "not a file")
+        problem = regular_file(path)
+        if problem is not None:
+            raise ArmFileError(path, "file", problem)
         urdf = _file_kind(path, kind) == "urdf"
+    parse_xml(source if text else path, label)  # no DTD, no entity: refused before MuJoCo reads it
     try:
         spec = mujoco.MjSpec.from_string(source) if text else mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError with its parser's message
@@ -187,6 +192,24 @@ def mujoco_model(path, kind: str | None = None):
         return spec.compile()
     except Exception as exc:
         raise _mujoco_error(path, exc) from None
+
+
+def parse_xml(source, label=None):
+    """The XML of an arm file (a path) or text, parsed with DTDs and entities refused (defusedxml:
+    an external entity would read another file, an entity expansion grow without bound): an
+    ArmFileError naming the file. Malformed XML is left to MuJoCo's message (None returned)."""
+    label = source if label is None else label
+    try:
+        if isinstance(source, str):
+            return SafeET.fromstring(source, forbid_dtd=True)
+        return SafeET.parse(source, forbid_dtd=True).getroot()
+    except defusedxml.DTDForbidden:
+        raise ArmFileError(label, "<!DOCTYPE>", "a DTD is not allowed in an arm file (it may declare entities that "
+                           "read other files or expand without bound); remove the <!DOCTYPE ...> declaration") from None
+    except (defusedxml.EntitiesForbidden, defusedxml.ExternalReferenceForbidden):
+        raise ArmFileError(label, "<!ENTITY>", "entities are not allowed in an arm file; remove them") from None
+    except (ET.ParseError, OSError):
+        return None
 
 
 # -- from the compiled model -------------------------------------------------------------------
@@ -297,6 +320,16 @@ def from_mjmodel(
             axis = np.array(model.jnt_axis[j], dtype=float)
             anchor = np.array(model.jnt_pos[j], dtype=float)
             q0 = float(model.qpos0[model.jnt_qposadr[j]])
+            lo, hi = (float(x) for x in model.jnt_range[j])
+            if model.jnt_limited[j] and not lo <= hi:
+                raise ArmFileError(file, f"joint '{name}'", f"lower limit {lo!r} is above upper limit {hi!r}")
+            if name in locked:
+                value = float(locked[name])
+                if model.jnt_limited[j] and not lo <= value <= hi:
+                    raise ArmFileError(file, f"locked joint '{name}'", f"{value!r} is outside its limits [{lo!r}, {hi!r}]")
+                if not abs(value) <= MAX_LOCKED:
+                    raise ArmFileError(file, f"locked joint '{name}'", f"|{value!r}| is above the limit of {MAX_LOCKED:g} "
+                                       "rad or m (MAX_LOCKED)")
             if b in chain and name not in locked:
                 if name in constrained:
                     raise ArmFileError(
@@ -326,6 +359,9 @@ def from_mjmodel(
 
     if not segs:
         raise ArmFileError(file, f"end_effector '{end_effector}'", "no unlocked hinge or slide joint between it and the base")
+    if len(segs) > MAX_JOINTS:
+        raise ArmFileError(file, f"end_effector '{end_effector}'", f"{len(segs)} joints between it and the base, more "
+                           f"than the limit of {MAX_JOINTS} (MAX_JOINTS)")
     tool = _compose(pose_of[ee_body], ee_frame)  # in the last joint's body: the chain's deepest
 
     mass, com, inertia = [], [], []
@@ -440,14 +476,18 @@ def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None,
 def _urdf_velocity_limits(path: Path) -> dict[str, float]:
     """{joint: <limit velocity>} of the URDF's joints (the one number MuJoCo does not keep)."""
     out = {}
-    for joint in ET.parse(path).getroot().findall("joint"):
+    root = parse_xml(path)
+    for joint in [] if root is None else root.findall("joint"):
         limit = joint.find("limit")
         if limit is not None and limit.get("velocity") is not None and joint.get("name"):
             try:
-                out[joint.get("name")] = float(limit.get("velocity"))
+                value = float(limit.get("velocity"))
             except ValueError:
-                message = f"velocity limit {limit.get('velocity')!r} is not a number"
+                value = math.nan
+            if not value >= 0:  # NaN too
+                message = f"velocity limit {limit.get('velocity')!r} must be a number >= 0 (rad/s or m/s)"
                 raise ArmFileError(path, f"joint '{joint.get('name')}'", message) from None
+            out[joint.get("name")] = value
     return out
 
 

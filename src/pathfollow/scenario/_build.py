@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 
 import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._limits import MAX_PATH_POINTS, InputFileError, read_limited
 from ..control import (
     SECONDARY,
     AbstractDynamicController,
@@ -138,12 +140,14 @@ def read_points(file: str, label: str) -> np.ndarray:
         return ScenarioError(label, "[path] file", f"{file}: {message}")
 
     try:
-        with open(file, newline="") as handle:
-            rows = [row for row in csv.reader(handle) if row and any(cell.strip() for cell in row)]
-    except FileNotFoundError:
-        raise bad("no such file") from None
-    except (OSError, UnicodeDecodeError) as err:
+        text = read_limited(file).decode("utf-8")
+    except InputFileError as err:
+        raise bad(str(err)) from None
+    except UnicodeDecodeError as err:
         raise bad(f"cannot read it ({err})") from None
+    rows = [row for row in csv.reader(io.StringIO(text, newline="")) if row and any(cell.strip() for cell in row)]
+    if len(rows) > MAX_PATH_POINTS + 1:
+        raise bad(f"{len(rows) - 1} points, more than the limit of {MAX_PATH_POINTS} (MAX_PATH_POINTS)")
     if not rows:
         raise bad("is empty; write a header x,y,z and one point per line")
     header = [cell.strip().lower() for cell in rows[0]]

@@ -9,6 +9,7 @@ from pathlib import Path
 import tomli_w
 from pydantic import ValidationError
 
+from .._limits import MAX_JOINTS, MAX_PATH_POINTS, MAX_PERIODS, MAX_RK4_STEPS, InputFileError, read_limited
 from ._schema import Scenario
 
 BUNDLED = resources.files("pathfollow.scenario") / "bundled"
@@ -42,11 +43,13 @@ def bundled_names() -> list[str]:
 def _read(source: str) -> tuple[dict, str, Path]:
     """(data, label, the folder that relative paths in the file are relative to)."""
     path = Path(source)
-    if path.is_file():
+    if path.is_file() or (path.exists() and source not in bundled_names()):
         label, text, base = str(path), None, path.resolve().parent
         try:
-            text = path.read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as err:
+            text = read_limited(path).decode("utf-8")
+        except InputFileError as err:
+            raise ScenarioError(label, None, str(err)) from None
+        except UnicodeDecodeError as err:
             raise ScenarioError(label, None, f"cannot read the file ({err})") from None
     elif source in bundled_names():
         label, text, base = source, (BUNDLED / f"{source}.toml").read_text(encoding="utf-8"), Path(str(BUNDLED))
@@ -136,12 +139,36 @@ def load_scenario(source: str, overrides: list[str] = ()) -> tuple[Scenario, str
         first = err.errors(include_url=False)[0]
         key, msg = _message(first)
         raise ScenarioError(label, key, msg) from None
+    check_sizes(scenario, label)
     robot, path = scenario.robot, scenario.path
     if robot.file is not None and not Path(robot.file).is_absolute():
         scenario = scenario.model_copy(update={"robot": robot.model_copy(update={"file": str(base / robot.file)})})
     if path.file is not None and not Path(path.file).is_absolute():
         scenario = scenario.model_copy(update={"path": path.model_copy(update={"file": str(base / path.file)})})
     return scenario, label
+
+
+def check_sizes(scenario: Scenario, label: str) -> None:
+    """The sizes a scenario controls against their limits (`pathfollow._limits`), before anything
+    is built: the control periods of the horizon, a path's points and moves, a DH table's rows."""
+    period, sim, path = scenario.control.period, scenario.simulation, scenario.path
+    if period is not None:
+        periods = sim.t_end / period
+        if periods > MAX_PERIODS:
+            raise ScenarioError(label, "[control] period", f"t_end / period = {periods:.4g} control periods, more than "
+                                f"the limit of {MAX_PERIODS} (MAX_PERIODS); choose a longer period or a shorter t_end")
+        if periods * scenario.control.substeps > MAX_RK4_STEPS:
+            raise ScenarioError(label, "[control] substeps", f"{periods:.4g} periods x {scenario.control.substeps} "
+                                f"substeps = {periods * scenario.control.substeps:.4g} RK4 steps, more than the limit "
+                                f"of {MAX_RK4_STEPS} (MAX_RK4_STEPS)")
+    for key, items, what in (("points", path.points, "points"), ("move", path.move, "moves")):
+        if items is not None and len(items) > MAX_PATH_POINTS:
+            raise ScenarioError(label, f"[path] {key}", f"{len(items)} {what}, more than the limit of {MAX_PATH_POINTS} "
+                                "(MAX_PATH_POINTS)")
+    joints = scenario.robot.joints
+    if joints is not None and len(joints) > MAX_JOINTS:
+        raise ScenarioError(label, "[robot] joints", f"{len(joints)} rows, more than the limit of {MAX_JOINTS} joints "
+                            "(MAX_JOINTS)")
 
 
 def to_toml(scenario: Scenario) -> str:

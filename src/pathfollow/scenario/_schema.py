@@ -8,6 +8,7 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from .._limits import MAX_SEED
 from ._expressions import ExpressionError, parse_expression
 
 Positive = Annotated[float, Field(gt=0)]
@@ -290,7 +291,7 @@ class Plant(Section):
     mass_scale: PerJoint | None = None
     noise_theta: PerJoint | None = None
     noise_dtheta: PerJoint | None = None
-    seed: Annotated[int, Field(ge=0)] = 0
+    seed: Annotated[int, Field(ge=0, le=MAX_SEED)] = 0
     damping: PerJoint | Literal["model"] | None = None
 
     @field_validator("noise_theta", "noise_dtheta", mode="before")
@@ -400,7 +401,7 @@ class Controller(Section):
     ko: Annotated[float, Field(gt=0)] = 1.0
     law: Literal["computed", "adaptive"] = "computed"
     gamma: list[float] | None = None
-    adapt: list[str] | None = None
+    adapt: Annotated[list[str], Field(min_length=1)] | None = None
 
     _kp = field_validator("kp", mode="before")(classmethod(lambda cls, v: _gain(v, 3)))
     _gamma = field_validator("gamma", mode="before")(classmethod(lambda cls, v: v if v is None else _gain(v, None)))

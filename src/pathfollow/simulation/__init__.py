@@ -5,7 +5,20 @@ from ._closed_loop import ClosedLoop, Kinematics, Signals
 from ._exported import ExportedSolveCache
 from ._metrics import run_metrics, run_metrics_sampled
 from ._mujoco import describe_mujoco, path_over_period, simulate_mujoco
-from ._outcome import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED, KINDS, RESULTS, Kind, code_of, describe, kind_of, name_of
+from ._outcome import (
+    EXIT_BAD_INPUT,
+    EXIT_DONE,
+    EXIT_ENVIRONMENT,
+    EXIT_INTERNAL,
+    EXIT_STOPPED,
+    KINDS,
+    RESULTS,
+    Kind,
+    code_of,
+    describe,
+    kind_of,
+    name_of,
+)
 from ._result import Result
 from ._sampled import (
     DEFAULT_SUBSTEPS,
@@ -38,6 +51,7 @@ __all__ = [
     "DEFAULT_SUBSTEPS",
     "EXIT_BAD_INPUT",
     "EXIT_DONE",
+    "EXIT_ENVIRONMENT",
     "EXIT_INTERNAL",
     "EXIT_STOPPED",
     "KINDS",

@@ -62,6 +62,8 @@ class Kind:
 
 #: exit codes of the command line
 EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 3
+#: a fault of the environment, not of the input: a sweep's --scheduler cannot be reached or was lost
+EXIT_ENVIRONMENT = 4
 
 KINDS: dict[str, Kind] = {
     "completed": Kind("done", None, EXIT_DONE),

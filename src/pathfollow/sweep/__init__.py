@@ -6,11 +6,14 @@ from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
 from ._keys import KEY_HELP, Key, case_overrides, sweepable_keys
 from ._run import (
     TRAJECTORY_SIGNALS,
+    SchedulerError,
     Sweep,
     Template,
     apply_case,
     case_start,
+    check_scheduler,
     chunk_bounds,
+    connect,
     make_template,
     prepare,
     run_chunk,
@@ -20,6 +23,7 @@ from ._run import (
 from ._store import MANIFEST, PARTS, Parts, ResumeError, differences, fingerprint
 
 __all__ = ["KEY_HELP", "MANIFEST", "PARTS", "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Parts", "ResumeError",
-           "Sweep", "Template", "apply_case", "case_overrides", "case_start", "cases_from_specs", "chunk_bounds",
+           "SchedulerError", "Sweep", "Template", "apply_case", "case_overrides", "case_start", "cases_from_specs",
+           "check_scheduler", "chunk_bounds", "connect",
            "differences", "fingerprint", "make_template", "parse_grid", "prepare", "run_chunk", "run_sweep",
            "solve_chunks", "sweepable_keys"]

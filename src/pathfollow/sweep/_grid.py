@@ -9,6 +9,7 @@ import math
 
 import numpy as np
 
+from .._limits import MAX_CASES, MAX_SEED
 from ._keys import KEY_HELP, KEY_PATTERN
 
 
@@ -58,8 +59,8 @@ def parse_grid(item: str) -> GridSpec:
             n = int(parts[2])
         except ValueError:
             raise GridError(f"--grid {item}: the number of points {parts[2]!r} is not an integer") from None
-        if n < 1 or n > 10_000_000:
-            raise GridError(f"--grid {item}: the number of points must be between 1 and 10000000, got {n}")
+        if n < 1 or n > MAX_CASES:
+            raise GridError(f"--grid {item}: the number of points must be between 1 and {MAX_CASES} (MAX_CASES), got {n}")
         if n > 1 and not lo < hi:
             raise GridError(f"--grid {item}: a range needs lo < hi, got {lo:g}:{hi:g}")
         return GridSpec(key, lo=lo, hi=hi, n=n)
@@ -75,17 +76,24 @@ def cases_from_specs(specs: list[GridSpec], samples: int | None = None, seed: in
     if len(set(keys)) != len(keys):
         dup = next(k for k in keys if keys.count(k) > 1)
         raise GridError(f"--grid {dup}: given twice")
+    for k in keys:  # controller.kp and controller.kp[0] both set kp[0]: the same key twice
+        whole = k.partition("[")[0]
+        if whole != k and whole in keys:
+            raise GridError(f"--grid {k}: --grid {whole} already sets every entry of {whole}; give one of them")
+    if not 0 <= seed <= MAX_SEED:
+        raise GridError(f"--seed {seed}: must be between 0 and {MAX_SEED} (MAX_SEED)")
     if samples is not None:
-        if samples < 1:
-            raise GridError(f"--samples {samples}: must be at least 1")
+        if not 1 <= samples <= MAX_CASES:
+            raise GridError(f"--samples {samples}: must be between 1 and {MAX_CASES} (MAX_CASES)")
         rng = np.random.default_rng(seed)
         return {
             s.key: (rng.choice(np.asarray(s.values, float), samples) if s.values is not None
                     else rng.uniform(s.lo, s.hi, samples))
             for s in specs
         }
-    n = math.prod(len(s.points()) for s in specs)
-    if n > 100_000_000:
-        raise GridError(f"--grid: the product has {n} cases; use --samples or coarser grids")
+    n = math.prod(len(s.values) if s.values is not None else s.n for s in specs)
+    if n > MAX_CASES:
+        raise GridError(f"--grid: the product has {n} cases, more than the limit of {MAX_CASES} (MAX_CASES); use "
+                        "--samples or coarser grids")
     mesh = np.meshgrid(*[s.points() for s in specs], indexing="ij")
     return {k: m.reshape(-1) for k, m in zip(keys, mesh)}

@@ -7,6 +7,7 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import functools
+import math
 import tomllib
 from collections.abc import Callable
 
@@ -17,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._limits import MAX_CHUNK_ROWS, MAX_CHUNK_SIZE, SCHEDULER_TIMEOUT_S
 from ..robots import AbstractArm
 from ..scenario import Scenario, ScenarioError, build, build_loop, load_scenario, make_arm, path_u0, to_toml
 from ..simulation import (
@@ -38,7 +40,7 @@ from ..simulation import (
 )
 from ._grid import GridError, GridSpec, cases_from_specs
 from ._keys import finish_case, override_for, sweepable_keys
-from ._store import Parts
+from ._store import Parts, ResumeError
 
 #: the signals kept per case with --save-trajectories (fields of `simulation.Signals`)
 TRAJECTORY_SIGNALS = ("e", "p", "torque")
@@ -158,7 +160,16 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
             tol=1e-3) -> Sweep:
     """Validate the base scenario, the grid keys against it, and the grid values against the
     schema (ScenarioError / GridError with one line)."""
+    if not 1 <= chunk_size <= MAX_CHUNK_SIZE:
+        raise GridError(f"--chunk-size {chunk_size}: must be between 1 and {MAX_CHUNK_SIZE} (MAX_CHUNK_SIZE)")
+    if not (math.isfinite(tol) and tol > 0):
+        raise GridError(f"--tol {tol!r}: must be a finite number > 0 m")
     scenario, label = load_scenario(source, list(overrides))
+    rows = int(scenario.simulation.t_end / scenario.simulation.output_dt) + 1
+    if chunk_size * rows > MAX_CHUNK_ROWS:
+        raise GridError(f"--chunk-size {chunk_size}: {chunk_size} cases x {rows} output rows = {chunk_size * rows} "
+                        f"stored samples a chunk, more than the limit of {MAX_CHUNK_ROWS} (MAX_CHUNK_ROWS); choose a "
+                        "smaller --chunk-size or a larger simulation.output_dt")
     if scenario.controller.formulation != "consistent":
         raise GridError("a sweep runs formulation 'consistent'; set controller.formulation=consistent")
     if scenario.plant.engine != "jax":
@@ -193,8 +204,6 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
                 load_scenario(source, list(overrides) + [override_for(spec.key, value, resolved)])
             except ScenarioError as err:
                 raise GridError(f"--grid {spec.key}: value {value:g} is invalid: {err.key}: {err.message}") from None
-    if chunk_size < 1:
-        raise GridError(f"--chunk-size {chunk_size}: must be at least 1")
     return Sweep(scenario, label, cases_from_specs(specs, samples, seed) if specs else {}, chunk_size, tol)
 
 
@@ -228,10 +237,11 @@ def chunk_bounds(n_cases: int, chunk_size: int) -> list[tuple[int, int]]:
     return [(i, min(i + chunk_size, n_cases)) for i in range(0, n_cases, chunk_size)]
 
 
-def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler: str | None = None):
+def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler=None):
     """Yields (index, metrics, kept signals, ts) of the chunks `indices` (of `chunk_bounds`) as
-    they finish: in order here, in order of completion on a Dask cluster (closed, its client
-    closes and the chunks still queued are dropped)."""
+    they finish: in order here, in order of completion on a Dask cluster (`scheduler`: its address,
+    or a Client of it; closed, the chunks still queued are dropped and a client made here closes).
+    SchedulerError where the cluster cannot be reached or is lost."""
     text, keys = to_toml(sweep.scenario), list(sweep.cases)
     bounds = chunk_bounds(sweep.n_cases, sweep.chunk_size)
     args = lambda i: (text, {k: sweep.cases[k][slice(*bounds[i])] for k in keys},  # noqa: E731
@@ -242,15 +252,70 @@ def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler: s
         for i in indices:
             yield (i, *_solve_chunk(*args(i)))
         return
-    from dask.distributed import Client, as_completed
+    from dask.distributed import as_completed
 
-    client = Client(scheduler)
+    client = connect(scheduler)
+    own = client is not scheduler  # an address: this function's client, closed here
     try:
         futures = {client.submit(_solve_chunk, *args(i), pure=False): i for i in indices}
         for fut in as_completed(futures):
-            yield (futures[fut], *fut.result())
+            try:
+                result = fut.result()
+            except _lost_scheduler() as err:
+                raise SchedulerError(f"--scheduler {scheduler}: lost while the sweep ran ({type(err).__name__}: "
+                                     f"{err})") from None
+            yield (futures[fut], *result)
     finally:
-        client.close()
+        if own:
+            client.close()
+
+
+class SchedulerError(RuntimeError):
+    """The dask.distributed scheduler of --scheduler cannot be reached, or was lost while a sweep
+    ran: a fault of the environment, not of the input (the command line's EXIT_ENVIRONMENT)."""
+
+
+def _lost_scheduler() -> tuple[type, ...]:
+    """The exceptions by which dask says that the cluster, not the chunk's computation, failed."""
+    import asyncio
+    import concurrent.futures
+
+    from distributed import KilledWorker
+
+    return OSError, TimeoutError, asyncio.TimeoutError, concurrent.futures.CancelledError, KilledWorker
+
+
+def check_scheduler(address: str) -> None:
+    """A GridError unless `address` reads as a scheduler's address (tcp://HOST:PORT; tls, ws and
+    wss as well), checked before anything runs."""
+    from distributed.comm import parse_address
+    from distributed.comm.addressing import parse_host_port
+
+    try:
+        scheme, location = parse_address(address)
+        _, port = parse_host_port(location)
+        ok = scheme in ("tcp", "tls", "ws", "wss") and 0 < int(port) < 65536
+    except (ValueError, TypeError):
+        ok = False
+    if not ok:
+        raise GridError(f"--scheduler {address}: not a scheduler's address; expected tcp://HOST:PORT, e.g. "
+                        "tcp://10.0.0.5:8786 (tls://, ws://, wss:// too)")
+
+
+def connect(scheduler):
+    """A dask.distributed Client of the scheduler at `scheduler` (an address, checked by
+    `check_scheduler`, or a Client already); SchedulerError where none answers within
+    SCHEDULER_TIMEOUT_S seconds."""
+    from dask.distributed import Client
+
+    if not isinstance(scheduler, str):
+        return scheduler
+    check_scheduler(scheduler)
+    try:
+        return Client(scheduler, timeout=SCHEDULER_TIMEOUT_S)
+    except _lost_scheduler() as err:
+        raise SchedulerError(f"--scheduler {scheduler}: no scheduler answers ({type(err).__name__}: {err}); start one "
+                             "there (dask scheduler) or run without --scheduler") from None
 
 
 def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: float = 1e-3, samples=None, seed=0,
@@ -273,6 +338,10 @@ def run_sweep(source, grid=None, overrides=(), chunk_size: int = 256, *, tol: fl
     n, keys = sweep.n_cases, list(sweep.cases)
     bounds = chunk_bounds(n, sweep.chunk_size)
     results = {} if parts is None else {i: parts.read(i, signals=False)[0] for i in parts.done()}
+    names = {frozenset(m) for m in results.values()}
+    if len(names) > 1:
+        raise ResumeError(f"{parts.path}: its chunks hold different metrics (not all of one sweep); move it away or "
+                          "choose another --out")
     done = sum(b - a for i, (a, b) in enumerate(bounds) if i in results)
     todo = [i for i in range(len(bounds)) if i not in results]
     keep = TRAJECTORY_SIGNALS if keep_trajectories else ()

@@ -22,6 +22,10 @@ MANIFEST = "manifest.json"
 _PART = re.compile(r"chunk-(\d{6})\.npz")
 
 
+#: what a manifest holds (`fingerprint`)
+FINGERPRINT_KEYS = ("scenario", "cases", "n_cases", "chunk_size", "tol", "save_trajectories")
+
+
 class ResumeError(ValueError):
     """The output folder holds another sweep than the one asked for (one line)."""
 
@@ -78,11 +82,31 @@ class Parts:
         return self.path.exists()
 
     def manifest(self) -> dict:
+        """The fingerprint of the sweep here, checked: a JSON object with the fingerprint's keys,
+        its counts positive integers (ResumeError otherwise)."""
         try:
-            return json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))
+            m = json.loads((self.path / MANIFEST).read_text(encoding="utf-8"))
         except (OSError, ValueError):
-            raise ResumeError(f"{self.path} is not an unfinished sweep's (no readable {MANIFEST}); move it away or "
-                              "choose another --out") from None
+            m = None
+        ints = ("n_cases", "chunk_size")
+        if not (isinstance(m, dict) and all(isinstance(m.get(k), int) and not isinstance(m.get(k), bool)
+                                            and m[k] >= 1 for k in ints)):
+            raise ResumeError(f"{self.path / MANIFEST}: not an unfinished sweep's manifest (a JSON object with "
+                              f"{', '.join(FINGERPRINT_KEYS)}; {', '.join(ints)} integers >= 1); move {self.path} away "
+                              "or choose another --out")
+        return m
+
+    def n_chunks(self) -> int:
+        m = self.manifest()
+        return -(-m["n_cases"] // m["chunk_size"])
+
+    def chunk_length(self, index: int) -> int:
+        """The cases in chunk `index` of the sweep here."""
+        m = self.manifest()
+        return min(m["chunk_size"], m["n_cases"] - index * m["chunk_size"])
+
+    def _file(self, index: int) -> Path:
+        return self.path / f"chunk-{index:06d}.npz"
 
     def start(self, mine: dict) -> None:
         """Begin a sweep here, or check that the one here is `mine` (ResumeError saying what differs)."""
@@ -103,25 +127,59 @@ class Parts:
             raise
 
     def done(self) -> list[int]:
-        """The indices of the finished chunks."""
-        return sorted(int(m.group(1)) for p in self.path.iterdir() if (m := _PART.fullmatch(p.name)))
+        """The indices of the finished chunks (ResumeError for a chunk file outside the sweep)."""
+        try:
+            found = sorted(int(m.group(1)) for p in self.path.iterdir() if (m := _PART.fullmatch(p.name)))
+        except FileNotFoundError:
+            raise self._gone() from None
+        n = self.n_chunks() if found else 0
+        outside = [i for i in found if i >= n]
+        if outside:
+            raise ResumeError(f"{self._file(outside[0])}: chunk {outside[0]} is outside this sweep (chunks 0 to {n - 1}); "
+                              f"it is not this sweep's: move {self.path} away or choose another --out")
+        return found
 
     def cases_done(self) -> int:
-        m = self.manifest()
-        return sum(min(m["chunk_size"], m["n_cases"] - i * m["chunk_size"]) for i in self.done())
+        return sum(self.chunk_length(i) for i in self.done())
+
+    def _gone(self) -> ResumeError:
+        return ResumeError(f"{self.path}: removed while the sweep ran; its finished chunks are lost: run the sweep "
+                           "again (without --resume)")
 
     def write(self, index: int, metrics: dict, kept: dict, ts: np.ndarray) -> None:
+        if not (self.path / MANIFEST).is_file():
+            raise self._gone()
         arrays = {f"metric.{k}": v for k, v in metrics.items()} | {f"signal.{k}": v for k, v in kept.items()}
-        _replace(self.path / f"chunk-{index:06d}.npz", lambda f: np.savez(f, ts=ts, **arrays))
+        try:
+            _replace(self._file(index), lambda f: np.savez(f, ts=ts, **arrays))
+        except FileNotFoundError:
+            raise self._gone() from None
 
     def read(self, index: int, signals: bool = True) -> tuple[dict, dict, np.ndarray]:
-        """A finished chunk's metrics, kept signals (unless `signals` is false: {}) and output times."""
-        with np.load(self.path / f"chunk-{index:06d}.npz", allow_pickle=False) as z:
-            pick = lambda prefix: {k[len(prefix):]: z[k] for k in z.files if k.startswith(prefix)}  # noqa: E731
-            return pick("metric."), pick("signal.") if signals else {}, z["ts"]
+        """A finished chunk's metrics, kept signals (unless `signals` is false: {}) and output times,
+        checked: one entry per case of the chunk (ResumeError for a truncated or foreign file)."""
+        path, n = self._file(index), self.chunk_length(index)
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                pick = lambda prefix: {k[len(prefix):]: z[k] for k in z.files if k.startswith(prefix)}  # noqa: E731
+                metrics, kept, ts = pick("metric."), pick("signal.") if signals else {}, z["ts"]
+        except FileNotFoundError:
+            raise self._gone() from None
+        except Exception as err:  # a truncated zip, a missing array, a pickled object: not a chunk we wrote
+            raise ResumeError(f"{path}: not a readable chunk ({type(err).__name__}: {err}); remove it and --resume "
+                              "runs that chunk again") from None
+        wrong = [k for k, v in (metrics | kept).items() if v.ndim < 1 or v.shape[0] != n]
+        if not metrics or "outcome" not in metrics or wrong or ts.ndim != 1:
+            what = f"{wrong[0]} has {metrics.get(wrong[0], kept.get(wrong[0])).shape} entries" if wrong else "no metrics"
+            raise ResumeError(f"{path}: not a chunk of this sweep ({what}; chunk {index} has {n} cases); remove it and "
+                              "--resume runs that chunk again")
+        return metrics, kept, ts
 
     def remove(self) -> None:
-        """The sweep is written: the parts go, the manifest last (a removal cut short resumes)."""
+        """The sweep is written (or failed before any chunk finished): the parts go, the manifest last
+        (a removal cut short resumes)."""
+        if not self.path.exists():
+            return
         for p in self.path.iterdir():
             if p.name != MANIFEST:
                 p.unlink()

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import math
 import tempfile
 import time
 from collections.abc import Callable, Sequence
@@ -19,6 +20,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from .._limits import MAX_ITERATIONS
 from ..scenario import Scenario, build_loop, load_scenario, to_toml
 from ..simulation import code_of, name_of
 from ..sweep import GridError, GridSpec, make_template, prepare
@@ -112,8 +114,10 @@ def tune(
     history row. Raises `TuneError` / `ScenarioError` (one line) on bad input."""
     start = time.perf_counter()
     obj = parse_objective(objective) if isinstance(objective, str) else objective
-    if not (int(iterations) == iterations and iterations >= 1):
-        raise TuneError(f"--iterations {iterations}: must be an integer >= 1")
+    if not (int(iterations) == iterations and 1 <= iterations <= MAX_ITERATIONS):
+        raise TuneError(f"--iterations {iterations}: must be an integer from 1 to {MAX_ITERATIONS} (MAX_ITERATIONS)")
+    if not (math.isfinite(weight) and weight >= 0):
+        raise TuneError(f"--penalty {weight!r}: the constraints' weight must be a finite number >= 0")
     if time_limit is not None and not time_limit > 0:
         raise TuneError(f"--time {time_limit:g}: must be > 0 s")
     if max_error is not None and not max_error > 0:
@@ -126,7 +130,7 @@ def tune(
         resolved, loop = build_loop(base, label)
         parameters = resolve_parameters(list(params), resolved, loop.n)
         try:  # the keys' requirements and the bounds against the schema, as a sweep checks its grid
-            prepare(source, [GridSpec(p.key, lo=p.lo, hi=p.hi, n=2) for p in parameters], list(overrides))
+            prepare(source, [GridSpec(p.key, lo=p.lo, hi=p.hi, n=2) for p in parameters], list(overrides), chunk_size=1)
         except GridError as err:
             raise TuneError(str(err).replace("--grid", "--param")) from None
     constraints = Constraints(_torque_limits(max_torque, loop, loop.n), max_error, weight)

@@ -3,11 +3,13 @@ a run wrote (`pathfollow view OUT_DIR`: scenario.toml, trajectory.csv, summary.j
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
 import numpy as np
 
+from .._limits import MAX_RUN_FILE_BYTES, MAX_VIEW_VALUE, read_limited
 from ._page import write_view
 from ._scene import scene
 
@@ -19,12 +21,34 @@ class ViewError(ValueError):
     """A folder that holds no run to view: one line naming it and the missing file."""
 
 
-def read_csv(path: Path) -> dict[str, np.ndarray]:
-    """trajectory.csv as one array per column."""
-    with open(path, encoding="utf-8") as f:
-        names = f.readline().strip().split(",")
-    data = np.loadtxt(path, delimiter=",", skiprows=1, ndmin=2)
+def read_csv(path: Path, limit: int = MAX_RUN_FILE_BYTES) -> dict[str, np.ndarray]:
+    """trajectory.csv as one array per column (a regular file of at most `limit` bytes; ValueError
+    for one that is not, or whose rows do not match its header)."""
+    text = read_limited(path, limit, "MAX_RUN_FILE_BYTES").decode("utf-8")
+    names = text.partition("\n")[0].strip().split(",")
+    data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
+    if data.size and data.shape[1] != len(names):
+        raise ValueError(f"{data.shape[1]} values a row under a header of {len(names)} columns")
     return {name: data[:, i] for i, name in enumerate(names)}
+
+
+def _shown_rows(columns: dict, needed: list[str]) -> dict:
+    """The rows whose needed values are finite and within +-MAX_VIEW_VALUE (a failed solve's or a
+    damaged file's others left out)."""
+    ok = np.all([np.isfinite(columns[c]) & (np.abs(columns[c]) <= MAX_VIEW_VALUE) for c in needed], axis=0)
+    return {k: v[ok] for k, v in columns.items()}
+
+
+def _summary_fields(path: Path) -> tuple[str | None, str, str | None]:
+    """(scenario, status, reason) of a run's summary.json: a JSON object whose fields, where given,
+    are strings (ValueError otherwise)."""
+    summary = json.loads(read_limited(path, MAX_RUN_FILE_BYTES, "MAX_RUN_FILE_BYTES").decode("utf-8"))
+    if not isinstance(summary, dict):
+        raise ValueError(f"not a JSON object (a {type(summary).__name__})")
+    for key in ("scenario", "status", "reason"):
+        if summary.get(key) is not None and not isinstance(summary[key], str):
+            raise ValueError(f"{key} must be a string, got {summary[key]!r}")
+    return summary.get("scenario"), summary.get("status") or "done", summary.get("reason")
 
 
 def run_scene(arm, frame, columns: dict, robot, name: str, status: str, reason: str | None) -> dict:
@@ -50,23 +74,33 @@ def scene_of_folder(out: Path) -> dict:
         frame = make_frame(scenario.path, scenario.simulation, label)
     except ScenarioError as err:
         raise ViewError(str(err)) from None
-    try:
-        columns = read_csv(out / "trajectory.csv")
-        summary = json.loads((out / "summary.json").read_text(encoding="utf-8"))
-    except (OSError, ValueError) as err:
-        raise ViewError(f"{out}: cannot read the run's files ({err})") from None
-    needed = ["t", "u_path", "q2", "q3", "x", "y", "z", *(f"theta{i}" for i in range(1, arm.n_joints + 1))]
+    def read(name, how):
+        try:
+            return how(out / name)
+        except (OSError, ValueError) as err:  # UnicodeDecodeError and read_limited's refusals are ValueErrors
+            raise ViewError(f"{out / name}: cannot read the run's file ({' '.join(str(err).split())})") from None
+
+    columns = read("trajectory.csv", read_csv)
+    title, status, reason = read("summary.json", _summary_fields)
+    needed = ["t", "u_path", "q2", "q3", "x", "y", "z", "e_s", "e_2", "e_3",
+              *(f"theta{i}" for i in range(1, arm.n_joints + 1))]
     absent = [c for c in needed if c not in columns]
     if absent or len(columns.get("t", ())) == 0:
         raise ViewError(f"{out / 'trajectory.csv'}: no rows or no columns {', '.join(absent)}")
-    return run_scene(arm, frame, columns, scenario.robot, summary.get("scenario") or scenario.name or out.name,
-                     summary.get("status", "done"), summary.get("reason"))
+    columns = _shown_rows(columns, needed)
+    if len(columns["t"]) == 0:
+        raise ViewError(f"{out / 'trajectory.csv'}: no row whose values ({', '.join(needed)}) are finite and within "
+                        f"+-{MAX_VIEW_VALUE:g} (MAX_VIEW_VALUE)")
+    return run_scene(arm, frame, columns, scenario.robot, title or scenario.name or out.name, status, reason)
 
 
 def write_folder_view(out: Path) -> Path:
     """(Re)writes out/view.html from the run's files in `out`."""
     from ..io import staged
 
+    target = Path(out) / "view.html"
+    if target.exists() and not target.is_file():
+        raise ViewError(f"{target}: exists and is not a file; move it away")
     page = scene_of_folder(out)
     with staged(out) as stage:
         write_view(stage / "view.html", page)
