@@ -45,6 +45,7 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
         try:
             parts.start(mine)
             started = True
+            parts.check()
             _sweep(sweep, source, out, grid, samples, seed, overrides, save_trajectories, scheduler, client, parts,
                    mine, out_console, err_console)
         except Interrupted as err:
@@ -54,10 +55,11 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
         finally:
             if client is not None:
                 client.close()
-    except (ResumeError, SchedulerError) as err:
-        code = EXIT_ENVIRONMENT if isinstance(err, SchedulerError) else None
-        note = _left_behind(out, parts, started, created, sweep.n_cases, command) if started else ""
-        fail(str(err) + note, *(() if code is None else (code,)))
+    except ResumeError as err:  # the parts here are not this sweep's, or went: left as they are
+        fail(str(err))
+    except SchedulerError as err:
+        note = _left_behind(out, parts, started, created, sweep.n_cases, command) if started else f"; {out} left as it was"
+        fail(str(err) + note, EXIT_ENVIRONMENT)
     except Exit:
         raise
     except Exception as err:  # an internal failure (memory, ...): --out as it was, or resumable, and the line says which

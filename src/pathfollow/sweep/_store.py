@@ -175,6 +175,11 @@ class Parts:
                               "--resume runs that chunk again")
         return metrics, kept, ts
 
+    def check(self) -> None:
+        """Every finished chunk here read and checked (`read`), before a resumed sweep starts."""
+        for i in self.done():
+            self.read(i, signals=False)
+
     def remove(self) -> None:
         """The sweep is written (or failed before any chunk finished): the parts go, the manifest last
         (a removal cut short resumes)."""

@@ -25,9 +25,12 @@ def read_csv(path: Path, limit: int = MAX_RUN_FILE_BYTES) -> dict[str, np.ndarra
     """trajectory.csv as one array per column (a regular file of at most `limit` bytes; ValueError
     for one that is not, or whose rows do not match its header)."""
     text = read_limited(path, limit, "MAX_RUN_FILE_BYTES").decode("utf-8")
-    names = text.partition("\n")[0].strip().split(",")
-    data = np.loadtxt(io.StringIO(text), delimiter=",", skiprows=1, ndmin=2)
-    if data.size and data.shape[1] != len(names):
+    header, _, body = text.partition("\n")
+    names = header.strip().split(",")
+    if not body.strip():
+        return {name: np.empty(0) for name in names}
+    data = np.loadtxt(io.StringIO(body), delimiter=",", ndmin=2)
+    if data.shape[1] != len(names):
         raise ValueError(f"{data.shape[1]} values a row under a header of {len(names)} columns")
     return {name: data[:, i] for i, name in enumerate(names)}
 
