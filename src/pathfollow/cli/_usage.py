@@ -17,9 +17,14 @@ except ImportError:  # pragma: no cover - an older typer uses click itself
 from ..simulation import EXIT_BAD_INPUT
 
 
-def _one_line(err):
+def _one_line(err, group_ctx=None):
     ctx = getattr(err, "ctx", None)
-    command = ctx.command_path if ctx is not None else "pathfollow"
+    if ctx is not None:
+        command = ctx.command_path
+    elif group_ctx is not None:  # an error click raised without its command's context: the group's and the command's names
+        command = " ".join(x for x in (group_ctx.command_path, getattr(group_ctx, "invoked_subcommand", None)) if x)
+    else:
+        command = "pathfollow"
     message = " ".join(err.format_message().split())
     echo(f"error: {command}: {message} (see {command} --help)", err=True)
     raise typer.Exit(EXIT_BAD_INPUT)
@@ -42,4 +47,4 @@ class OneLineUsageErrors(TyperGroup):
         except click_exceptions.NoArgsIsHelpError:
             raise
         except click_exceptions.ClickException as err:
-            _one_line(err)
+            _one_line(err, ctx)

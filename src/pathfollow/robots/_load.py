@@ -321,7 +321,7 @@ def from_mjmodel(
             anchor = np.array(model.jnt_pos[j], dtype=float)
             q0 = float(model.qpos0[model.jnt_qposadr[j]])
             lo, hi = (float(x) for x in model.jnt_range[j])
-            if model.jnt_limited[j] and not lo <= hi:
+            if not lo <= hi:  # MuJoCo marks such a joint unlimited: an arm without its limits
                 raise ArmFileError(file, f"joint '{name}'", f"lower limit {lo!r} is above upper limit {hi!r}")
             if name in locked:
                 value = float(locked[name])
