@@ -151,13 +151,13 @@ def test_outcomes_are_the_enumeration():
 
 def test_command_line_exit_codes():
     from pathfollow.cli._interrupt import SIGNALS
-    from pathfollow.simulation import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED, KINDS
+    from pathfollow.simulation import EXIT_BAD_INPUT, EXIT_DONE, EXIT_ENVIRONMENT, EXIT_INTERNAL, EXIT_STOPPED, KINDS
 
     codes = set()
     for header, rows in tables(section("Outcomes and exit codes")):
         if header and header[0].lower() == "exit code":
             codes.update(int(r[0]) for r in rows)
-    expected = {EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED} | {k.exit_code for k in KINDS.values()}
+    expected = {EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED, EXIT_ENVIRONMENT} | {k.exit_code for k in KINDS.values()}
     expected |= {128 + s for s in SIGNALS}  # interrupted
     assert codes == expected, f"the command line's exit codes in docs/design.md {sorted(codes)} vs the code {sorted(expected)}"
 
