@@ -185,7 +185,7 @@ def finished_truncated(out):
 
 
 RESUME_CASES = {
-    "manifest of the wrong type": (manifest_list, ["manifest.json", "not an unfinished sweep's manifest"]),
+    "manifest of the wrong type": (manifest_list, ["no readable manifest.json", "not an unfinished sweep's"]),
     "manifest with mistyped counts": (manifest_strings, ["manifest.json", "n_cases"]),
     "truncated chunk file": (truncated_chunk, ["chunk-000000.npz", "not a readable chunk"]),
     "chunk of the wrong length": (wrong_length, ["chunk-000000.npz", "chunk 0 has 2 cases"]),

@@ -91,9 +91,9 @@ class Parts:
         ints = ("n_cases", "chunk_size")
         if not (isinstance(m, dict) and all(isinstance(m.get(k), int) and not isinstance(m.get(k), bool)
                                             and m[k] >= 1 for k in ints)):
-            raise ResumeError(f"{self.path / MANIFEST}: not an unfinished sweep's manifest (a JSON object with "
-                              f"{', '.join(FINGERPRINT_KEYS)}; {', '.join(ints)} integers >= 1); move {self.path} away "
-                              "or choose another --out")
+            raise ResumeError(f"{self.path} is not an unfinished sweep's (no readable {MANIFEST}: a JSON object with "
+                              f"{', '.join(FINGERPRINT_KEYS)}; {', '.join(ints)} integers >= 1); move it away or choose "
+                              "another --out")
         return m
 
     def n_chunks(self) -> int:
