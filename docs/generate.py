@@ -8,7 +8,8 @@ Every table comes from the module that owns it: the scenario keys from `scenario
 `io.contract_columns` / `io.more_columns` and `io.CONTRACT_DOCS` / `io.MORE_DOCS`, summary.json
 from `io.SUMMARY_DOCS`, metrics.parquet from `sweep.METRIC_DOCS`, the outcomes from
 `simulation.RESULTS` / `KINDS` / `WHEN`, the exit codes from `simulation.EXIT_MEANINGS` and
-`cli._interrupt.SIGNAL_MEANINGS`, the sweepable keys from `sweep.SWEEPABLE`, the public names
+`cli._interrupt.SIGNAL_MEANINGS`, the limits from `pathfollow/_limits.py`'s documented constants,
+the sweepable keys from `sweep.SWEEPABLE`, the public names
 from each layer's `__all__` and docstrings. To change a table, change the code, then `make docs`."""
 
 from __future__ import annotations
@@ -162,9 +163,46 @@ numbers (`simulation.describe`). Source: `src/pathfollow/simulation/_outcome.py`
     codes = [[str(c), m] for c, m in sorted(EXIT_MEANINGS.items())]
     codes += [[str(128 + int(s)), SIGNAL_MEANINGS[s]] for s in SIGNALS]
     exits = ("## The command line's exit codes\n\n`simulation.EXIT_DONE`, `EXIT_INTERNAL`, `EXIT_BAD_INPUT`, "
-             "`EXIT_STOPPED`; 128 + the signal for `cli._interrupt.SIGNALS`:\n\n" + table(["exit code", "meaning"], codes))
+             "`EXIT_STOPPED`, `EXIT_ENVIRONMENT`; 128 + the signal for `cli._interrupt.SIGNALS`:\n\n"
+             + table(["exit code", "meaning"], codes))
     return page("Outcomes and exit codes", intro,
                 table(["outcome", "status", "event", "exit code", "when"], rows), exits)
+
+
+# -- limits -----------------------------------------------------------------------------------------
+def documented_constants(module) -> list[tuple[str, object, str]]:
+    """(name, value, its `#:` comment) of the module-level constants of `module` that have one."""
+    lines = Path(inspect.getsourcefile(module)).read_text(encoding="utf-8").splitlines()
+    found = []
+    for node in ast.parse("\n".join(lines)).body:
+        target = node.targets[0] if isinstance(node, ast.Assign) else getattr(node, "target", None)
+        if (isinstance(target, ast.Name) and node.lineno >= 2 and lines[node.lineno - 2].lstrip().startswith("#:")
+                and isinstance(getattr(module, target.id), int | float)):
+            found.append((target.id, getattr(module, target.id), lines[node.lineno - 2].lstrip()[2:].strip()))
+    return found
+
+
+def _value(v) -> str:
+    if isinstance(v, int) and v >= 2**20 and v % 2**20 == 0:
+        return f"{v // 2**20} MiB"
+    return f"{v:,}".replace(",", " ") if isinstance(v, int) else f"{v:g}"
+
+
+def limits() -> str:
+    from pathfollow import _limits
+    from pathfollow.scenario import _expressions
+
+    intro = """
+Every size a user controls is checked against a limit before the work starts; an input past one
+is bad input (exit 2) whose one `error:` line names the limit. Files a user names are read only
+when they are regular files (a FIFO or `/dev/zero` would be read forever) no larger than their
+limit. Sources: `src/pathfollow/_limits.py` and, for formulas, `src/pathfollow/scenario/_expressions.py`.
+"""
+    rows = [[f"`{n}`", _value(v), c] for n, v, c in documented_constants(_limits)]
+    formula = [[f"`{n}`", _value(v), c] for n, v, c in documented_constants(_expressions)]
+    return page("Limits", intro, table(["limit", "value", "what it bounds"], rows),
+                "## Formulas (`path.x`, `path.y`, `path.z`, `reference.s_d`)\n\n"
+                + table(["limit", "value", "what it bounds"], formula))
 
 
 # -- sweepable keys ---------------------------------------------------------------------------------
@@ -305,6 +343,7 @@ PAGES = {
     "outcomes.md": (outcomes, "how a run ends, and the command line's exit codes"),
     "sweepable-keys.md": (sweepable_keys, "the keys `pathfollow sweep --grid` and `pathfollow tune --param` take"),
     "public-names.md": (public_names, "each layer's public names and what it imports"),
+    "limits.md": (limits, "every size a user controls, and its limit"),
 }
 
 

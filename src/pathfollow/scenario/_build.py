@@ -5,12 +5,14 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import io
 
 import diffrax
 import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._limits import MAX_PATH_POINTS, InputFileError, read_limited
 from ..control import (
     SECONDARY,
     AbstractDynamicController,
@@ -138,17 +140,18 @@ def read_points(file: str, label: str) -> np.ndarray:
         return ScenarioError(label, "[path] file", f"{file}: {message}")
 
     try:
-        with open(file, newline="", encoding="utf-8") as handle:
-            reader = csv.reader(handle)
-            rows = [(reader.line_num, row) for row in reader if row and any(cell.strip() for cell in row)]
-    except FileNotFoundError:
-        raise bad("no such file") from None
+        text = read_limited(file).decode("utf-8")
+    except InputFileError as err:
+        raise bad(str(err)) from None
     except UnicodeDecodeError as err:
         raise bad(f"cannot read it: not UTF-8 text (byte {err.start})") from None
-    except OSError as err:
-        raise bad(f"cannot read it ({err.strerror or type(err).__name__})") from None
+    reader = csv.reader(io.StringIO(text, newline=""))
+    try:
+        rows = [(reader.line_num, row) for row in reader if row and any(cell.strip() for cell in row)]
     except csv.Error as err:  # its messages name the line, never its text
         raise bad(f"cannot read it as CSV (line {reader.line_num}: {err})") from None
+    if len(rows) > MAX_PATH_POINTS + 1:
+        raise bad(f"{len(rows) - 1} points, more than the limit of {MAX_PATH_POINTS} (MAX_PATH_POINTS)")
     if not rows:
         raise bad("is empty; write a header x,y,z and one point per line")
     first, header = rows[0][0], [cell.strip().lower() for cell in rows[0][1]]

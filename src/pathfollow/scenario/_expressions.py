@@ -44,8 +44,7 @@ FUNCTIONS: dict[str, Callable] = {
 CONSTANTS = {"pi": float(jnp.pi)}
 #: the longest expression accepted (characters)
 MAX_LENGTH = 50_000
-#: the deepest nesting accepted (parentheses, function calls, powers, unary signs; a chain of
-#: + - or of * / is one level)
+#: the deepest nesting accepted: parentheses, calls, powers, unary signs (a chain of + - or of * / is one level)
 MAX_DEPTH = 100
 #: the most numbers, variables, operators and calls in one expression
 MAX_NODES = 1000

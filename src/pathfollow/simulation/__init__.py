@@ -8,6 +8,7 @@ from ._mujoco import describe_mujoco, path_over_period, simulate_mujoco
 from ._outcome import (
     EXIT_BAD_INPUT,
     EXIT_DONE,
+    EXIT_ENVIRONMENT,
     EXIT_INTERNAL,
     EXIT_MEANINGS,
     EXIT_STOPPED,
@@ -52,6 +53,7 @@ __all__ = [
     "DEFAULT_SUBSTEPS",
     "EXIT_BAD_INPUT",
     "EXIT_DONE",
+    "EXIT_ENVIRONMENT",
     "EXIT_INTERNAL",
     "EXIT_MEANINGS",
     "EXIT_STOPPED",

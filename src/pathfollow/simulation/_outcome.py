@@ -62,6 +62,8 @@ class Kind:
 
 #: exit codes of the command line
 EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 3
+#: a fault of the environment, not of the input: a sweep's --scheduler cannot be reached or was lost
+EXIT_ENVIRONMENT = 4
 
 KINDS: dict[str, Kind] = {
     "completed": Kind("done", None, EXIT_DONE),
@@ -99,6 +101,9 @@ EXIT_MEANINGS: dict[int, str] = {
                    "the traceback)",
     EXIT_BAD_INPUT: "bad input: one line on stderr starting `error:` that names the file and the key; nothing written",
     EXIT_STOPPED: "stopped by an event: results written, the reason in summary.json and on stderr",
+    EXIT_ENVIRONMENT: "a fault of the environment, not of the input: a sweep's `--scheduler` does not answer or is "
+                      "lost while the sweep runs; one `error:` line that says what is left (`--out` as it was, or the "
+                      "finished chunks in `OUT/parts/` and the command that resumes them)",
 }
 _NAMES = {int(getattr(RESULTS, name)._value): name for name in KINDS}
 assert set(WHEN) == set(KINDS), "every outcome needs a WHEN"
