@@ -215,7 +215,7 @@ def test_parts_removed_while_the_sweep_runs(tmp_path, monkeypatch):
 
     out = tmp_path / "out"
 
-    def solve(sweep, indices, keep=(), scheduler=None):
+    def solve(sweep, indices, keep=(), scheduler=None, exported=None):
         for i in indices:
             shutil.rmtree(out / "parts")
             yield i, chunk(2 if i == 0 else 1), {}, np.arange(3.0)

@@ -27,7 +27,7 @@ CASES = {
     "points: a short line": ("p.csv", f"x,y,z\n0,0,0\n{SECRET.split(':')[4]}\n".encode(), POINTS, ["line 3"]),
     "points: binary": ("p.csv", b"x,y,z\n\xff\xfe" + SECRET.encode(), POINTS, ["[path] file", "not UTF-8"]),
     "points: a NUL byte": ("p.csv", f"x,y,z\n1,2,3\0{SECRET}\n".encode(), POINTS, ["[path] file", "line 2"]),
-    "points: a folder": ("folder", None, POINTS, ["[path] file", "folder", "cannot read it"]),
+    "points: a folder": ("folder", None, POINTS, ["[path] file", "folder", "is a directory"]),
     "the scenario itself": ("s.toml", f"{SECRET}\n".encode(), None, ["s.toml", "TOML syntax error", "line 1"]),
     "an MJCF arm": ("arm.xml", f"{SECRET}\n".encode(), ARM, ["[robot] file", "arm.xml"]),
     "a URDF arm": ("arm.urdf", f"<robot name='r'>{SECRET}</robt>".encode(), ARM, ["[robot] file", "arm.urdf"]),

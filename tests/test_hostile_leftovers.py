@@ -38,7 +38,7 @@ def failing(monkeypatch, error, finished: int):
     scheduler would)."""
     import pathfollow.sweep._run as sweep_run
 
-    def solve(sweep, indices, keep=(), scheduler=None):
+    def solve(sweep, indices, keep=(), scheduler=None, exported=None):
         for i in list(indices)[:finished]:
             yield i, chunk(2 if i == 0 else 1), {}, np.arange(3.0)
         raise error
