@@ -18,7 +18,7 @@ import jax  # noqa: E402
 
 jax.config.update("jax_enable_x64", True)
 
-__version__ = "0.1.0"
+from ._version import __version__ as __version__  # noqa: E402
 
 
 def __getattr__(name: str):

@@ -226,16 +226,13 @@ def _view(built, name: str, result):
 
 def _frames(built, columns, name: str):
     """frames.png: the Frenet frame and the rotation-minimizing frame along the path the run visited."""
-    import jax
-    import jax.numpy as jnp
-
     from ..geometry import FrenetFrame
     from ..plots import frames_figure
 
     frame = built.loop.frame
-    u = jnp.linspace(float(np.min(columns["u_path"])), float(np.max(columns["u_path"])), 400)
-    transported = jax.vmap(lambda v: frame.point(v, frame.init_state(v)))(u)
-    frenet = jax.vmap(FrenetFrame(curve=frame.curve).point)(u)
+    u = np.linspace(float(np.min(columns["u_path"])), float(np.max(columns["u_path"])), 400)
+    transported = frame.along(u)  # the frame's own transport
+    frenet = FrenetFrame(curve=frame.curve).along(u)
     return frames_figure(frenet, transported, np.asarray(u), title=f"{name}: Serret-Frenet and rotation-minimizing frames")
 
 
@@ -502,7 +499,7 @@ def scenarios(
 
 def version_callback(value: bool):
     if value:
-        from .. import __version__
+        from .._version import __version__
 
         out_console.print(f"pathfollow {__version__}")
         raise typer.Exit()

@@ -1,5 +1,6 @@
 """Curves, their Serret-Frenet apparatus (3)-(6), adapted path frames with the path
-kinematics in them, the orthogonal projection (7) and arc length."""
+kinematics in them, the orthogonal projection (7) and arc length; `register_frame` adds a
+frame a scenario's `[path] frame` can name."""
 
 from ._arclength import arc_length, parameter_at_arc_length
 from ._curve import AbstractCurve, FrenetSerret
@@ -10,11 +11,14 @@ from ._line import Line
 from ._paper_form import paper_drift, paper_matrix
 from ._parametric import ParametricCurve
 from ._projection import Projection, project
-from ._rotation_minimizing import RotationMinimizingFrame
+from ._registry import FRAMES, register_frame
+from ._rotation_minimizing import TRANSPORT_POINTS, RotationMinimizingFrame
 from ._segments import ArcMove, LineMove, Segments
 from ._spline import SmoothingSpline, Spline, Waypoints
 
 __all__ = [
+    "FRAMES",
+    "TRANSPORT_POINTS",
     "ZERO_BAND",
     "AbstractCurve",
     "AbstractPathFrame",
@@ -39,5 +43,6 @@ __all__ = [
     "paper_matrix",
     "parameter_at_arc_length",
     "project",
+    "register_frame",
     "solve_small",
 ]

@@ -16,7 +16,9 @@ from collections.abc import Callable
 from typing import ClassVar
 
 import equinox as eqx
+import jax
 import jax.numpy as jnp
+import numpy as np
 from jaxtyping import Array, Float
 
 from ._arclength import parameter_at_arc_length
@@ -67,6 +69,24 @@ class AbstractPathFrame(eqx.Module):
     @abc.abstractmethod
     def point(self, u, state) -> PathPoint:
         """The frame at curve parameter u."""
+
+    def states_along(self, u):
+        """The frame's state at each curve parameter of the 1-D array `u` (host code, for pages
+        and figures; None: the frame has no state). Default: `init_state` at each (vmapped); a
+        transported frame overrides it with one pass along the curve."""
+        u = jnp.asarray(u, dtype=float)
+        if self.init_state(u[0]) is None:
+            return None
+        return jax.jit(jax.vmap(self.init_state))(u)
+
+    def along(self, u) -> PathPoint:
+        """The frame at each curve parameter of the 1-D array `u` (host code: a PathPoint of
+        arrays with a leading axis), each with its state from `states_along`."""
+        u = jnp.asarray(np.asarray(u, dtype=float))
+        states = self.states_along(u)
+        if states is None:
+            return jax.jit(jax.vmap(self.point))(u)
+        return jax.jit(jax.vmap(self.point))(u, jnp.asarray(states))
 
     # -- path coordinates, rates and the tube ------------------------------------------------------
     def offsets(self, point: PathPoint, p) -> Float[Array, "3"]:

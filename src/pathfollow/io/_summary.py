@@ -6,7 +6,7 @@ import platform
 
 import numpy as np
 
-from .. import __version__
+from .._version import __version__
 from ..simulation import Result
 from ._columns import ERRORS, parameter_columns, time_to_tolerance, trajectory_columns
 

@@ -1,11 +1,13 @@
 """Plants: the simulated arm a controller drives - its own state, advanced under a torque,
 seen through `measure`. The rigid-body plant simulates an arm model's equations of motion; the
-MuJoCo plant the arm's file in MuJoCo; a noisy measurement wraps any plant."""
+MuJoCo plant the arm's file in MuJoCo; a noisy measurement wraps any plant. `register` adds a plant a scenario's `[plant] engine`
+can name."""
 
-from ._mujoco import INTEGRATORS, RTR_MJCF, MuJoCoPlant, MuJoCoSimulator
+from ._mujoco import INTEGRATORS, MuJoCoPlant, MuJoCoSimulator
 from ._noisy import NoisyMeasurement, NoisyState
 from ._plant import AbstractPlant, rk4_steps
+from ._registry import PLANTS, register
 from ._rigid_body import JointState, RigidBodyPlant
 
-__all__ = ["INTEGRATORS", "RTR_MJCF", "AbstractPlant", "JointState", "MuJoCoPlant", "MuJoCoSimulator", "NoisyMeasurement",
-           "NoisyState", "RigidBodyPlant", "rk4_steps"]
+__all__ = ["INTEGRATORS", "PLANTS", "AbstractPlant", "JointState", "MuJoCoPlant", "MuJoCoSimulator",
+           "NoisyMeasurement", "NoisyState", "RigidBodyPlant", "register", "rk4_steps"]

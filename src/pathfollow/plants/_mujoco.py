@@ -32,7 +32,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import warnings
-from importlib import resources
 
 import equinox as eqx
 import jax
@@ -40,14 +39,12 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ..robots import RTR, ArmFileError, MissingMeshWarning, TreeArm, mujoco_spec
+from ..robots import PAPER_RTR, RTR, ArmFileError, MissingMeshWarning, TreeArm, mujoco_spec
 from ._plant import AbstractPlant
 from ._rigid_body import JointState
 
-#: the MJCF of the paper's RTR, its physical variant (robots/models/rtr.xml)
-RTR_MJCF = resources.files("pathfollow.robots").joinpath("models/rtr.xml")
-#: the numbers of RTR_MJCF: l2, l3 [m], m2, m3 [kg]
-RTR_MJCF_NUMBERS = {"l2": 0.9, "l3": 1.0, "m2": 20.0, "m3": 20.0}
+#: the numbers of RTR_MJCF (robots.RTR_MJCF, the paper's RTR): l2, l3 [m], m2, m3 [kg]
+RTR_MJCF_NUMBERS = {k: PAPER_RTR[k] for k in ("l2", "l3", "m2", "m3")}
 #: MuJoCo's integrators by the names a scenario uses
 INTEGRATORS = ("Euler", "RK4", "implicit", "implicitfast")
 PAYLOAD_BODY = "pathfollow_payload"
@@ -175,7 +172,7 @@ class MuJoCoPlant(AbstractPlant):
                 raise ValueError(f"the MuJoCo RTR (robots/models/rtr.xml) has {name} = {value:g}, the arm "
                                  f"{float(getattr(arm, name)):g}: use the file's numbers, or write an MJCF of this "
                                  'arm and use robot.model = "mjcf"')
-        return cls(source=str(RTR_MJCF), joint_names=("theta1", "theta2", "theta3"), kind="mjcf", tool=("ee", (0.0,) * 3),
+        return cls(source=arm.source.file, joint_names=("theta1", "theta2", "theta3"), kind="mjcf", tool=("ee", (0.0,) * 3),
                    gravity=(0.0, 0.0, -float(arm.g)), **kwargs)
 
     def with_payload(self, mass, com=(0.0, 0.0, 0.0)) -> MuJoCoPlant:

@@ -2,20 +2,27 @@
 generic arm whose dynamics come from its kinetic and potential energy by automatic
 differentiation, and any fixed-base arm of revolute and prismatic joints (`TreeArm`, its M by the
 composite-rigid-body algorithm and C theta' + D by recursive Newton-Euler) read from a URDF or
-MJCF file or a Denavit-Hartenberg table, with three bundled arms."""
+MJCF file or a Denavit-Hartenberg table, with three bundled arms; `register` adds an arm a
+scenario's `[robot] model` can name."""
 
-from ._arm import AbstractArm
+from ._arm import GRAVITY, AbstractArm, ArmSource
 from ._bundled import bundled_file, example_robot_data_file, panda, ur5, xarm7
 from ._dh import DHRow, from_dh
 from ._energy import EnergyArm, christoffel_coriolis, christoffel_coriolis_times, stick_kinetic_energy
 from ._ik import damped_least_squares
 from ._load import ArmFileError, MissingMeshWarning, from_mjcf, from_mjmodel, from_urdf, mujoco_model, mujoco_spec, resolve_mesh
-from ._rtr import RTR, rtr_as_sticks
+from ._registry import ARMS, register
+from ._rtr import PAPER_RTR, RTR, RTR_MJCF, rtr_as_sticks
 from ._tree import TreeArm
 from ._visual import MAX_FACES, LinkMesh, capsule, file_meshes, rtr_meshes, stick_meshes
 
 __all__ = [
+    "ARMS",
+    "GRAVITY",
+    "PAPER_RTR",
+    "RTR_MJCF",
     "AbstractArm",
+    "ArmSource",
     "LinkMesh",
     "MAX_FACES",
     "ArmFileError",
@@ -38,6 +45,7 @@ __all__ = [
     "mujoco_model",
     "mujoco_spec",
     "panda",
+    "register",
     "resolve_mesh",
     "rtr_as_sticks",
     "rtr_meshes",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import abc
+import dataclasses
 
 import equinox as eqx
 import jax
@@ -10,6 +11,20 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from ..geometry import solve_small
+
+#: gravitational acceleration [m/s^2] (along -z) where no file gives one: the RTR's and a DH table's default
+GRAVITY = 9.81
+
+
+@dataclasses.dataclass(frozen=True)
+class ArmSource:
+    """The file an arm was read from, resolved once where the arm is made: `file` (a path),
+    `kind` ("urdf" or "mjcf") and the joints `locked` off the chain (name, position). The MuJoCo
+    plant simulates it, the view draws its meshes."""
+
+    file: str
+    kind: str
+    locked: tuple[tuple[str, float], ...] = ()
 
 
 class AbstractArm(eqx.Module):
@@ -23,6 +38,12 @@ class AbstractArm(eqx.Module):
     @property
     @abc.abstractmethod
     def n_joints(self) -> int: ...
+
+    @property
+    def source(self) -> ArmSource | None:
+        """The file this arm comes from (`ArmSource`), None for an arm without one (a DH table, a
+        class of its own). An arm read from a file carries it as a static field."""
+        return None
 
     @abc.abstractmethod
     def fk(self, theta: Float[Array, " n"]) -> Float[Array, "3"]:

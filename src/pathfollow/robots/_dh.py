@@ -9,6 +9,7 @@ from typing import Literal, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from ._arm import GRAVITY
 from ._load import ArmFileError
 from ._tree import JOINT_TYPES, TreeArm
 
@@ -75,7 +76,7 @@ def _inertia(i: int, row: DHRow) -> np.ndarray:
 def from_dh(
     rows: Sequence,
     convention: Literal["standard", "modified"] = "standard",
-    gravity: float = 9.81,
+    gravity: float = GRAVITY,
     tool_offset: Sequence[float] = (0.0, 0.0, 0.0),
     home: Sequence[float] | None = None,
 ) -> TreeArm:

@@ -19,6 +19,7 @@ left out."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import warnings
@@ -29,6 +30,7 @@ from pathlib import Path
 import jax.numpy as jnp
 import numpy as np
 
+from ._arm import ArmSource
 from ._tree import TreeArm
 
 INSTALL_HINT = "pip install pathfollow[robots]"
@@ -434,7 +436,8 @@ def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None,
     """A `TreeArm` from an MJCF (MuJoCo XML) file; see `from_mjmodel` for the arguments and
     `mujoco_model` for how the file is read. No velocity limits (MJCF has none: inf)."""
     model = mujoco_model(path, "mjcf")
-    return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path), home=home)
+    arm = from_mjmodel(model, end_effector, tool_offset, locked, file=str(path), home=home)
+    return dataclasses.replace(arm, source=ArmSource(str(path), "mjcf", tuple(sorted((locked or {}).items()))))
 
 
 def _urdf_velocity_limits(path: Path) -> dict[str, float]:
@@ -458,5 +461,6 @@ def from_urdf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None,
     locked at `locked.get(name, 0.0)`. See `from_mjmodel`; `mujoco_model` for how it is read
     (visual and collision geometry dropped, so `package://` meshes need not exist)."""
     model = mujoco_model(path, "urdf")
-    return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path),
-                        velocity_limits=_urdf_velocity_limits(Path(path)), home=home)
+    arm = from_mjmodel(model, end_effector, tool_offset, locked, file=str(path),
+                       velocity_limits=_urdf_velocity_limits(Path(path)), home=home)
+    return dataclasses.replace(arm, source=ArmSource(str(path), "urdf", tuple(sorted((locked or {}).items()))))

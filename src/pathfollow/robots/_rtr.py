@@ -2,16 +2,22 @@
 
 from __future__ import annotations
 
+from importlib import resources
 from typing import Literal
 
 import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._arm import AbstractArm
+from ._arm import GRAVITY, AbstractArm, ArmSource
 from ._energy import EnergyArm, stick_kinetic_energy
 
 VARIANTS = ("physical", "paper")
+#: the paper's RTR (section 5): l2, l3 [m], m2, m3 [kg], g [m/s^2] - the one place these numbers are
+#: written (the RTR's defaults, the scenario's, the MuJoCo file's check, the report and bench/ use it)
+PAPER_RTR = {"l2": 0.9, "l3": 1.0, "m2": 20.0, "m3": 20.0, "g": GRAVITY}
+#: the MJCF of the paper's RTR, its physical variant, with the numbers of PAPER_RTR
+RTR_MJCF = resources.files("pathfollow.robots").joinpath("models/rtr.xml")
 
 
 class RTR(AbstractArm):
@@ -25,11 +31,11 @@ class RTR(AbstractArm):
     factor l2 and dimensionally wrong (kg m^2 where kg m belongs); kept to reproduce the paper."""
 
     variant: Literal["physical", "paper"] = eqx.field(static=True, default="physical")
-    l2: float = 0.9
-    l3: float = 1.0
-    m2: float = 20.0
-    m3: float = 20.0
-    g: float = 9.81
+    l2: float = PAPER_RTR["l2"]
+    l3: float = PAPER_RTR["l3"]
+    m2: float = PAPER_RTR["m2"]
+    m3: float = PAPER_RTR["m3"]
+    g: float = PAPER_RTR["g"]
 
     def __check_init__(self):
         if self.variant not in VARIANTS:
@@ -38,6 +44,11 @@ class RTR(AbstractArm):
     @property
     def n_joints(self) -> int:
         return 3
+
+    @property
+    def source(self) -> ArmSource | None:
+        """robots/models/rtr.xml for the physical variant (the printed (41) has no physical counterpart)."""
+        return ArmSource(str(RTR_MJCF), "mjcf") if self.variant == "physical" else None
 
     @property
     def _k23(self):
@@ -139,7 +150,8 @@ class RTR(AbstractArm):
         return jnp.array([t1, t2, t3]), reachable
 
 
-def rtr_as_sticks(l2=0.9, l3=1.0, m2=20.0, m3=20.0, g=9.81) -> EnergyArm:
+def rtr_as_sticks(l2=PAPER_RTR["l2"], l3=PAPER_RTR["l3"], m2=PAPER_RTR["m2"], m3=PAPER_RTR["m3"],
+                  g=PAPER_RTR["g"]) -> EnergyArm:
     """The RTR's link geometry as an `EnergyArm`: stick 2 from the axis (0, 0, theta2) to the
     elbow, stick 3 from the elbow to the end-effector; energies from the end points only."""
 

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
-from ._arm import AbstractArm
+from ._arm import AbstractArm, ArmSource
 
 JOINT_TYPES = ("revolute", "prismatic")
 
@@ -66,6 +66,7 @@ class TreeArm(AbstractArm):
     effector's frame, then the offset along its axes). `damping` (None: none given) is the file's
     viscous joint damping (MuJoCo's dof_damping; N m s/rad, N s/m): not part of (1)'s M, C, D, a
     plant may apply it (`plants.RigidBodyPlant(damping=...)`, `[plant] damping = "model"`).
+    `source` is the file it was read from (`ArmSource`; None for a DH table).
 
     p = k(theta) (33) is the tool frame's origin; J (34) is assembled from the joint axes
     (revolute: z_i x (p - o_i), prismatic: z_i); M by the composite-rigid-body algorithm,
@@ -101,6 +102,7 @@ class TreeArm(AbstractArm):
     effort_limits: Float[Array, " n"]
     home: Float[Array, " n"]
     damping: Float[Array, " n"] | None = None
+    source: ArmSource | None = eqx.field(static=True, default=None)
 
     def __check_init__(self):
         n = len(self.joint_names)

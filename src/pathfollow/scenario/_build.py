@@ -28,19 +28,18 @@ from ..control import (
     tool_rotation_from_rpy,
 )
 from ..geometry import (
+    FRAMES,
     AbstractCurve,
     AbstractPathFrame,
-    FrenetFrame,
     Helix,
     Line,
     ParametricCurve,
-    RotationMinimizingFrame,
     Segments,
     SmoothingSpline,
     Waypoints,
 )
-from ..plants import AbstractPlant, MuJoCoPlant, NoisyMeasurement, RigidBodyPlant
-from ..robots import RTR, AbstractArm, ArmFileError, bundled_file
+from ..plants import PLANTS, AbstractPlant, NoisyMeasurement
+from ..robots import ARMS, RTR, AbstractArm, ArmFileError
 from ..simulation import (
     ClosedLoop,
     ExportedSolveCache,
@@ -56,7 +55,7 @@ from ..simulation import (
 )
 from ._expressions import parse_expression
 from ._load import ScenarioError
-from ._schema import Scenario
+from ._schema import Scenario, kind_keys
 
 
 @dataclasses.dataclass
@@ -96,37 +95,35 @@ def _num(x) -> jnp.ndarray:
     return jnp.asarray(float(x))
 
 
-def make_arm(robot, variant: str | None = None, label: str = "scenario") -> AbstractArm:
-    """[robot] as an arm model; `variant` overrides the RTR's (the controller's model_variant).
-    A file that cannot be read as an arm is a ScenarioError naming the key and the element."""
-    if robot.model == "rtr":
-        return RTR(variant=variant or robot.variant, l2=_num(robot.l2), l3=_num(robot.l3), m2=_num(robot.m2),
-                   m3=_num(robot.m3), g=_num(robot.g))
-    from .. import robots
+def _keyed(err: Exception, section: str, keys, fallback: str) -> tuple[str, str]:
+    """(`[section] key`, message) of a factory's ValueError: "key: message" names one of `keys`,
+    anything else is about `fallback`."""
+    text = str(err)
+    key, sep, rest = text.partition(": ")
+    if sep and key in keys:
+        return f"[{section}] {key}", rest
+    return f"[{section}] {fallback}", text
 
-    offset = tuple(robot.tool_offset) if robot.tool_offset is not None else None
+
+def make_arm(robot, variant: str | None = None, label: str = "scenario") -> AbstractArm:
+    """[robot] as an arm model: the factory `robots.ARMS[model]` registers, called with the
+    [robot] keys its kind takes; `variant` overrides the RTR's (the controller's model_variant).
+    A file that cannot be read as an arm is a ScenarioError naming the key and the element."""
+    kind = ARMS[robot.model]
+    keys = kind_keys(robot, ARMS, "model")
+    if variant is not None:
+        keys["variant"] = variant
     try:
-        if robot.model in ("urdf", "mjcf"):
-            read = robots.from_urdf if robot.model == "urdf" else robots.from_mjcf
-            return read(robot.file, end_effector=robot.end_effector, tool_offset=offset or (0.0, 0.0, 0.0),
-                        locked=robot.locked)
-        if robot.model == "dh":
-            rows = [row.model_dump() for row in robot.joints]
-            return robots.from_dh(rows, convention=robot.convention, gravity=robot.g)
-        arm = getattr(robots, robot.model)()
-        if offset is not None:
-            arm = eqx.tree_at(lambda a: a.tool_offset, arm, jnp.asarray(offset, dtype=float))
-        return arm
+        return kind.factory(**keys)
     except ImportError as err:  # a bundled arm without example-robot-data installed
         raise ScenarioError(label, "[robot] model", str(err)) from None
-    except robots.ArmFileError as err:
+    except ArmFileError as err:
         element = getattr(err, "element", "")
-        key = next((k for k in ("end_effector", "locked") if element.startswith(k)), "file")
-        if robot.model == "dh":
-            key = "joints"
-        elif robot.model not in ("urdf", "mjcf"):
-            key = "model"
+        key = next((k for k in kind.keys if k in ("end_effector", "locked") and element.startswith(k)), None)
+        key = key or next((k for k in ("file", "joints") if k in kind.keys), "model")
         raise ScenarioError(label, f"[robot] {key}", str(err)) from None
+    except ValueError as err:
+        raise ScenarioError(label, *_keyed(err, "robot", kind.keys, "model")) from None
 
 
 def read_points(file: str, label: str) -> np.ndarray:
@@ -188,14 +185,16 @@ def make_curve(path, label: str = "scenario") -> AbstractCurve:
 
 
 def make_frame(path, simulation, label: str = "scenario") -> AbstractPathFrame:
+    """[path] as a path frame on its curve: the factory `geometry.FRAMES[frame]` registers."""
     curve = make_curve(path, label)
-    if path.frame == "frenet":
-        return FrenetFrame(curve=curve, tube=_num(simulation.tube), kappa_min=_num(simulation.kappa_min))
+    kind = FRAMES[path.frame]
     try:
-        return RotationMinimizingFrame(curve=curve, tube=_num(simulation.tube), u_ref=_num(path_start(path)),
-                                       normal=None if path.normal is None else jnp.asarray(path.normal, dtype=float))
+        return kind.factory(curve, tube=_num(simulation.tube), u0=_num(path_start(path)),
+                            kappa_min=_num(simulation.kappa_min), **kind_keys(path, FRAMES, "frame"))
     except ValueError as err:
-        raise ScenarioError(label, "[path] normal", str(err)) from None
+        if isinstance(err, ScenarioError):
+            raise
+        raise ScenarioError(label, *_keyed(err, "path", kind.keys, "frame")) from None
 
 
 def make_reference(ref, s0: float = 0.0, curve: AbstractCurve | None = None, label: str = "scenario") -> Reference:
@@ -263,11 +262,15 @@ def plant_arm(arm: AbstractArm, mass_scale=None, payload_mass=None, payload_com=
 
 
 def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) -> AbstractPlant:
-    """[plant] as the simulated arm: the robot's arm, with a payload or scaled masses where given
-    (a model error the controller does not know), its torque limit, and noisy measurement; with
-    engine = "mujoco" the arm's file in MuJoCo (`make_mujoco_plant`, which needs [robot] and
-    [control])."""
+    """[plant] as the simulated arm: the factory `plants.PLANTS[engine]` registers, given the
+    robot's arm with a payload or scaled masses where given (a model error the controller does not
+    know), its torque limit, and the [plant] keys its kind takes; noisy measurement wraps it.
+    `robot` is not needed (the arm carries its file); `control` is the [control] section."""
     n = arm.n_joints
+    kind = PLANTS[plant.engine]
+    if kind.option("sampled") and (control is None or control.period is None):
+        raise ScenarioError(label, "[plant] engine", f'"{plant.engine}" runs sampled control: set [control] period '
+                                                    '(e.g. 1e-3 s), or use engine = "jax"')
     scale = None if plant.mass_scale is None else per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
     if scale is not None and not (isinstance(arm, RTR) or hasattr(arm, "with_mass_scale")):
         raise ScenarioError(label, "[plant] mass_scale", f"not supported for {type(arm).__name__}")
@@ -285,10 +288,18 @@ def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) ->
         limit = jnp.asarray(effort, dtype=float)
     elif plant.torque_limit is not None:
         limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit", label), dtype=float)
-    if plant.engine == "mujoco":
-        simulated_plant = make_mujoco_plant(plant, robot, control, arm, scale, limit, label)
-    else:
-        simulated_plant = RigidBodyPlant(simulated, torque_limit=limit, damping=make_damping(plant, arm, label))
+    keys = kind_keys(plant, PLANTS, "engine")
+    if "damping" in keys:
+        keys["damping"] = make_damping(plant, arm, label)
+    try:
+        simulated_plant = kind.factory(simulated, model=arm, torque_limit=limit, mass_scale=scale,
+                                       payload=None if plant.payload is None else payload,
+                                       period=None if control is None else control.period,
+                                       substeps=None if control is None else control.substeps, **keys)
+    except ArmFileError as err:
+        raise ScenarioError(label, "[plant] engine", str(err)) from None
+    except ValueError as err:
+        raise ScenarioError(label, *_keyed(err, "plant", kind.keys, "engine")) from None
     if plant.noise_theta is None and plant.noise_dtheta is None:
         return simulated_plant
     sigma_theta = per_joint(plant.noise_theta or [0.0], n, "[plant] noise_theta", label)
@@ -307,49 +318,6 @@ def make_damping(plant, arm: AbstractArm, label: str):
                                                          "file; give one number per joint")
         return jnp.asarray(damping, dtype=float)
     return jnp.asarray(per_joint(plant.damping, arm.n_joints, "[plant] damping", label), dtype=float)
-
-
-def make_mujoco_plant(plant, robot, control, arm: AbstractArm, scale, limit, label: str) -> MuJoCoPlant:
-    """[plant] engine = "mujoco": the robot's file (the RTR: robots/models/rtr.xml, its physical
-    variant; a bundled arm: its URDF) simulated by MuJoCo at [plant] timestep (default: period /
-    [control] substeps) with [plant] integrator, the payload and mass scale edited into MuJoCo's
-    model (the controller's model does not have them). Compiled here, so that a file MuJoCo cannot
-    simulate is bad input."""
-    if control.period is None:
-        raise ScenarioError(label, "[plant] engine", '"mujoco" runs sampled control: set [control] period '
-                                                    '(e.g. 1e-3 s), or use engine = "jax"')
-    options = dict(timestep=plant.timestep or control.period / control.substeps, integrator=plant.integrator,
-                   torque_limit=limit)
-    try:
-        if robot.model == "rtr":
-            if robot.variant != "physical":
-                raise ValueError('"mujoco" simulates the physical RTR (robots/models/rtr.xml); the printed (41) has '
-                                 'no physical counterpart: use robot.variant = "physical" (controller.model_variant = '
-                                 '"paper" for a model with the printed (41))')
-            simulated = MuJoCoPlant.rtr(arm, **options)
-        elif robot.model == "dh":
-            raise ValueError('a DH table has no file for MuJoCo to simulate: write the arm as a URDF or MJCF '
-                             '(robot.model = "urdf" or "mjcf"), or use engine = "jax"')
-        elif robot.model in ("urdf", "mjcf"):
-            simulated = MuJoCoPlant.of_arm(arm, robot.file, kind=robot.model, locked=robot.locked, **options)
-        else:
-            simulated = MuJoCoPlant.of_arm(arm, bundled_file(robot.model), kind="urdf", **options)
-    except ValueError as err:
-        raise ScenarioError(label, "[plant] engine", str(err)) from None
-    if scale is not None:
-        simulated = simulated.with_mass_scale(scale)
-    if plant.payload is not None:
-        simulated = simulated.with_payload(plant.payload.mass, plant.payload.com)
-    try:
-        simulated.steps(control.period)
-    except ValueError:
-        raise ScenarioError(label, "[plant] timestep", f"must divide [control] period = {control.period:g} s into whole "
-                                                      f"steps (e.g. {control.period / control.substeps:g} s)") from None
-    try:
-        simulated.compile()
-    except ArmFileError as err:
-        raise ScenarioError(label, "[plant] engine", str(err)) from None
-    return simulated
 
 
 def per_joint(values: list[float], n: int, key: str, label: str, what: str = "joint") -> list[float]:
@@ -385,7 +353,7 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
     arm = make_arm(rb, label=label)
     if arm.n_joints < 3:
         raise ScenarioError(label, "[robot]", f"a 3-D position task needs at least 3 joints; the arm has {arm.n_joints}")
-    if ctl.model_variant is not None and rb.model != "rtr":
+    if ctl.model_variant is not None and "variant" not in ARMS[rb.model].keys:
         raise ScenarioError(label, "[controller] model_variant", 'only for robot.model = "rtr"')
     if ctl.formulation == "paper" and arm.n_joints != 3:
         raise ScenarioError(label, "[controller] formulation", f'"paper" needs 3 joints (the paper\'s P is square); '

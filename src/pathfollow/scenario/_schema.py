@@ -8,6 +8,10 @@ from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from .._registry import Registry, check_value
+from ..geometry import FRAMES
+from ..plants import PLANTS
+from ..robots import ARMS
 from ._expressions import ExpressionError, parse_expression
 
 Positive = Annotated[float, Field(gt=0)]
@@ -20,6 +24,51 @@ def _forbid(section, keys, what):
     for k in keys:
         if getattr(section, k) is not None:
             raise ValueError(f"{k}: not used with {what}")
+
+
+def _registered(registry: Registry, name: str) -> str:
+    """A name `registry` knows (the error lists them all, the registered ones included)."""
+    if name not in registry:
+        raise ValueError(f"Input should be {registry.valid()}")
+    return name
+
+
+def _by_kind(section, registry: Registry, selector: str, owned) -> None:
+    """The section's keys against the kind its `selector` key names (`registry[name]`): the keys
+    in `owned` (those some kind takes) and any key the schema does not declare (a registered
+    kind's own) only where this kind takes them; its defaults filled in, its required keys given."""
+    name = getattr(section, selector)
+    kind = registry[name]
+    extra = section.__pydantic_extra__ if section.__pydantic_extra__ is not None else {}
+    for k, v in extra.items():
+        if k not in kind.keys:
+            valid = ", ".join([*type(section).model_fields, *(x for x in kind.keys if x not in type(section).model_fields)])
+            raise ValueError(f"{k}: unknown key; valid here: {valid}")
+        check_value(k, v)
+    for k in owned:
+        if getattr(section, k) is not None and k not in kind.keys:
+            if k in kind.option("refuses", {}):
+                raise ValueError(f"{k}: {kind.option('refuses')[k]}")
+            takers = " or ".join(f'"{x.name}"' for x in registry if k in x.keys)
+            raise ValueError(f'{k}: not used with {selector} = "{name}"' + (f"; only with {selector} = {takers}"
+                                                                             if takers else ""))
+    for k, v in kind.defaults.items():
+        if k in type(section).model_fields:
+            if getattr(section, k) is None:
+                setattr(section, k, v)
+        elif k not in extra:
+            extra[k] = v
+    for k in kind.required:
+        if (getattr(section, k) if k in type(section).model_fields else extra.get(k)) is None:
+            raise ValueError(f'{k}: {selector} = "{name}" needs {" and ".join(kind.required)}')
+
+
+def kind_keys(section, registry: Registry, selector: str) -> dict:
+    """The keys of a validated `section` that its kind's factory takes (`Kind.keys`), as given or
+    defaulted (those left None out)."""
+    kind, extra = registry[getattr(section, selector)], section.__pydantic_extra__ or {}
+    values = {k: getattr(section, k) if k in type(section).model_fields else extra.get(k) for k in kind.keys}
+    return {k: v for k, v in values.items() if v is not None}
 
 
 def _parse(text, variable, key):
@@ -54,11 +103,6 @@ def _gain(value, n: int | None = 3):
     raise ValueError(f"must be a number or {what}")
 
 
-RTR_KEYS = ("variant", "l2", "l3", "m2", "m3", "g")
-FILE_KEYS = ("file", "end_effector")
-ARM_FILES = ("urdf", "mjcf")
-BUNDLED_ARMS = ("panda", "ur5", "xarm7")
-
 
 class DHRow(Section):
     """One joint of a DH table and the link it moves: joint type, a [m], alpha [rad], d [m],
@@ -82,9 +126,12 @@ class Robot(Section):
     ((41) as printed), l2, l3, m2, m3, g); "urdf" or "mjcf" (file relative to the scenario file,
     end_effector: a link/body (or MJCF site) name, tool_offset [m] in its frame, locked = {joint =
     value} for joints off the chain); "dh" (convention "standard" or "modified", joints = [[...]]
-    rows, g); or a bundled arm "panda", "ur5", "xarm7" (tool_offset)."""
+    rows, g); or a bundled arm "panda", "ur5", "xarm7" (tool_offset); or an arm registered with
+    `robots.register` (its keys, docs/design.md "An arm")."""
 
-    model: Literal["rtr", "urdf", "mjcf", "dh", "panda", "ur5", "xarm7"] = "rtr"
+    model_config = ConfigDict(extra="allow")  # the keys of a registered arm (`robots.register`), checked by its kind
+
+    model: str = "rtr"
     variant: Literal["physical", "paper"] | None = None
     l2: Positive | None = None
     l3: Positive | None = None
@@ -98,26 +145,11 @@ class Robot(Section):
     convention: Literal["standard", "modified"] | None = None
     joints: list[DHRow] | None = None
 
+    _model = field_validator("model")(classmethod(lambda cls, v: _registered(ARMS, v)))
+
     @model_validator(mode="after")
     def _by_model(self):
-        if self.model == "rtr":
-            _forbid(self, FILE_KEYS + ("tool_offset", "locked", "convention", "joints"), 'model = "rtr"')
-            for k, v in zip(RTR_KEYS, ("physical", 0.9, 1.0, 20.0, 20.0, 9.81)):
-                if getattr(self, k) is None:
-                    setattr(self, k, v)
-        elif self.model in ARM_FILES:
-            _forbid(self, RTR_KEYS + ("convention", "joints"), f'model = "{self.model}"')
-            for k in FILE_KEYS:
-                if getattr(self, k) is None:
-                    raise ValueError(f"{k}: model = \"{self.model}\" needs file and end_effector")
-        elif self.model == "dh":
-            _forbid(self, RTR_KEYS[:-1] + FILE_KEYS + ("tool_offset", "locked"), 'model = "dh"')
-            if not self.joints:
-                raise ValueError('joints: model = "dh" needs a table of joints ([[robot.joints]] rows)')
-            self.convention = self.convention or "standard"
-            self.g = 9.81 if self.g is None else self.g
-        else:
-            _forbid(self, RTR_KEYS + FILE_KEYS + ("locked", "convention", "joints"), f'model = "{self.model}"')
+        _by_kind(self, ARMS, "model", [k for k in type(self).model_fields if k != "model"])
         return self
 
 
@@ -146,7 +178,6 @@ PATH_KEYS = {
     "segments": ("start", "move", "blend"),
     "points": ("file", "tolerance"),
 }
-FRAMES = ("frenet", "rotation-minimizing")
 
 
 class Path(Section):
@@ -156,10 +187,13 @@ class Path(Section):
     (file: a CSV of x, y, z columns relative to the scenario file, tolerance: a smoothing spline
     within that distance of every point). frame: "frenet" (the paper's; default for helix and
     parametric) or "rotation-minimizing" (exists where the curvature vanishes; default for the
-    others), normal: the rotation-minimizing frame's N1 at s = 0 (its component normal to T)."""
+    others), normal: the rotation-minimizing frame's N1 at s = 0 (its component normal to T); or
+    a frame registered with `geometry.register_frame` (its keys)."""
+
+    model_config = ConfigDict(extra="allow")  # the keys of a registered frame, checked by its kind
 
     type: Literal["helix", "parametric", "line", "waypoints", "segments", "points"] = "helix"
-    frame: Literal["frenet", "rotation-minimizing"] | None = None
+    frame: str | None = None
     normal: Triple | None = None
     radius: Positive | None = None
     rise: float | None = None
@@ -175,6 +209,8 @@ class Path(Section):
     blend: Annotated[float, Field(ge=0)] | None = None
     file: str | None = None
     tolerance: Positive | None = None
+
+    _frame = field_validator("frame")(classmethod(lambda cls, v: v if v is None else _registered(FRAMES, v)))
 
     @field_validator("x", "y", "z", mode="before")
     @classmethod
@@ -209,8 +245,7 @@ class Path(Section):
                 self.tolerance = 1e-4 if self.tolerance is None else self.tolerance
         if self.frame is None:
             self.frame = "frenet" if self.type in ("helix", "parametric") else "rotation-minimizing"
-        if self.normal is not None and self.frame != "rotation-minimizing":
-            raise ValueError('normal: only for frame = "rotation-minimizing" (the Frenet normal is the curvature\'s)')
+        _by_kind(self, FRAMES, "frame", [k for kind in FRAMES for k in kind.keys if k in type(self).model_fields])
         return self
 
 
@@ -280,9 +315,11 @@ class Plant(Section):
     [s] (default: period / [control] substeps) with `integrator` (default "RK4"). damping (JAX
     plant): viscous joint friction -damping theta' the plant adds ("model": the arm file's joint
     damping; one number or one per joint, >= 0; absent: none) - MuJoCo always simulates the
-    file's damping and friction loss."""
+    file's damping and friction loss. Or an engine registered with `plants.register` (its keys)."""
 
-    engine: Literal["jax", "mujoco"] = "jax"
+    model_config = ConfigDict(extra="allow")  # the keys of a registered plant, checked by its kind
+
+    engine: str = "jax"
     timestep: Positive | None = None
     integrator: Literal["Euler", "RK4", "implicit", "implicitfast"] | None = None
     torque_limit: PerJoint | Literal["model"] | None = None
@@ -317,17 +354,11 @@ class Plant(Section):
             raise ValueError("every entry must be >= 0")
         return v
 
+    _engine = field_validator("engine")(classmethod(lambda cls, v: _registered(PLANTS, v)))
+
     @model_validator(mode="after")
     def _engine_keys(self):
-        if self.engine == "mujoco" and self.damping is not None:
-            raise ValueError('damping: MuJoCo simulates the arm file\'s own joint damping; "damping" is for engine = "jax"')
-        if self.engine != "mujoco":
-            given = [k for k in ("timestep", "integrator") if getattr(self, k) is not None]
-            if given:
-                raise ValueError(f'{given[0]}: only with engine = "mujoco" (the JAX plant is integrated by RK4 with '
-                                 "[control] substeps)")
-        elif self.integrator is None:
-            self.integrator = "RK4"
+        _by_kind(self, PLANTS, "engine", [k for kind in PLANTS for k in kind.keys if k in type(self).model_fields])
         return self
 
     @field_validator("torque_limit", "mass_scale", mode="before")

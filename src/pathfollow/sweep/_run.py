@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from ..plants import PLANTS
 from ..robots import AbstractArm
 from ..scenario import Scenario, ScenarioError, build, build_loop, load_scenario, make_arm, path_u0, to_toml
 from ..simulation import (
@@ -161,7 +162,7 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
     scenario, label = load_scenario(source, list(overrides))
     if scenario.controller.formulation != "consistent":
         raise GridError("a sweep runs formulation 'consistent'; set controller.formulation=consistent")
-    if scenario.plant.engine != "jax":
+    if not PLANTS[scenario.plant.engine].option("batched", True):
         raise GridError(f"a sweep runs batched on the JAX plant; plant.engine = {scenario.plant.engine!r} runs one case "
                         "at a time (`pathfollow run`, or many of them through Dask): set plant.engine=jax")
     resolved, loop = build_loop(scenario, label)

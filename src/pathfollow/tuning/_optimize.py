@@ -19,6 +19,7 @@ import jax.numpy as jnp
 import numpy as np
 import optimistix as optx
 
+from ..plants import PLANTS
 from ..scenario import Scenario, build_loop, load_scenario, to_toml
 from ..simulation import code_of, name_of
 from ..sweep import GridError, GridSpec, make_template, prepare
@@ -120,7 +121,7 @@ def tune(
         raise TuneError(f"--max-error {max_error:g}: must be > 0 m")
     with _source(scenario) as source:
         base, label = load_scenario(source, list(overrides))
-        if base.plant.engine != "jax":
+        if not PLANTS[base.plant.engine].option("batched", True):
             raise TuneError(f"plant.engine = {base.plant.engine!r}: the MuJoCo plant is not differentiable; tune on the "
                             "JAX plant (--set plant.engine=jax), then check the tuned gains with `pathfollow run` on MuJoCo")
         resolved, loop = build_loop(base, label)

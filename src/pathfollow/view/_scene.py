@@ -11,15 +11,13 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..geometry import RotationMinimizingFrame
-from ..robots import RTR, LinkMesh, TreeArm, bundled_file, file_meshes, rtr_meshes, stick_meshes
+from ..geometry import TRANSPORT_POINTS, RotationMinimizingFrame
+from ..robots import RTR, LinkMesh, file_meshes, rtr_meshes, stick_meshes
 
 #: a page shows at most this many samples of a run (first and last kept; 300 s at 0.1 s is 3001 rows)
 MAX_SAMPLES = 1000
 #: the path is drawn through this many points
 PATH_POINTS = 600
-#: a transported frame's normal is carried along this many points of the curve
-TRANSPORT_POINTS = 4000
 
 
 def sample_indices(rows: int, max_samples: int = MAX_SAMPLES) -> np.ndarray:
@@ -54,18 +52,18 @@ def quaternions(R: np.ndarray) -> np.ndarray:
 
 
 def arm_meshes(arm, robot=None, theta=None) -> list[LinkMesh]:
-    """How `arm` looks: the geometry of its file where it has one (`robot`: the scenario's
-    [robot] section, naming the file or the bundled arm), the RTR's capsules (its column spanning
-    the heights `theta`'s θ2 visits), capsules between the bodies otherwise."""
+    """How `arm` looks: the geometry of its file where it has one (`arm.source`, resolved where
+    the arm was read; `robot`, the scenario's [robot] section, is not needed for it), the RTR's
+    capsules (its column spanning the heights `theta`'s θ2 visits), capsules between the bodies
+    otherwise."""
     if isinstance(arm, RTR):
         heights = np.asarray(theta)[:, 1] if theta is not None else np.zeros(1)
         reach = float(arm.l2 + arm.l3)
         return rtr_meshes(arm, (min(0.0, float(heights.min())) - 0.3 * reach, float(heights.max()) + 0.3 * reach))
-    if isinstance(arm, TreeArm) and robot is not None and robot.model != "dh":
-        file = robot.file if robot.model in ("urdf", "mjcf") else bundled_file(robot.model)
+    if arm.source is not None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a missing mesh was reported when the arm was read
-            meshes = file_meshes(Path(file), arm, locked=getattr(robot, "locked", None))
+            meshes = file_meshes(Path(arm.source.file), arm, locked=dict(arm.source.locked))
         if meshes:
             return meshes
     return stick_meshes(arm)
@@ -84,42 +82,15 @@ def _poses(arm, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def transported_normals(frame: RotationMinimizingFrame, u: np.ndarray, points: int = TRANSPORT_POINTS) -> np.ndarray:
-    """N1 of a rotation-minimizing frame at the curve parameters `u`: transported from u_ref along
-    `points` points of the curve by the double reflection method (Wang, Jüttler, Zheng, Liu 2008;
-    error O(h^4), ~1e-8 on the bundled paths), linearly interpolated in between - one pass instead
-    of one ODE solve per sample."""
-    u = np.asarray(u, dtype=float)
-    u_ref = float(frame.u_ref)
-    grid = np.unique(np.concatenate([np.linspace(min(u.min(), u_ref), max(u.max(), u_ref), points), [u_ref]]))
-    tangent = jax.jit(jax.vmap(lambda v: jax.jvp(frame.curve.position, (v,), (jnp.ones_like(v),))))
-    r, dr = (np.asarray(a)[: len(grid)] for a in tangent(jnp.asarray(_padded(grid, points + 1))))
-    x, t = r, dr / np.linalg.norm(dr, axis=1, keepdims=True)
-    n = np.empty_like(x)
-    start = int(np.searchsorted(grid, u_ref))
-    n[start] = np.asarray(frame.initial_normal()[0])
-    for order in (range(start, len(grid) - 1), range(start, 0, -1)):
-        for i in order:
-            j = i + 1 if order.step > 0 else i - 1
-            v1 = x[j] - x[i]
-            c1 = v1 @ v1
-            if c1 == 0:
-                n[j] = n[i]
-                continue
-            rl, tl = n[i] - (2 / c1) * (v1 @ n[i]) * v1, t[i] - (2 / c1) * (v1 @ t[i]) * v1
-            v2 = t[j] - tl
-            c2 = v2 @ v2
-            n[j] = rl - (2 / c2) * (v2 @ rl) * v2 if c2 > 0 else rl
-    return np.stack([np.interp(u, grid, n[:, k]) for k in range(3)], 1)
+    """N1 of a rotation-minimizing frame at the curve parameters `u`: the frame's own transport
+    (`RotationMinimizingFrame.states_along`, the double reflection method)."""
+    return frame.states_along(u, points)
 
 
 def _frames(frame, u: np.ndarray) -> dict[str, np.ndarray]:
-    """r, T, N1, N2 at the curve parameters `u` (a transported frame's N1 by `transported_normals`)."""
-    padded = jnp.asarray(_padded(u, MAX_SAMPLES))
-    if isinstance(frame, RotationMinimizingFrame):
-        states = jnp.asarray(_padded(transported_normals(frame, u), MAX_SAMPLES))
-        point = jax.jit(jax.vmap(frame.point))(padded, states)
-    else:
-        point = jax.jit(jax.vmap(frame.point))(padded)
+    """r, T, N1, N2 at the curve parameters `u` (`AbstractPathFrame.along`: a transported frame's
+    N1 carried by the frame itself)."""
+    point = frame.along(_padded(u, MAX_SAMPLES))
     return {k: np.asarray(getattr(point, k))[: len(u)] for k in ("r", "T", "N1", "N2")}
 
 

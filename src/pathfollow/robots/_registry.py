@@ -1,0 +1,74 @@
+"""The arms a scenario's `[robot] model` names: `ARMS`, filled with the built-in ones here, and
+`register` for new ones (docs/design.md, "An arm"; tests/test_extension.py).
+
+A factory is called with the [robot] keys its kind takes (`keys`), each as the scenario gives it
+(numbers as Python floats, lists as lists; the defaults filled in), and returns an `AbstractArm`.
+Make the numbers arrays in the arm (`jnp.asarray`), so that scenarios differing only in numbers
+share one compiled program."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import equinox as eqx
+import jax.numpy as jnp
+
+from .._registry import Kind, Registry
+from ._arm import GRAVITY, AbstractArm
+from ._bundled import panda, ur5, xarm7
+from ._dh import from_dh
+from ._load import from_mjcf, from_urdf
+from ._rtr import PAPER_RTR, RTR
+
+#: `[robot] model` -> its kind
+ARMS = Registry("robot.model")
+
+
+def register(name: str, factory: Callable[..., AbstractArm], *, keys=(), defaults: Mapping[str, Any] | None = None,
+             required=(), doc: str = "", replace: bool = False) -> Kind:
+    """Make `[robot] model = name` build `factory(**keys)`: `keys` are the [robot] keys it takes
+    besides `model` (its own, any names, or the schema's, e.g. tool_offset, g), `defaults` those
+    filled in when left out, `required` those that must be given. Any other [robot] key is bad
+    input for it. Returns the registered `Kind`."""
+    return ARMS.register(name, factory, keys=keys, defaults=defaults, required=required, doc=doc, replace=replace)
+
+
+def _num(x):
+    return jnp.asarray(float(x))
+
+
+def _rtr(variant, l2, l3, m2, m3, g):
+    return RTR(variant=variant, l2=_num(l2), l3=_num(l3), m2=_num(m2), m3=_num(m3), g=_num(g))
+
+
+def _file(read):
+    def make(file, end_effector, tool_offset=None, locked=None):
+        return read(file, end_effector=end_effector, tool_offset=tuple(tool_offset or (0.0, 0.0, 0.0)), locked=locked)
+
+    return make
+
+
+def _dh(joints, convention, g):
+    return from_dh([row if isinstance(row, dict) else row.model_dump() for row in joints], convention=convention, gravity=g)
+
+
+def _bundled(make):
+    def bundled(tool_offset=None):
+        arm = make()
+        if tool_offset is not None:
+            arm = eqx.tree_at(lambda a: a.tool_offset, arm, jnp.asarray(tool_offset, dtype=float))
+        return arm
+
+    return bundled
+
+
+register("rtr", _rtr, defaults={"variant": "physical", **PAPER_RTR}, doc="the paper's RTR (section 5)")
+register("urdf", _file(from_urdf), keys=("tool_offset", "locked"), required=("file", "end_effector"),
+         doc="an arm from a URDF file")
+register("mjcf", _file(from_mjcf), keys=("tool_offset", "locked"), required=("file", "end_effector"),
+         doc="an arm from an MJCF file")
+register("dh", _dh, defaults={"convention": "standard", "g": GRAVITY}, required=("joints",),
+         doc="an arm from a Denavit-Hartenberg table")
+for _name, _make in (("panda", panda), ("ur5", ur5), ("xarm7", xarm7)):
+    register(_name, _bundled(_make), keys=("tool_offset",), doc=f"the bundled {_name}")
