@@ -19,7 +19,9 @@ from __future__ import annotations
 import numpy as np
 from scipy.integrate import solve_ivp
 
-L2, L3, M2, M3, G = 0.9, 1.0, 20.0, 20.0, 9.81
+from pathfollow.robots import PAPER_RTR  # the paper's numbers, written once
+
+L2, L3, M2, M3, G = (PAPER_RTR[k] for k in ("l2", "l3", "m2", "m3", "g"))
 RADIUS, RISE = 1.0, 1.0
 C = np.hypot(RADIUS, RISE)
 KAPPA, TAU = RADIUS / C**2, RISE / C**2

@@ -7,6 +7,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..io import time_to_tolerance
+from ..robots import PAPER_RTR
 from ._claims import claims
 
 TIMES = (50.0, 100.0, 300.0)
@@ -43,7 +44,8 @@ def write_report(path, *, cases, initial: dict, wall_s: float, versions: dict, s
         "",
         "## Scenario",
         "",
-        "- Arm: the RTR of section 5, l₂ = 0.9 m, l₃ = 1 m, m₂ = m₃ = 20 kg, g = 9.81 m/s², dynamics "
+        f"- Arm: the RTR of section 5, l₂ = {PAPER_RTR['l2']:g} m, l₃ = {PAPER_RTR['l3']:g} m, m₂ = m₃ = "
+        f"{PAPER_RTR['m2']:g} kg, g = {PAPER_RTR['g']:g} m/s², dynamics "
         "`variant = \"physical\"` (the printed M₂₃ of (41) is off by a factor l₂, see docs/erratum-41.md; on this "
         "path cos θ₃ ≤ 0.1, so the difference in the figures is below 1e−5 m).",
         "- Path: the helix (42), r(s) = (cos(s/√2), sin(s/√2), s/√2), κ = τ = ½.",

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 from typing import NamedTuple
 
+from ..robots import GRAVITY, PAPER_RTR
+
 
 class KeyDoc(NamedTuple):
     """One scenario key in words (Markdown)."""
@@ -40,16 +42,16 @@ KEY_DOCS: dict[str, KeyDoc] = {
     ),
     "robot.l2": KeyDoc(
         'number > 0',
-        '0.9 (rtr)',
+        f'{PAPER_RTR["l2"]} (rtr)',
         'm',
         'rtr only: length of link 2 (the horizontal arm from the vertical axis to the elbow)',
     ),
-    "robot.l3": KeyDoc('number > 0', '1.0 (rtr)', 'm', 'rtr only: length of link 3 (elbow to end-effector)'),
-    "robot.m2": KeyDoc('number > 0', '20.0 (rtr)', 'kg', 'rtr only: mass of link 2 (homogeneous stick)'),
-    "robot.m3": KeyDoc('number > 0', '20.0 (rtr)', 'kg', 'rtr only: mass of link 3 (homogeneous stick)'),
+    "robot.l3": KeyDoc('number > 0', f'{PAPER_RTR["l3"]} (rtr)', 'm', 'rtr only: length of link 3 (elbow to end-effector)'),
+    "robot.m2": KeyDoc('number > 0', f'{PAPER_RTR["m2"]} (rtr)', 'kg', 'rtr only: mass of link 2 (homogeneous stick)'),
+    "robot.m3": KeyDoc('number > 0', f'{PAPER_RTR["m3"]} (rtr)', 'kg', 'rtr only: mass of link 3 (homogeneous stick)'),
     "robot.g": KeyDoc(
         'number ≥ 0',
-        '9.81 (rtr, dh)',
+        f'{GRAVITY} (rtr, dh)',
         'm/s²',
         "rtr and dh: gravitational acceleration (along −z); URDF/MJCF arms use the file's (MuJoCo's default 9.81 "
         'along −z)',
