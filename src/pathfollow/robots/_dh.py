@@ -10,6 +10,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._limits import MAX_JOINTS
+from ._arm import GRAVITY
 from ._load import ArmFileError
 from ._tree import JOINT_TYPES, TreeArm
 
@@ -104,7 +105,7 @@ def _inertia(i: int, row: DHRow) -> np.ndarray:
 def from_dh(
     rows: Sequence,
     convention: Literal["standard", "modified"] = "standard",
-    gravity: float = 9.81,
+    gravity: float = GRAVITY,
     tool_offset: Sequence[float] = (0.0, 0.0, 0.0),
     home: Sequence[float] | None = None,
     tool_rotation: Sequence | None = None,

@@ -25,6 +25,7 @@ left out."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import re
 import warnings
@@ -38,6 +39,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from .._limits import MAX_JOINTS, MAX_LOCKED, regular_file
+from ._arm import ArmSource
 from ._tree import TreeArm
 
 INSTALL_HINT = "pip install pathfollow[robots]"
@@ -624,7 +626,9 @@ def from_mjcf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None,
     `mujoco_model` for how the file is read (`balance_inertia`). No velocity limits (MJCF has
     none: inf)."""
     model = mujoco_model(path, "mjcf", balance_inertia=balance_inertia)
-    return from_mjmodel(model, end_effector, tool_offset, locked, file=str(path), home=home)
+    arm = from_mjmodel(model, end_effector, tool_offset, locked, file=str(path), home=home)
+    return dataclasses.replace(arm, source=ArmSource(str(path), "mjcf", tuple(sorted((locked or {}).items())),
+                                                     bool(balance_inertia)))
 
 
 def _urdf_velocity_limits(path: Path) -> dict[str, float]:
@@ -666,5 +670,7 @@ def from_urdf(path, end_effector: str, tool_offset=(0.0, 0.0, 0.0), locked=None,
     `locked.get(name, 0.0)`. See `from_mjmodel`; `mujoco_model` for how it is read (visual and
     collision geometry dropped, so `package://` meshes need not exist; `balance_inertia`)."""
     model = mujoco_model(path, "urdf", balance_inertia=balance_inertia)
-    return from_mjmodel(model, _urdf_joint_child(Path(path), end_effector), tool_offset, locked, file=str(path),
-                        velocity_limits=_urdf_velocity_limits(Path(path)), home=home)
+    arm = from_mjmodel(model, _urdf_joint_child(Path(path), end_effector), tool_offset, locked, file=str(path),
+                       velocity_limits=_urdf_velocity_limits(Path(path)), home=home)
+    return dataclasses.replace(arm, source=ArmSource(str(path), "urdf", tuple(sorted((locked or {}).items())),
+                                                     bool(balance_inertia)))
