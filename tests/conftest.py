@@ -5,7 +5,9 @@
   Without callbacks the solves compile and run faster, and can be cached on disk.
 - JAX's persistent compilation cache under .pytest_cache/jax: the two xdist workers share
   compiled solves of the same structure (a cold cache in CI; later local runs reuse it).
-XLA's CPU settings are pathfollow's own (pathfollow/_xla.py, applied at `import pathfollow`).
+XLA's CPU settings are pathfollow's own (pathfollow/_xla.py, applied at `import pathfollow`), and
+so are its 64-bit floats (pathfollow/_jax.py, imported here as the layers that compute do, so that
+a test's own arrays are 64-bit whatever it imports first).
 All are defaults: a variable already set in the environment wins."""
 
 import os
@@ -17,3 +19,4 @@ os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 
 
 import pathfollow  # noqa: E402, F401  (its XLA settings, before any test starts JAX's backend)
+import pathfollow._jax  # noqa: E402, F401  (JAX with 64-bit floats)

@@ -7,6 +7,7 @@ the traced ones in DIR/exported); PATHFOLLOW_NO_CACHE=1 turns both off."""
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 _enabled: Path | None = None
@@ -32,7 +33,6 @@ def enable_compilation_cache() -> Path | None:
     global _enabled
     if os.environ.get("PATHFOLLOW_NO_CACHE"):
         return None
-    import jax
     import platformdirs
 
     path = Path(os.environ.get("PATHFOLLOW_CACHE_DIR") or Path(platformdirs.user_cache_dir("pathfollow")) / "jax")
@@ -40,8 +40,15 @@ def enable_compilation_cache() -> Path | None:
         path.mkdir(parents=True, exist_ok=True)
     except OSError:
         return None  # an unwritable cache is no reason to fail; we compile instead
-    jax.config.update("jax_compilation_cache_dir", str(path))
-    jax.config.update("jax_persistent_cache_min_compile_time_secs", 0.0)
-    jax.config.update("jax_persistent_cache_min_entry_size_bytes", 0)
+    settings = {"jax_compilation_cache_dir": str(path), "jax_persistent_cache_min_compile_time_secs": 0.0,
+                "jax_persistent_cache_min_entry_size_bytes": 0}
+    if "jax" in sys.modules:  # in a process that already has JAX (tests, a notebook)
+        import jax
+
+        for name, value in settings.items():
+            jax.config.update(name, value)
+    else:  # without importing it (a command's --help needs no JAX): JAX reads them when it is imported
+        for name, value in settings.items():
+            os.environ[name.upper()] = str(value)
     _enabled = path
     return path

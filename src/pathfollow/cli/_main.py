@@ -21,13 +21,12 @@ import time
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 
-from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
+from .._exit import EXIT_BAD_INPUT, EXIT_INTERNAL
 from ..sweep import KEY_HELP
 from ._interrupt import Interrupted, interruptible
 from ._interrupt import check as check_interrupted
@@ -156,16 +155,19 @@ def run(
 
 
 def _run(source: str, out: Path, overrides: list[str], progress: bool | None, figures: bool = False, view: bool = True):
-    from ..io import parameter_columns, summarize, write_run
-    from ..scenario import ScenarioError, build, load_scenario, to_toml
+    from ..scenario import ScenarioError, load_scenario  # no JAX until the scenario is valid
 
     if out.exists() and not out.is_dir():
         _fail(f"--out {out}: exists and is not a directory")
     try:
         scenario, label = load_scenario(source, overrides)
+        from ..scenario import build
+
         built = build(scenario, label)
     except ScenarioError as err:
         _fail(str(err))
+    from ..io import parameter_columns, summarize, write_run
+    from ..scenario import to_toml
     from ._cache import exported_solves
 
     start = time.perf_counter()
@@ -192,6 +194,7 @@ def _figures(built, name: str):
 
     def draw(stage, columns):
         import matplotlib
+        import numpy as np
 
         from ..plots import run_figure, save
 
@@ -228,6 +231,7 @@ def _frames(built, columns, name: str):
     """frames.png: the Frenet frame and the rotation-minimizing frame along the path the run visited."""
     import jax
     import jax.numpy as jnp
+    import numpy as np
 
     from ..geometry import FrenetFrame
     from ..plots import frames_figure

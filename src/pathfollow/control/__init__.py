@@ -2,6 +2,7 @@
 (36) and the dynamic controller (37) - redundancy resolution for arms with n > 3 joints, and the
 tool's orientation along the path for arms with n >= 6 joints."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._adaptive import AdaptiveController, regressor
 from ._dynamic import LAWS, AbstractDynamicController, DynamicController
 from ._kinematic import FORMULATIONS, NEAR_PATH, KinematicController

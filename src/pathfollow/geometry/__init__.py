@@ -1,6 +1,7 @@
 """Curves, their Serret-Frenet apparatus (3)-(6), adapted path frames with the path
 kinematics in them, the orthogonal projection (7) and arc length."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._arclength import arc_length, parameter_at_arc_length
 from ._curve import AbstractCurve, FrenetSerret
 from ._frames import ZERO_BAND, AbstractPathFrame, FrenetFrame, PathPoint, frame_range

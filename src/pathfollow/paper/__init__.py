@@ -2,6 +2,7 @@
 claims (one definition, read by the report and the tests), Figures 5-12 and the two past it,
 report.md, and `reproduce`, which the command line calls."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._cases import FIGURES, GAINS, PaperFigures, paper_cases
 from ._claims import (
     CLAIMS,

@@ -2,6 +2,7 @@
 seen through `measure`. The rigid-body plant simulates an arm model's equations of motion; the
 MuJoCo plant the arm's file in MuJoCo; a noisy measurement wraps any plant."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._mujoco import INTEGRATORS, RTR_MJCF, MuJoCoPlant, MuJoCoSimulator
 from ._noisy import NoisyMeasurement, NoisyState
 from ._plant import AbstractPlant, rk4_steps

@@ -4,6 +4,7 @@ differentiation, and any fixed-base arm of revolute and prismatic joints (`TreeA
 composite-rigid-body algorithm and C theta' + D by recursive Newton-Euler) read from a URDF or
 MJCF file or a Denavit-Hartenberg table, with three bundled arms."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._arm import AbstractArm
 from ._bundled import bundled_file, example_robot_data_file, panda, ur5, xarm7
 from ._dh import DHRow, from_dh

@@ -1,22 +1,38 @@
 """Scenario files (TOML, docs/reference/scenario-keys.md): validated, then built into a closed loop."""
 
-from ._build import (
-    Built,
-    build,
-    build_loop,
-    make_arm,
-    make_curve,
-    make_frame,
-    make_reference,
-    path_u0,
-    plant_arm,
-    resolve,
-    start_arguments,
-)
+from typing import TYPE_CHECKING
+
 from ._expressions import MAX_DEPTH, MAX_LENGTH, MAX_NODES, ExpressionError, Formula, parse_expression
 from ._keys import KEY_DOCS, KeyDoc
 from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._schema import Scenario
+
+if TYPE_CHECKING:
+    from ._build import (
+        Built,
+        build,
+        build_loop,
+        make_arm,
+        make_curve,
+        make_frame,
+        make_reference,
+        path_u0,
+        plant_arm,
+        resolve,
+        start_arguments,
+    )
+
+
+def __getattr__(name: str):
+    # `build` and its kin (_build.py: the objects of the loop, JAX) on first use, JAX with 64-bit floats first:
+    # loading and validating a scenario needs no JAX (the command line's bad-input errors, issue 21)
+    if name in __all__:
+        from .. import _jax  # noqa: F401
+        from . import _build
+
+        return getattr(_build, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = [
     "BUNDLED",

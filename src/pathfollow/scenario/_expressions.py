@@ -30,18 +30,22 @@ import operator
 import tokenize
 from collections.abc import Callable
 
-import jax.numpy as jnp
 
-FUNCTIONS: dict[str, Callable] = {
-    "sin": jnp.sin,
-    "cos": jnp.cos,
-    "tan": jnp.tan,
-    "exp": jnp.exp,
-    "log": jnp.log,
-    "sqrt": jnp.sqrt,
-    "abs": jnp.abs,
-}
-CONSTANTS = {"pi": float(jnp.pi)}
+def _jnp(name: str) -> Callable:
+    """jax.numpy's function `name`, looked up when called: parsing and checking a scenario needs
+    no JAX (the command line's bad-input errors, issue 21)."""
+
+    def f(x):
+        from .._jax import jnp
+
+        return getattr(jnp, name)(x)
+
+    f.__name__ = f.__qualname__ = name
+    return f
+
+
+FUNCTIONS: dict[str, Callable] = {name: _jnp(name) for name in ("sin", "cos", "tan", "exp", "log", "sqrt", "abs")}
+CONSTANTS = {"pi": math.pi}
 #: the longest expression accepted (characters)
 MAX_LENGTH = 50_000
 #: the deepest nesting accepted (parentheses, function calls, powers, unary signs; a chain of

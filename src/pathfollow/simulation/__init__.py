@@ -1,6 +1,7 @@
 """The closed loop (1) + (36) + (37): its typed state, its signals, the start check, the driver
 (diffrax), the outcome enumeration and the Result."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._closed_loop import ClosedLoop, Kinematics, Signals
 from ._exported import ExportedSolveCache
 from ._metrics import run_metrics, run_metrics_sampled

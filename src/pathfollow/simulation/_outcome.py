@@ -9,6 +9,8 @@ import dataclasses
 import equinox as eqx
 import numpy as np
 
+from .._exit import EXIT_BAD_INPUT, EXIT_DONE, EXIT_INTERNAL, EXIT_STOPPED
+
 
 class RESULTS(eqx.Enumeration):
     """Every way a run can end. A message may quote the run's limits ({tube}, {kappa_min}, ...)."""
@@ -59,9 +61,6 @@ class Kind:
     event: str | None
     exit_code: int
 
-
-#: exit codes of the command line
-EXIT_DONE, EXIT_INTERNAL, EXIT_BAD_INPUT, EXIT_STOPPED = 0, 1, 2, 3
 
 KINDS: dict[str, Kind] = {
     "completed": Kind("done", None, EXIT_DONE),

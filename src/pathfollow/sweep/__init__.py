@@ -2,23 +2,43 @@
 here or on a dask.distributed cluster; one row of metrics per case; an unfinished sweep's chunks
 on disk, to resume it."""
 
+from typing import TYPE_CHECKING
+
 from ._columns import INVALID_DOC, METRIC_DOCS, TRAJECTORIES_DOCS
-from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
 from ._keys import KEY_HELP, NEEDS, SWEEPABLE, Key, Sweepable, case_overrides, key_names, sweepable_keys
-from ._run import (
-    TRAJECTORY_SIGNALS,
-    Sweep,
-    Template,
-    apply_case,
-    case_start,
-    chunk_bounds,
-    make_template,
-    prepare,
-    run_chunk,
-    run_sweep,
-    solve_chunks,
-)
-from ._store import MANIFEST, PARTS, Parts, ResumeError, differences, fingerprint
+
+if TYPE_CHECKING:
+    from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
+    from ._run import (
+        TRAJECTORY_SIGNALS,
+        Sweep,
+        Template,
+        apply_case,
+        case_start,
+        chunk_bounds,
+        make_template,
+        prepare,
+        run_chunk,
+        run_sweep,
+        solve_chunks,
+    )
+    from ._store import MANIFEST, PARTS, Parts, ResumeError, differences, fingerprint
+
+
+def __getattr__(name: str):
+    # the rest on first use: the grid (NumPy), the store (the scenario layer) and the solves (_run.py,
+    # JAX, with 64-bit floats first): the list of sweepable keys needs none of them (the command
+    # line's --help, issue 21)
+    if name in __all__:
+        from importlib import import_module
+
+        for module in ("._grid", "._store", "._run"):
+            if module == "._run":
+                from .. import _jax  # noqa: F401
+            if hasattr(found := import_module(module, __name__), name):
+                return getattr(found, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
 
 __all__ = ["INVALID_DOC", "KEY_HELP", "MANIFEST", "METRIC_DOCS", "NEEDS", "PARTS", "SWEEPABLE", "TRAJECTORIES_DOCS",
            "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Parts", "ResumeError", "Sweep", "Sweepable", "Template",

@@ -1,7 +1,10 @@
 """The scenario keys a sweep can vary, and where each number goes in a case: the closed loop (the
 plant's arm and the controller's model, the frame, the reference, the gains), the start, or the
 numerical choices. Keys with a joint index (`controller.kd[i]`, `initial.dtheta[i]`) exist for
-each joint of the built arm."""
+each joint of the built arm.
+
+JAX and equinox are imported by the setters when they run, not here: the list of keys (the
+command line's --grid help, the check of a --grid) needs no JAX (issue 21)."""
 
 from __future__ import annotations
 
@@ -9,12 +12,6 @@ import dataclasses
 import re
 import tomllib
 from collections.abc import Callable
-
-import equinox as eqx
-import jax
-import jax.numpy as jnp
-
-from ..scenario import plant_arm
 
 ARM_KEYS = ("l2", "l3", "m2", "m3", "g")
 
@@ -34,6 +31,8 @@ def _arm(field: str) -> Callable:
     """The RTR's numbers: the robot is both the plant's arm and the controller's model."""
 
     def set_(case, v):
+        import equinox as eqx
+
         case["loop"] = eqx.tree_at(
             lambda l: (getattr(l.plant.arm, field), getattr(l.controller.model, field)), case["loop"], (v, v)
         )
@@ -42,12 +41,17 @@ def _arm(field: str) -> Callable:
 
 def _at(get) -> Callable:
     def set_(case, v):
+        import equinox as eqx
+
         case["loop"] = eqx.tree_at(get, case["loop"], v)
     return set_
 
 
 def _vector(get, i: int | None) -> Callable:
     def set_(case, v):
+        import equinox as eqx
+        import jax.numpy as jnp
+
         old = get(case["loop"])
         case["loop"] = eqx.tree_at(get, case["loop"], jnp.full(old.shape, v) if i is None else old.at[i].set(v))
     return set_
@@ -64,6 +68,8 @@ def _plant(name: str, i: int | None = None, size: int = 1) -> Callable:
     by `finish_case` (an absent base value starts from no payload / unit scale)."""
 
     def set_(case, v):
+        import jax.numpy as jnp
+
         base = case[name]
         if base is None:
             base = jnp.zeros(3) if name == "payload_com" else jnp.ones(size) if name == "mass_scale" else jnp.asarray(0.0)
@@ -75,6 +81,10 @@ def _plant(name: str, i: int | None = None, size: int = 1) -> Callable:
 def _seed(case, v):
     """The noise's seed: the key as `plants.NoisyMeasurement.seeded` makes it (the same draws as a
     single run with plant.seed = v)."""
+    import equinox as eqx
+    import jax
+    import jax.numpy as jnp
+
     key = jax.random.key_data(jax.random.key(jnp.asarray(v).astype(jnp.uint32)))
     case["loop"] = eqx.tree_at(lambda l: l.plant.key, case["loop"], key)
 
@@ -84,6 +94,10 @@ def finish_case(case) -> None:
     robot's (`scenario.plant_arm`; inside a noisy measurement where there is one)."""
     if not case.pop("plant_changed", False):
         return
+    import equinox as eqx
+
+    from ..scenario import plant_arm
+
     arm = plant_arm(case["arm"], case["mass_scale"], case["payload_mass"], case["payload_com"])
     loop = case["loop"]
     where = (lambda l: l.plant.plant.arm) if hasattr(loop.plant, "plant") else (lambda l: l.plant.arm)

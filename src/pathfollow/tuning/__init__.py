@@ -2,6 +2,7 @@
 the whole simulation (reverse mode through diffrax, or the sampled loop's scan), under torque and
 error constraints; `pathfollow tune`."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._objectives import OBJECTIVES, WIDTH, Constraints, Objective, constraint_values, merit, parse_objective, ratios
 from ._optimize import TuneResult, tune
 from ._outputs import before_after_figure, objective_figure, summary, write_tune

@@ -2,6 +2,7 @@
 moving along the path, its trace coloured by the distance to the path, the errors with a time
 cursor) and the report of a sweep (report.html)."""
 
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._page import page_data, plotly_gz, view_html, write_view
 from ._report import DEFAULT_METRIC, METRIC_PREFIXES, report_data, report_html, report_kind, rerun_commands, write_report
 from ._run import RUN_FILES, ViewError, read_csv, run_scene, scene_of_folder, write_folder_view
