@@ -38,6 +38,7 @@ def test_run_writes_the_trajectory_contract(tmp_path):
     np.testing.assert_allclose(data["s_d"], 0.1 * data["t"], atol=1e-15)
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "done" and summary["reason"] is None and summary["t_final"] == 20
+    assert summary["reference"] == {"s_d": "linear", "rate": 0.1}  # as the scenario writes it (issue 21)
     assert summary["final"]["e_2"] == pytest.approx(data["e_2"][-1], rel=1e-15)
     assert summary["solver"]["num_steps"] > 0 and "jax" in summary["versions"]
     resolved, _ = load_scenario(str(out / "scenario.toml"))

@@ -177,7 +177,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop,
-                        program_cache=None if cache is None else cache.counts)
+                        program_cache=None if cache is None else cache.counts, scenario=built.scenario)
     draws = [d for d, wanted in ((_figures(built, name), figures), (_view(built, name, result), view)) if wanted]
     write_run(out, result, summary, to_toml(built.scenario),
               extra=(lambda stage, columns: [d(stage, columns) for d in draws]) if draws else None,

@@ -41,8 +41,9 @@ SUMMARY_DOCS: dict[str, str] = {
         'its length L in m (`null`: unbounded) — written by the command line'
     ),
     "reference": (
-        '`{s_d, …}`: the kind of s_d (`quadratic` for linear and quadratic, `profile`, `expression`) and its '
-        'numbers (a profile: `s0`, `s1`, `v_max`, `a_max`, `tolerance`, `t_final`)'
+        '`{s_d, …}`: s_d as the scenario writes it (`linear`, `quadratic`, `profile` or the formula\'s text) and '
+        'its numbers (linear: `rate`; quadratic: `c0`, `c1`, `c2`; a profile: `s0`, `s1`, `v_max`, `a_max`, '
+        '`tolerance`, `t_final`) — written by the command line'
     ),
     "law": '`"computed"` or `"adaptive"`: the dynamic law (`controller.law`) — written by the command line',
     "estimate": (
@@ -73,16 +74,24 @@ def versions() -> dict:
     }
 
 
-def describe_path(loop) -> dict:
+def describe_path(loop, scenario=None) -> dict:
     """The path and the reference of a loop, for summary.json: the curve's type, the frame in
-    use, the path's length L [m] (None: unbounded), whether it is closed, and s_d's kind with its
-    numbers (a profile: v_max, a_max, its end time t_final and the tolerance of arrival)."""
+    use, the path's length L [m] (None: unbounded), whether it is closed, and s_d as `scenario`
+    (the run's, where given) writes it - "linear", "quadratic", "profile" or the formula's text -
+    with its numbers (linear: its rate; a profile: v_max, a_max, its end time t_final and the
+    tolerance of arrival). A linear s_d is built as a quadratic (so that the two batch together):
+    without the scenario it is reported as the loop has it."""
     frame, curve = loop.frame, loop.frame.curve
     length = curve.length()
     s_d = loop.controller.kinematic.reference.s_d
-    reference = {"s_d": type(s_d).__name__.lower()}
-    for key in ("rate", "c0", "c1", "c2", "s0", "s1", "v_max", "a_max", "tolerance", "t_final"):
-        value = getattr(s_d, key, None)
+    written = None if scenario is None else scenario.reference.s_d
+    reference = {"s_d": written if written is not None else getattr(s_d, "text", None) or type(s_d).__name__.lower()}
+    if written == "linear" and not hasattr(s_d, "rate"):  # built as the quadratic c1 t
+        numbers = {"rate": s_d.c1}
+    else:
+        numbers = {key: getattr(s_d, key, None)
+                   for key in ("rate", "c0", "c1", "c2", "s0", "s1", "v_max", "a_max", "tolerance", "t_final")}
+    for key, value in numbers.items():
         if value is not None and np.ndim(value) == 0:
             reference[key] = float(np.asarray(value))
     return {"path": {"type": type(curve).__name__, "frame": frame.name, "closed": bool(curve.closed),
@@ -91,7 +100,9 @@ def describe_path(loop) -> dict:
 
 
 def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | None = None, loop=None,
-              program_cache: dict | None = None) -> dict:
+              program_cache: dict | None = None, scenario=None) -> dict:
+    """summary.json of a run (SUMMARY_DOCS); `loop` adds its path, reference and law, `scenario`
+    (the run's resolved Scenario) says its reference as the file writes it (`describe_path`)."""
     r, cols = result, trajectory_columns(result)
     n = r.signals.torque.shape[1]
     final = lambda k: float(cols[k][-1])  # noqa: E731
@@ -128,7 +139,7 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
             f"u{i + 1}": float(np.sum(0.5 * (sat[1:, i] + sat[:-1, i]) * np.diff(t)) / span) if span > 0 else 0.0
             for i in range(n)}
     if loop is not None:
-        summary.update(describe_path(loop))
+        summary.update(describe_path(loop, scenario))
         summary["law"] = "adaptive" if hasattr(loop.controller, "parameter_names") else "computed"
         params = parameter_columns(r, loop)
         if params is not None:  # the adaptive law's estimate at the start and at the end

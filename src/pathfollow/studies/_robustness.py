@@ -60,7 +60,7 @@ def robustness_study(out: Path, *, engine: str = "mujoco", t_end: float | None =
             result = built.simulate(progress=False)
             wall = time.perf_counter() - start
             summary = summarize(result, scenario_name=f"robustness {case.name}", state0=built.state0, wall_s=wall,
-                                loop=built.loop)
+                                loop=built.loop, scenario=built.scenario)
             columns = trajectory_columns(result)
             params = parameter_columns(result, built.loop)
             write_csv(stage / f"{case.name}.csv", columns)
