@@ -149,8 +149,8 @@ def test_defaults_are_the_papers_values():
     assert (s.robot.l2, s.robot.l3, s.robot.m2, s.robot.m3, s.robot.g) == (0.9, 1.0, 20.0, 20.0, 9.81)
     assert s.robot.variant == "physical" and s.controller.formulation == "consistent"
     assert s.path.type == "helix" and (s.path.radius, s.path.rise) == (1.0, 1.0)
-    # K_d: one number per joint, broadcast to the built arm's joints
-    assert s.controller.kd == [50.0] and s.controller.kp == [0.05] * 3
+    # K_d: one number per joint, broadcast to the built arm's joints; left out, the RTR's is the paper's 50
+    assert s.controller.kd is None and s.controller.kp == [0.05] * 3
     assert resolve(s, 3, "defaults").controller.kd == [50.0] * 3 and resolve(s, 3, "d").initial.dtheta == [0.0] * 3
     assert s.initial.offset == [0.1, 0.1]
 

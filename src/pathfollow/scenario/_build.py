@@ -25,6 +25,7 @@ from ..control import (
     Profile,
     Quadratic,
     Reference,
+    damping_gains,
     tool_rotation_from_rpy,
 )
 from ..geometry import (
@@ -362,11 +363,19 @@ def per_joint(values: list[float], n: int, key: str, label: str, what: str = "jo
     return list(values)
 
 
-def resolve(scenario: Scenario, n: int, label: str) -> Scenario:
+#: the RTR's K_d where the scenario gives none: the paper's (section 5)
+RTR_KD = 50.0
+
+
+def resolve(scenario: Scenario, n: int, label: str, arm: AbstractArm | None = None) -> Scenario:
     """The scenario with per-joint lists of n entries (K_d broadcast, theta' zero if left out) and
-    MuJoCo's timestep (period / substeps if left out)."""
+    MuJoCo's timestep (period / substeps if left out). K_d left out: the RTR's RTR_KD, an arm from
+    a file's from its inertia (`control.damping_gains` of `arm`, made from [robot] where not given)."""
     ctl, ini = scenario.controller, scenario.initial
-    kd = per_joint(ctl.kd, n, "[controller] kd", label)
+    kd = ctl.kd
+    if kd is None:
+        kd = [RTR_KD] if scenario.robot.model == "rtr" else damping_gains(arm or make_arm(scenario.robot, label=label))
+    kd = per_joint(kd, n, "[controller] kd", label)
     dtheta = [0.0] * n if ini.dtheta is None else ini.dtheta
     if len(dtheta) != n:
         raise ScenarioError(label, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
@@ -390,7 +399,7 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
     if ctl.formulation == "paper" and arm.n_joints != 3:
         raise ScenarioError(label, "[controller] formulation", f'"paper" needs 3 joints (the paper\'s P is square); '
                                    f'the arm has {arm.n_joints}: use "consistent"')
-    scenario = resolve(scenario, arm.n_joints, label)
+    scenario = resolve(scenario, arm.n_joints, label, arm)
     ctl = scenario.controller
     frame = make_frame(scenario.path, sim, label)
     reference = make_reference(scenario.reference, scenario.initial.s0, frame.curve, label)

@@ -308,9 +308,11 @@ KEY_DOCS: dict[str, KeyDoc] = {
     "controller.kp": KeyDoc('number or 3 numbers > 0', '0.05 (each)', '1/s', 'K_p for (s, q2, q3)'),
     "controller.kd": KeyDoc(
         'number or one number > 0 per joint',
-        '50.0 (each)',
+        "the RTR: 50.0 (each); an arm from a file: about 10/s times the diagonal of M at its home posture, "
+        "each to two digits (`control.damping_gains`), written in the resolved scenario.toml",
         'N·m·s/rad, N·s/m',
-        'K_d of (37), one per joint',
+        "K_d of (37), one per joint; against the arm's inertia it sets how fast the velocity errors decay "
+        "(K_d,i / M_ii): a large K_d on a light wrist makes the loop stiff (a max_steps stop says so)",
     ),
     "controller.q2_switch": KeyDoc(
         'number > 0',

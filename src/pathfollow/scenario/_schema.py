@@ -373,7 +373,9 @@ class Task(Section):
 
 class Controller(Section):
     """[controller]: formulation "consistent" (default) or "paper"; K_p (a number or one per path
-    coordinate s, q2, q3), K_d (a number or one per joint);
+    coordinate s, q2, q3), K_d (a number or one per joint; left out: the paper's 50 for the RTR, and
+    for an arm from a file about 10/s times M's diagonal at its home posture, `control.damping_gains`,
+    so that the loop is not stiff; the resolved scenario.toml gives the numbers);
     q2_switch: |q2| below which the paper's law is singular enough to hand over to the consistent
     one (near_path = "switch", default) or to stop the run (near_path = "stop"); model_variant:
     the RTR variant the dynamic controller (37) uses as its model of M, C, D (default: the
@@ -389,7 +391,7 @@ class Controller(Section):
 
     formulation: Literal["consistent", "paper"] = "consistent"
     kp: Triple = [0.05, 0.05, 0.05]
-    kd: PerJoint = [50.0]
+    kd: PerJoint | None = None  # None: RTR_KD for the RTR, else derived from the arm (`resolve`)
     q2_switch: Positive = 1e-3
     near_path: Literal["switch", "stop"] = "switch"
     model_variant: Literal["physical", "paper"] | None = None

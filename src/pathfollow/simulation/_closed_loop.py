@@ -6,13 +6,14 @@ the sampled output, the events (stage 1) and the metrics all read it."""
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Callable
 
 import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..control import AbstractDynamicController, FreeOrientation, Profile
+from ..control import AbstractDynamicController, FreeOrientation, Profile, stiffness
 from ..geometry import AbstractPathFrame, PathPoint
 from ..plants import AbstractPlant
 from ._state import LoopState
@@ -192,4 +193,6 @@ class ClosedLoop(eqx.Module):
         """The limits that outcome messages quote."""
         ctrl = self.controller
         return {"singular_margin": float(ctrl.singular_margin), "q2_switch": float(ctrl.kinematic.q2_switch),
-                "limit_margin": float(ctrl.limit_margin), **self.frame.limit_values()}
+                "limit_margin": float(ctrl.limit_margin), **self.frame.limit_values(),
+                # K_d against M, for a max_steps stop's likely cause (computed only for that message)
+                "stiffness": functools.partial(stiffness, ctrl.model, ctrl.kd)}

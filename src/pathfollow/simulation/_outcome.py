@@ -45,7 +45,7 @@ class RESULTS(eqx.Enumeration):
         "the reference s_d reached the end of the path (L = {length:g} m), where the foot point would "
         "leave it; use s_d = \"profile\" to arrive there at rest, or a shorter t_end"
     )
-    max_steps = "the ODE solver took more than max_steps = {max_steps} steps (a discontinuity or stiffness?)"
+    max_steps = "the ODE solver took more than max_steps = {max_steps} steps{likely}"
     solver_failed = "the ODE solver failed (non-finite values?) - check the expressions and the limits"
     invalid_start = (
         "the start is not valid: out of reach, outside the tube, not a unique projection, no frame "
@@ -130,7 +130,21 @@ def describe(outcome, values: dict | None = None) -> str | None:
     if name == "completed":
         return None
     values = _Blank(values or {})
+    if name == "max_steps":
+        values["likely"] = _likely_cause(values.get("stiffness"))
     if name == "curvature_zero":
         u = values.get("u_zero")
         values["where"] = "a zero of the curvature" if u is None or not np.isfinite(u) else f"u = {u:.10g}"
     return RESULTS._index_to_message[code_of(name)].format_map(values)
+
+
+def _likely_cause(stiffness) -> str:
+    """What a max_steps stop likely comes from: a stiff K_d against the arm's inertia, where
+    `stiffness` (`control.Stiffness`, or a function giving it: `ClosedLoop.limit_values`) says so."""
+    try:
+        found = stiffness() if callable(stiffness) else stiffness
+    except Exception:  # a hint never fails the report of a run
+        found = None
+    if found is not None and getattr(found, "stiff", False):
+        return f"; the likely cause: {found}"
+    return " (a discontinuity or stiffness?)"
