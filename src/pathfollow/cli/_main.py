@@ -21,14 +21,13 @@ import time
 from pathlib import Path
 from typing import Annotated
 
-import numpy as np
 import typer
 from rich.console import Console
 from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
-from ..simulation import EXIT_BAD_INPUT, EXIT_INTERNAL
+from .._exit import EXIT_BAD_INPUT, EXIT_INTERNAL
 from ..sweep import KEY_HELP
 from ._interrupt import Interrupted, interruptible
 from ._interrupt import check as check_interrupted
@@ -186,15 +185,18 @@ def run(
 
 
 def _run(source: str, out: Path, overrides: list[str], progress: bool | None, figures: bool = False, view: bool = True):
-    from ..io import parameter_columns, summarize, write_run
-    from ..scenario import ScenarioError, build, load_scenario, to_toml
+    from ..scenario import ScenarioError, load_scenario  # no JAX until the scenario is valid
 
     _check_out(out)
     try:
         scenario, label = load_scenario(source, overrides)
+        from ..scenario import build
+
         built = build(scenario, label)
     except ScenarioError as err:
         _fail(str(err))
+    from ..io import parameter_columns, summarize, write_run
+    from ..scenario import to_toml
     from ._cache import exported_solves
 
     start = time.perf_counter()
@@ -204,7 +206,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     wall = time.perf_counter() - start
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop,
-                        program_cache=None if cache is None else cache.counts)
+                        program_cache=None if cache is None else cache.counts, scenario=built.scenario)
     draws = [d for d, wanted in ((_figures(built, name), figures), (_view(built, name, result), view)) if wanted]
     write_run(out, result, summary, to_toml(built.scenario),
               extra=(lambda stage, columns: [d(stage, columns) for d in draws]) if draws else None,
@@ -221,6 +223,7 @@ def _figures(built, name: str):
 
     def draw(stage, columns):
         import matplotlib
+        import numpy as np
 
         from ..plots import run_figure, save
 
@@ -255,6 +258,8 @@ def _view(built, name: str, result):
 
 def _frames(built, columns, name: str):
     """frames.png: the Frenet frame and the rotation-minimizing frame along the path the run visited."""
+    import numpy as np
+
     from ..geometry import FrenetFrame
     from ..plots import frames_figure
 

@@ -14,7 +14,7 @@ except ImportError:  # pragma: no cover - an older typer uses click itself
     from click import echo
     from click import exceptions as click_exceptions
 
-from ..simulation import EXIT_BAD_INPUT
+from .._exit import EXIT_BAD_INPUT
 
 
 def _one_line(err, group_ctx=None):

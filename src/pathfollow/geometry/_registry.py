@@ -14,12 +14,10 @@ from typing import Any
 
 import jax.numpy as jnp
 
-from .._registry import Kind, Registry
+from .._kinds import FRAMES
+from .._registry import Kind
 from ._frames import AbstractPathFrame, FrenetFrame
 from ._rotation_minimizing import RotationMinimizingFrame
-
-#: `[path] frame` -> its kind
-FRAMES = Registry("path.frame")
 
 
 def register_frame(name: str, factory: Callable[..., AbstractPathFrame], *, keys=(),
@@ -42,6 +40,4 @@ def _rotation_minimizing(curve, tube, u0, kappa_min, normal=None):
         raise ValueError(f"normal: {err}") from None
 
 
-register_frame("frenet", _frenet, doc="the Serret-Frenet frame (3)-(6), the paper's")
-register_frame("rotation-minimizing", _rotation_minimizing, keys=("normal",),
-               doc="the rotation-minimizing frame, transported (exists where kappa = 0)")
+# the built-in kinds are declared, with these factories by name, in pathfollow/_kinds.py

@@ -16,14 +16,12 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from .._registry import Kind, Registry
+from .._kinds import PLANTS
+from .._registry import Kind
 from ..robots import RTR, TreeArm
 from ._mujoco import MuJoCoPlant
 from ._plant import AbstractPlant
 from ._rigid_body import RigidBodyPlant
-
-#: `[plant] engine` -> its kind
-PLANTS = Registry("plant.engine")
 
 
 def register(name: str, factory: Callable[..., AbstractPlant], *, keys=(), defaults: Mapping[str, Any] | None = None,
@@ -69,8 +67,4 @@ def _mujoco(arm, *, model, torque_limit, mass_scale, payload, period, substeps, 
     return plant
 
 
-register("jax", _rigid_body, keys=("damping",), doc="the arm's own equations of motion (1)")
-register("mujoco", _mujoco, keys=("timestep", "integrator"), defaults={"integrator": "RK4"}, batched=False,
-         sampled=True, doc="the arm's file simulated by MuJoCo")
-PLANTS["mujoco"].options["refuses"] = {"damping": 'MuJoCo simulates the arm file\'s own joint damping; "damping" is for '
-                                                  'engine = "jax"'}
+# the built-in kinds are declared, with these factories by name, in pathfollow/_kinds.py

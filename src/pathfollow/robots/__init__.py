@@ -5,7 +5,9 @@ composite-rigid-body algorithm and C theta' + D by recursive Newton-Euler) read 
 MJCF file or a Denavit-Hartenberg table, with three bundled arms; `register` adds an arm a
 scenario's `[robot] model` can name."""
 
-from ._arm import GRAVITY, AbstractArm, ArmSource
+from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
+from .._kinds import GRAVITY, PAPER_RTR
+from ._arm import AbstractArm, ArmSource
 from ._bundled import bundled_file, example_robot_data_file, panda, ur5, xarm7
 from ._dh import DHRow, from_dh
 from ._energy import EnergyArm, christoffel_coriolis, christoffel_coriolis_times, stick_kinetic_energy
@@ -22,7 +24,7 @@ from ._load import (
     resolve_mesh,
 )
 from ._registry import ARMS, register
-from ._rtr import PAPER_RTR, RTR, RTR_MJCF, rtr_as_sticks
+from ._rtr import RTR, RTR_MJCF, rtr_as_sticks
 from ._tree import TreeArm
 from ._visual import MAX_FACES, LinkMesh, capsule, file_meshes, rtr_meshes, stick_meshes
 

@@ -10,10 +10,8 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
+from .._kinds import GRAVITY  # noqa: F401  (re-exported: robots.GRAVITY)
 from ..geometry import solve_small
-
-#: gravitational acceleration [m/s^2] (along -z) where no file gives one: the RTR's and a DH table's default
-GRAVITY = 9.81
 
 
 @dataclasses.dataclass(frozen=True)

@@ -9,8 +9,8 @@ from typing import Literal, NamedTuple
 import jax.numpy as jnp
 import numpy as np
 
+from .._kinds import GRAVITY
 from .._limits import MAX_JOINTS
-from ._arm import GRAVITY
 from ._load import ArmFileError
 from ._tree import JOINT_TYPES, TreeArm
 

@@ -14,15 +14,13 @@ from typing import Any
 import equinox as eqx
 import jax.numpy as jnp
 
-from .._registry import Kind, Registry
-from ._arm import GRAVITY, AbstractArm
+from .._kinds import ARMS
+from .._registry import Kind
+from ._arm import AbstractArm
 from ._bundled import panda, ur5, xarm7
 from ._dh import from_dh
 from ._load import from_mjcf, from_urdf
-from ._rtr import PAPER_RTR, RTR
-
-#: `[robot] model` -> its kind
-ARMS = Registry("robot.model")
+from ._rtr import RTR
 
 
 def register(name: str, factory: Callable[..., AbstractArm], *, keys=(), defaults: Mapping[str, Any] | None = None,
@@ -65,16 +63,7 @@ def _bundled(make):
     return bundled
 
 
-register("rtr", _rtr, defaults={"variant": "physical", **PAPER_RTR}, doc="the paper's RTR (section 5)")
-register("urdf", _file(from_urdf), keys=("tool_offset", "locked"), defaults={"balance_inertia": False},
-         required=("file", "end_effector"), doc="an arm from a URDF file")
-register("mjcf", _file(from_mjcf), keys=("tool_offset", "locked"), defaults={"balance_inertia": False},
-         required=("file", "end_effector"), doc="an arm from an MJCF file")
-register("dh", _dh, keys=("tool_offset", "tool_rotation"), defaults={"convention": "standard", "g": GRAVITY},
-         required=("joints",), doc="an arm from a Denavit-Hartenberg table")
-for _name, _make in (("panda", panda), ("ur5", ur5), ("xarm7", xarm7)):
-    register(_name, _bundled(_make), keys=("tool_offset",), doc=f"the bundled {_name}")
-for _name in ("urdf", "mjcf"):
-    ARMS[_name].options["refuses"] = {"tool_rotation": f'not used with model = "{_name}" (a DH table\'s; an arm file\'s tool '
-                                                       "has its end_effector's axes: name a link, body or site with the "
-                                                       "tool's)"}
+_urdf, _mjcf = _file(from_urdf), _file(from_mjcf)
+_panda, _ur5, _xarm7 = _bundled(panda), _bundled(ur5), _bundled(xarm7)
+# the built-in kinds are declared, with these factories by name, in pathfollow/_kinds.py (a leaf:
+# the schema validates a scenario without JAX)

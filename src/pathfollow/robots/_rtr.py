@@ -9,13 +9,11 @@ import equinox as eqx
 import jax
 import jax.numpy as jnp
 
-from ._arm import GRAVITY, AbstractArm, ArmSource
+from .._kinds import PAPER_RTR
+from ._arm import AbstractArm, ArmSource
 from ._energy import EnergyArm, stick_kinetic_energy
 
 VARIANTS = ("physical", "paper")
-#: the paper's RTR (section 5): l2, l3 [m], m2, m3 [kg], g [m/s^2] - the one place these numbers are
-#: written (the RTR's defaults, the scenario's, the MuJoCo file's check, the report and bench/ use it)
-PAPER_RTR = {"l2": 0.9, "l3": 1.0, "m2": 20.0, "m3": 20.0, "g": GRAVITY}
 #: the MJCF of the paper's RTR, its physical variant, with the numbers of PAPER_RTR
 RTR_MJCF = resources.files("pathfollow.robots").joinpath("models/rtr.xml")
 
