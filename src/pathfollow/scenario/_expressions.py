@@ -301,7 +301,7 @@ def _compiler(variable: str, text: str):
     def build(node) -> tuple:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, int | float):
-                fail(f"the constant {node.value!r}")
+                fail(f"the constant {_short(repr(node.value))}")
             try:
                 value = float(node.value)
             except OverflowError:
@@ -316,7 +316,7 @@ def _compiler(variable: str, text: str):
                 return (("x",),)
             if node.id in CONSTANTS:
                 return (("c", CONSTANTS[node.id]),)
-            fail(f"the name {node.id!r}")
+            fail(f"the name {_short(node.id)}")
         chain = _chain(node)
         if chain is not None:
             program = list(build(chain[0]))
@@ -331,10 +331,10 @@ def _compiler(variable: str, text: str):
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
                 name = node.func.id if isinstance(node.func, ast.Name) else ast.unparse(node.func)
-                fail(f"a call to {name!r}")
+                fail(f"a call to {_short(name)}")
             if node.keywords or len(node.args) != 1:
                 fail(f"{node.func.id} with other than one positional argument")
             return (*build(node.args[0]), ("f", node.func.id))
-        fail(f"{type(node).__name__} ({ast.unparse(node)!r})")
+        fail(f"{type(node).__name__} ({_short(ast.unparse(node))})")
 
     return build
