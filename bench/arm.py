@@ -17,6 +17,14 @@ vector field `ClosedLoop.__call__` at 10 states (5 along a run, 5 perturbed off 
 timed per call. Floor of a run = (13 num_steps + 3) RHS evaluations x the C cost of one. Measured
 against it: a warm single run (`simulate`) and a warm batched sweep (`run_sweep`, the second call
 of the same 16-case sweep; its first call's extra time is the compilation), per case.
+
+Then issue 21's anchors and targets, in the same run: the program a user would write instead,
+panda-helix's loop by hand in Python + NumPy + Pinocchio + SciPy DOP853
+(bench/pinocchio_closed_loop.py), checked against the single run above (theta(t) and e(t) on its
+output grid to 1e-8) and timed (its solve_ivp call alone, best of 3); `pathfollow run panda-helix`
+as a user types it, in a new process (PATHFOLLOW_CACHE_DIR a fresh temporary folder: the empty
+cache, twice, each fresh; then with the cache those runs filled: warm caches, twice), interleaved
+with the Pinocchio solves; ratios to the Pinocchio + SciPy run and to the C floor, with the targets.
 """
 
 from __future__ import annotations
@@ -44,9 +52,12 @@ from pathfollow.sweep import run_sweep
 BENCH = Path(__file__).resolve().parent
 sys.path.insert(0, str(BENCH))
 import native_tree  # noqa: E402
+import pinocchio_closed_loop as by_hand  # noqa: E402
 from run import flat_state_at, flat_vector_field, flat_y0, machine, rhs_count  # noqa: E402
 
 N = 4096
+#: said in the header: BENCH_LOADED="..." (e.g. what else ran on the machine) is appended to "a shared machine"
+LOADED = f": {os.environ['BENCH_LOADED']}" if os.environ.get("BENCH_LOADED") else ""
 SCENARIO = "panda-helix"
 #: the sweep: K_p (all three) x the start's offset along N(0) [m], 16 cases in one chunk
 GRID = {"controller.kp": np.array([0.25, 0.5, 1.0, 2.0]), "initial.offset[0]": np.array([0.01, 0.02, 0.03, 0.04])}
@@ -186,6 +197,7 @@ def main():
     rows.append(("… diagnostic: the same two passes as two calls", per["two"], None))
 
     native = native_floor(built)
+    native["user"] = user_anchor(native.pop("run"))
     native["bench_wall"] = time.perf_counter() - started
     native["load"] = (load_before, os.getloadavg()[0])
 
@@ -195,7 +207,7 @@ def main():
         f"Written by `bench/arm.py` ({time.strftime('%Y-%m-%d %H:%M')}); every number below is from that one run. "
         f"Machine: {native['machine']['cpu']}, {native['machine']['cores']} cores, JAX on "
         f"{jax.devices()[0].platform}; 1-minute load average {native['load'][0]:.2f} at the start of the closed-loop "
-        f"part, {native['load'][1]:.2f} at its end (a shared machine). pathfollow {pathfollow.__version__}, "
+        f"part, {native['load'][1]:.2f} at its end (a shared machine{LOADED}). pathfollow {pathfollow.__version__}, "
         f"jax {jax.__version__}, pin {pin.__version__}, gcc {native['gcc']}.",
         "",
         "## Dynamics per state, against Pinocchio",
@@ -226,6 +238,7 @@ def main():
               f"The two RNEA passes of C θ̇_ref cost {per['pair'] * 1e6:.1f} µs written as one vmap over the pair and "
               f"{per['two'] * 1e6:.1f} µs as two calls.", ""]
     lines += native_report(native, rhs_jax)
+    lines += user_report(native)
     text = "\n".join(lines)
     (BENCH / "RESULTS-arms.md").write_text(text, encoding="utf-8")
     print(text)
@@ -284,7 +297,9 @@ def native_floor(built) -> dict:
     if not done.all():
         raise SystemExit(f"bench/arm.py: sweep cases did not finish 'done': {sorted(set(table['status']))}")
     wall, cpu = min(walls[1:])  # the faster warm call (a shared machine)
-    return dict(machine=machine(), gcc=gcc, first_s=times[0], warm_s=warm, warm_all=times[1:], steps=steps,
+    run = dict(t=np.asarray(result.t), theta=np.asarray(result.states.plant.theta), e=np.asarray(result.signals.e),
+               theta0=np.asarray(built.state0.plant.theta), status=result.status, steps=steps)
+    return dict(machine=machine(), gcc=gcc, first_s=times[0], warm_s=warm, warm_all=times[1:], steps=steps, run=run,
                 agree=agree, n_states=len(states), c_call=c_call, one_state=one_state,
                 batch_state=batch_cost(built, n_cases), n_cases=n_cases, sweep_first_s=walls[0][0],
                 sweep_s=wall, sweep_cpu_s=cpu, sweep_warm=[w for w, _ in walls[1:]],
@@ -386,6 +401,115 @@ def native_report(f: dict, rhs_jax: float) -> list[str]:
         f"per-state cost, {f['one_state'] / c:.0f}× C), so the evaluations are "
         f"{100 * f['one_state'] * rhs_count(f['steps']) / f['warm_s']:.0f}% of the warm run; the rest is the solver's work "
         "per step, the events and the output on one state (not broken down here).",
+        "",
+    ]
+    return out
+
+
+# ---------------------------------------------------------------- issue 21: the user's program and the command
+
+
+def pathfollow_command(cache: Path, out: Path) -> tuple[float, float]:
+    """`pathfollow run panda-helix --out OUT` as a user types it, in a new process with
+    PATHFOLLOW_CACHE_DIR=cache and none of this process's JAX/XLA settings: (wall, CPU) seconds,
+    measured from here (the process's start, imports, build, compile or cache load, solve, files)."""
+    import resource
+    import shutil
+    import subprocess
+
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("JAX_", "XLA_", "PATHFOLLOW_")) and k != "EQX_ON_ERROR"}
+    env["PATHFOLLOW_CACHE_DIR"] = str(cache)
+    src = str(BENCH.parent / "src")  # this checkout's pathfollow, as `import pathfollow` above
+    env["PYTHONPATH"] = os.pathsep.join([src, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]])
+    script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
+    head = [script] if script else [sys.executable, "-c", "import sys; from pathfollow.cli import app; sys.exit(app())"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    start = time.perf_counter()
+    done = subprocess.run([*head, "run", SCENARIO, "--out", str(out)], env=env, capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if done.returncode != 0:
+        raise SystemExit(f"bench/arm.py: `pathfollow run {SCENARIO}` failed ({done.returncode}): {done.stderr[-2000:]}")
+    return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+
+
+def user_anchor(run: dict) -> dict:
+    """The Pinocchio + SciPy loop checked against pathfollow's single run `run` (theta0, theta(t),
+    e(t) to by_hand.AGREE), then timed interleaved with `pathfollow run` in new processes: the
+    empty cache (each time a fresh folder), then warm caches (the folder the first one filled)."""
+    say("Pinocchio + SciPy by hand: check against the single run ...")
+    loop = by_hand.Loop(by_hand.numbers())
+    y0 = loop.y0()
+    first = by_hand.solve(loop, y0)
+    diff = by_hand.compare(first, run)
+    if not max(diff["theta"], diff["e"]) < by_hand.AGREE:
+        raise SystemExit(f"bench/arm.py: the Pinocchio + SciPy loop DISAGREES with pathfollow's run: {diff} "
+                         f"(required < {by_hand.AGREE:g}); nothing written")
+    pin_walls, empty, warm = [], [], []
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        for k, kind in enumerate(["empty", "warm", "empty", "warm"]):
+            say(f"`pathfollow run {SCENARIO}` in a new process, {kind} cache; then the Pinocchio + SciPy solve ...")
+            cache = tmp / (f"cache{k}" if kind == "empty" else "cache0")
+            (empty if kind == "empty" else warm).append(pathfollow_command(cache, tmp / f"out{k}"))
+            pin_walls.append(by_hand.solve(loop, y0)["wall"])
+    return dict(diff=diff, nfev=first["nfev"], n_times=len(first["t"]), pin_walls=pin_walls[:3], pin_s=min(pin_walls[:3]), empty=empty,
+                warm=warm, empty_s=min(w for w, _ in empty), warm_s=min(w for w, _ in warm))
+
+
+def user_report(f: dict) -> list[str]:
+    u, c = f["user"], f["c_call"]
+    floor = c * rhs_count(f["steps"])
+    pin_s, d = u["pin_s"], u["diff"]
+    compile_s = f["first_s"] - f["warm_s"]
+    yes = lambda ok: "**met**" if ok else "missed"  # noqa: E731
+    pairs = lambda runs: ", ".join(f"{w:.1f} s wall / {cpu:.1f} s CPU" for w, cpu in runs)  # noqa: E731
+    rows = [
+        ("`pathfollow run panda-helix`, new process, warm caches", u["warm_s"], pin_s, "≤ 1× Pinocchio + SciPy (goal 0.2×)",
+         u["warm_s"] / pin_s <= 1.0),
+        ("`pathfollow run panda-helix`, new process, empty cache", u["empty_s"], pin_s, "≤ 4× Pinocchio + SciPy (goal 1×)",
+         u["empty_s"] / pin_s <= 4.0),
+        ("compiled single run (`simulate`, warm, same process)", f["warm_s"], pin_s, "≤ 5× the C floor",
+         f["warm_s"] / floor <= 5.0),
+        ("compile time of the 7-joint loop (first `simulate` − warm)", compile_s, None, "≤ 10 s on 2 cores",
+         compile_s <= 10.0),
+        ("Pinocchio + SciPy by hand (its `solve_ivp` alone)", pin_s, pin_s, "(the anchor)", None),
+    ]
+    out = [
+        f"## {SCENARIO}: issue 21's targets, against the program a user would write instead",
+        "",
+        "The anchor: bench/pinocchio_closed_loop.py, panda-helix's closed loop written by hand in Python + NumPy + "
+        f"Pinocchio {pin.__version__} (the same URDF, fingers locked, tool point; p, J, J̇ by "
+        "`computeJointJacobiansTimeVariation`, M by `crba`, C θ̇_ref by `computeCoriolisMatrix`, D by "
+        "`computeGeneralizedGravity`, the plant by `aba`; θ̈_ref by one complex step of θ̇_ref through p + ih Jθ̇, "
+        "J + ih J̇) integrated by SciPy's `solve_ivp(method=\"DOP853\", rtol=atol=1e-10)` on the scenario's output "
+        "grid; every number from the scenario file; its time is its `solve_ivp` call alone (best of 3).",
+        "",
+        f"- Agreement with pathfollow's single run above (`simulate`, {f['steps']} steps of Dopri8), on its "
+        f"{u['n_times']} output times: max |Δθ(0)| = {d['theta0']:.1e} rad, max |Δθ(t)| = {d['theta']:.1e} rad, "
+        f"max |Δe(t)| = {d['e']:.1e} m (required < {by_hand.AGREE:g}).",
+        f"- Pinocchio + SciPy: {', '.join(f'{w:.2f}' for w in u['pin_walls'])} s → {pin_s:.2f} s for {u['nfev']} RHS "
+        f"evaluations ({pin_s / u['nfev'] * 1e6:.0f} µs each, Python included; C {c * 1e6:.2f} µs), "
+        f"{pin_s / floor:.0f}× the C floor ({_ms(floor)} ms at pathfollow's {rhs_count(f['steps']):.0f} RHS).",
+        f"- `pathfollow run {SCENARIO} --out DIR` in a new process (the console script, PATHFOLLOW_CACHE_DIR a "
+        f"temporary folder; wall from the parent: start, imports, build, compile or cache load, solve, the files "
+        f"and view.html), interleaved with the Pinocchio solves: empty cache (a fresh folder each) {pairs(u['empty'])}; "
+        f"warm caches (the folder the first filled) {pairs(u['warm'])}.",
+        "",
+        "| run | time [s] | / Pinocchio + SciPy | / C floor | issue 21's target | |",
+        "|---|---:|---:|---:|---|---|",
+    ]
+    for name, t, ref, target, ok in rows:
+        rel = "" if ref is None else f"{t / ref:.2f}×"
+        vs_floor = "" if ref is None else f"{t / floor:.0f}×"
+        out.append(f"| {name} | {t:.2f} | {rel} | {vs_floor} | {target} | {'' if ok is None else yes(ok)} |")
+    out += [
+        f"| C floor ((13 steps + 3) RHS × {c * 1e6:.2f} µs) | {floor:.3f} | {floor / pin_s:.3f}× | 1× | | |",
+        "",
+        "The compile time is the in-process first `simulate` call less a warm one (tracing, XLA compile; no "
+        "persistent cache in this process). The empty-cache command pays it and the process's imports; the warm one "
+        "loads the traced and compiled solve from the cache folder.",
         "",
     ]
     return out
