@@ -13,7 +13,7 @@
 # make docs:    regenerate docs/reference/ (scenario keys, columns, outcomes, sweepable keys, public names) from the
 #               code (docs/generate.py; tests/test_design_contracts.py checks the committed files equal a fresh one)
 # make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md,
-#               and a 7-joint arm against Pinocchio and panda-helix against native C (~6 minutes), writes bench/RESULTS-arms.md
+#               a 7-joint arm against Pinocchio, panda-helix against native C and against Pinocchio + SciPy by hand, `pathfollow run` in new processes (~7 minutes), writes bench/RESULTS-arms.md
 # make bench-large: the 100 000-case metrics-only sweep measured once (~40 minutes), writes bench/RESULTS-large.md
 PYTHON ?= python3
 VENV := .venv
