@@ -16,6 +16,7 @@ set_cpu_flags()  # before JAX starts its backend (_xla.py says which and why)
 # JAX itself is imported, with 64-bit floats, by the layers that compute (_jax.py): not here, so
 # that `pathfollow --help` and a bad-input error start in a fraction of a second
 
+from ._errors import PathfollowError as PathfollowError  # noqa: E402  (every bad-input error's base)
 from ._version import __version__ as __version__  # noqa: E402
 
 

@@ -10,6 +10,8 @@ import os
 import stat
 from pathlib import Path
 
+from ._errors import PathfollowError
+
 #: bytes of a file the package reads as input: a scenario, a points CSV, a URDF or MJCF file
 MAX_FILE_BYTES = 64 * 2**20
 #: bytes of a run's trajectory.csv or summary.json read back by `pathfollow view`
@@ -60,7 +62,7 @@ def regular_file(path, limit: int = MAX_FILE_BYTES, name: str = "MAX_FILE_BYTES"
     return None
 
 
-class InputFileError(ValueError):
+class InputFileError(PathfollowError, ValueError):
     """A file that `read_limited` refuses: `str(err)` says why in words (no path)."""
 
 

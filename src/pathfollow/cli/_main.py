@@ -27,6 +27,7 @@ from rich.markup import escape
 from rich.table import Table
 from rich.text import Text
 
+from .._errors import PathfollowError
 from .._exit import EXIT_BAD_INPUT, EXIT_INTERNAL
 from ..sweep import KEY_HELP
 from ._interrupt import Interrupted, interruptible
@@ -99,6 +100,10 @@ def _internal_failures():
             yield
         except typer.Exit:
             raise
+        except PathfollowError as err:  # bad input (or the environment's fault) a command did not word itself
+            if os.environ.get("PATHFOLLOW_DEBUG"):
+                raise
+            _fail(str(err), err.exit_code)
         except Exception as err:
             if os.environ.get("PATHFOLLOW_DEBUG"):
                 raise

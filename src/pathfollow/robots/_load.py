@@ -38,6 +38,7 @@ import defusedxml.ElementTree as SafeET
 import jax.numpy as jnp
 import numpy as np
 
+from .._errors import PathfollowError
 from .._limits import MAX_JOINTS, MAX_LOCKED, regular_file
 from ._arm import ArmSource
 from ._tree import TreeArm
@@ -51,12 +52,13 @@ class MissingMeshWarning(UserWarning):
     it was looked for."""
 
 
-class ArmFileError(ValueError):
+class ArmFileError(PathfollowError, ValueError):
     """An arm file (or DH table) that cannot be read as a fixed-base arm: one line naming the
     file, the element and what is wrong (with the valid names where there are any)."""
 
     def __init__(self, file, element: str, message: str):
         self.file, self.element = str(file), str(element)
+        self.key = self.element
         self.message = " ".join(str(message).split())
         super().__init__(f"{self.file}: {self.element}: {self.message}")
 

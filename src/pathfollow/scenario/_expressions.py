@@ -30,6 +30,8 @@ import operator
 import tokenize
 from collections.abc import Callable
 
+from .._errors import PathfollowError
+
 
 def _jnp(name: str) -> Callable:
     """jax.numpy's function `name`, looked up when called: parsing and checking a scenario needs
@@ -63,7 +65,7 @@ _CHECKS = {"sin": math.sin, "cos": math.cos, "tan": math.tan, "exp": math.exp, "
 _CHAINS = ({ast.Add, ast.Sub}, {ast.Mult, ast.Div})
 
 
-class ExpressionError(ValueError):
+class ExpressionError(PathfollowError, ValueError):
     """An expression outside the whitelist, or not an expression at all."""
 
 

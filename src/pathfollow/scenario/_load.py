@@ -9,17 +9,19 @@ from pathlib import Path
 import tomli_w
 from pydantic import ValidationError
 
+from .._errors import PathfollowError
 from .._limits import MAX_JOINTS, MAX_PATH_POINTS, MAX_PERIODS, MAX_RK4_STEPS, InputFileError, read_limited
 from ._schema import Scenario
 
 BUNDLED = resources.files("pathfollow.scenario") / "bundled"
 
 
-class ScenarioError(ValueError):
+class ScenarioError(PathfollowError, ValueError):
     """Bad input: `str(err)` is one line naming the file and the key, and what would be valid."""
 
     def __init__(self, source: str, key: str | None, message: str):
         self.source, self.key, self.message = source, key, message
+        self.file = str(source)
         where = f"{source}: " + (f"{key}: " if key else "")
         super().__init__(where + message)
 

@@ -9,6 +9,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float
 
+from .._errors import PathfollowError
 from ..control import FreeOrientation
 from ..geometry import arc_length, parameter_at_arc_length, project
 from ..robots import damped_least_squares
@@ -16,7 +17,7 @@ from ._closed_loop import ClosedLoop
 from ._state import LoopState
 
 
-class InitialStateError(ValueError):
+class InitialStateError(PathfollowError, ValueError):
     """A start that cannot be simulated; `key` names the scenario key to change."""
 
     def __init__(self, key: str, message: str):

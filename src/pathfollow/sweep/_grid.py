@@ -9,11 +9,12 @@ import math
 
 import numpy as np
 
+from .._errors import PathfollowError
 from .._limits import MAX_CASES, MAX_SEED
 from ._keys import KEY_HELP, KEY_PATTERN
 
 
-class GridError(ValueError):
+class GridError(PathfollowError, ValueError):
     """A bad --grid: `str(err)` names the --grid item and what would be valid."""
 
 

@@ -18,6 +18,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array
 
+from .._errors import EnvironmentFault
 from .._limits import MAX_CHUNK_ROWS, MAX_CHUNK_SIZE, SCHEDULER_TIMEOUT_S
 from ..plants import PLANTS
 from ..robots import AbstractArm
@@ -283,7 +284,7 @@ def solve_chunks(sweep: Sweep, indices, keep: tuple[str, ...] = (), scheduler=No
             client.close()
 
 
-class SchedulerError(RuntimeError):
+class SchedulerError(EnvironmentFault, RuntimeError):
     """The dask.distributed scheduler of --scheduler cannot be reached, or was lost while a sweep
     ran: a fault of the environment, not of the input (the command line's EXIT_ENVIRONMENT)."""
 

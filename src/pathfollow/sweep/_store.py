@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._errors import PathfollowError
 from ..scenario import to_toml
 
 PARTS = "parts"
@@ -26,7 +27,7 @@ _PART = re.compile(r"chunk-(\d{6})\.npz")
 FINGERPRINT_KEYS = ("scenario", "cases", "n_cases", "chunk_size", "tol", "save_trajectories")
 
 
-class ResumeError(ValueError):
+class ResumeError(PathfollowError, ValueError):
     """The output folder holds another sweep than the one asked for (one line)."""
 
 

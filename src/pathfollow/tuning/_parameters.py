@@ -15,6 +15,7 @@ import jax
 import jax.numpy as jnp
 from pydantic import BaseModel
 
+from .._errors import PathfollowError
 from ..scenario import Scenario
 from ..sweep import sweepable_keys
 
@@ -23,7 +24,7 @@ NOT_TUNABLE = re.compile(r"^(simulation\.|plant\.seed$)")
 _KEY = re.compile(r"^(?P<path>[a-z_0-9]+(\.[a-z_0-9]+)+)(\[(?P<index>\d+)\])?$")
 
 
-class TuneError(ValueError):
+class TuneError(PathfollowError, ValueError):
     """Bad input to the tuner: `str(err)` is one line naming the option and what would be valid."""
 
 

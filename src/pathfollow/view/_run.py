@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._errors import PathfollowError
 from .._limits import MAX_RUN_FILE_BYTES, MAX_VIEW_VALUE, read_limited
 from ._page import write_view
 from ._scene import scene
@@ -17,7 +18,7 @@ from ._scene import scene
 RUN_FILES = ("trajectory.csv", "scenario.toml", "summary.json")
 
 
-class ViewError(ValueError):
+class ViewError(PathfollowError, ValueError):
     """A folder that holds no run to view: one line naming it and the missing file."""
 
 
