@@ -44,17 +44,19 @@ from ..geometry import (
 from ..plants import PLANTS, AbstractPlant, NoisyMeasurement
 from ..robots import ARMS, RTR, AbstractArm, ArmFileError
 from ..simulation import (
+    AbstractMethod,
     ClosedLoop,
+    Continuous,
     ExportedSolveCache,
     InitialStateError,
     LoopState,
+    MuJoCo,
     Result,
+    Sampled,
     default_solver,
     default_stepsize_controller,
     initial_state,
     simulate,
-    simulate_mujoco,
-    simulate_sampled,
 )
 from ._expressions import parse_expression
 from ._load import ScenarioError
@@ -78,18 +80,23 @@ class Built:
         return dict(t_end=sim.t_end, output_dt=sim.output_dt, solver=self.solver,
                     stepsize_controller=self.stepsize_controller, max_steps=sim.max_steps)
 
-    def simulate(self, progress: bool | None = False, exported: ExportedSolveCache | None = None) -> Result:
-        """The run: `simulation.simulate` (continuous), or `simulate_sampled` with [control] period,
-        or `simulate_mujoco` with [plant] engine = "mujoco". `exported`: the exported solves
-        (`simulation.ExportedSolveCache`, found by their structure) for the continuous loop."""
+    def method(self) -> AbstractMethod:
+        """How the scenario is simulated: `Continuous` (the scenario's solver, step-size controller
+        and max_steps), or with [control] period `Sampled` ([control] substeps), or, for a plant
+        that integrates itself (a plant kind registered with `sampled`: MuJoCo), `MuJoCo`."""
         control, sim = self.scenario.control, self.scenario.simulation
         if control.period is None:
-            return simulate(self.loop, self.state0, progress=progress, exported=exported, **self.simulate_kwargs())
-        if self.scenario.plant.engine == "mujoco":
-            return simulate_mujoco(self.loop, self.state0, sim.t_end, sim.output_dt, period=control.period,
-                                   progress=progress)
-        return simulate_sampled(self.loop, self.state0, sim.t_end, sim.output_dt, period=control.period,
-                                substeps=control.substeps)
+            return Continuous(solver=self.solver, stepsize_controller=self.stepsize_controller, max_steps=sim.max_steps)
+        if PLANTS[self.scenario.plant.engine].option("sampled", False):
+            return MuJoCo(period=control.period)
+        return Sampled(period=control.period, substeps=control.substeps)
+
+    def simulate(self, progress: bool | None = False, exported: ExportedSolveCache | None = None) -> Result:
+        """The run: `simulation.simulate` by `method()`. `exported`: the exported solves
+        (`simulation.ExportedSolveCache`, found by their structure) where the method takes them."""
+        sim = self.scenario.simulation
+        return simulate(self.loop, self.state0, sim.t_end, sim.output_dt, method=self.method(), progress=progress,
+                        exported=exported)
 
 
 def _num(x) -> jnp.ndarray:

@@ -4,6 +4,7 @@
 from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._closed_loop import ClosedLoop, Kinematics, Signals
 from ._exported import ExportedSolveCache
+from ._methods import AbstractMethod, Continuous, MuJoCo, Sampled
 from ._metrics import run_metrics, run_metrics_sampled
 from ._mujoco import describe_mujoco, path_over_period, simulate_mujoco
 from ._outcome import (
@@ -61,13 +62,17 @@ __all__ = [
     "KINDS",
     "RESULTS",
     "WHEN",
+    "AbstractMethod",
     "ClosedLoop",
+    "Continuous",
     "ExportedSolveCache",
     "InitialStateError",
     "Kind",
     "Kinematics",
     "LoopState",
+    "MuJoCo",
     "Result",
+    "Sampled",
     "Signals",
     "StartCheck",
     "check_start",
