@@ -51,6 +51,24 @@ def test_an_exported_solve_runs_as_the_traced_one_and_a_broken_file_is_a_miss(tm
     assert files[0].read_bytes() != b"not an export"
 
 
+def test_a_sampled_run_from_its_exported_program_is_the_traced_one(tmp_path):
+    """The sampled loop ([control] period) through the same cache: a miss exports, a hit reads
+    the program; both give the traced run's numbers exactly."""
+    from pathfollow.simulation import simulate_sampled
+
+    built = build(*load_scenario("paper-linear", ["simulation.t_end=2", "simulation.output_dt=0.5",
+                                                  "control.period=0.01"]))
+    args = (built.loop, built.state0, 2.0, 0.5)
+    plain = simulate_sampled(*args, period=0.01, substeps=built.scenario.control.substeps)
+    cache = ExportedSolveCache(tmp_path)
+    first, second = (simulate_sampled(*args, period=0.01, substeps=built.scenario.control.substeps, exported=cache)
+                     for _ in range(2))
+    assert cache.counts == {"hit": 1, "exported": 1, "traced": 0}
+    assert len(list(tmp_path.glob("run_impl-*.jaxexport"))) == 1
+    for r in (first, second):
+        _same(plain, r)
+
+
 def _solve_arguments(*overrides):
     """What `simulate` hands `_solve` for paper-linear (nothing solved)."""
     from pathfollow.simulation import _solve as S

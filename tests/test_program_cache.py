@@ -14,10 +14,6 @@ import pytest
 
 from pathfollow.scenario import build, bundled_names, load_scenario
 
-#: bundled scenarios run by the sampled loop ([control] period): not a diffrax solve of the
-#: continuous loop, so not (yet) an exported program
-SAMPLED = {"robustness"}
-
 _DIGESTS = """
 import json, sys
 import equinox as eqx
@@ -57,7 +53,7 @@ def test_a_formula_path_has_one_digest_in_every_process():
 
 
 @pytest.mark.long  # every bundled scenario run twice in new processes (~5 minutes): `make test-long`
-@pytest.mark.parametrize("name", sorted(set(bundled_names()) - SAMPLED))
+@pytest.mark.parametrize("name", bundled_names())
 def test_the_second_process_of_every_bundled_scenario_neither_traces_nor_compiles(tmp_path, name):
     """`pathfollow run NAME` twice with one cache: the second takes every solve from the cache
     (summary.json's program_cache: hits only) and writes the same trajectory.csv."""

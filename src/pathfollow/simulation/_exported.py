@@ -147,11 +147,13 @@ class ExportedSolveCache:
         self.counts["traced"] += 1
         return _normalized(_solve(*args))
 
-    def call(self, fn, jitted, *args):
+    def call(self, fn, jitted, *args, out_tree=None):
         """`jitted(*args)` (the compiled form of `fn`, a module-level function), taken from the
         exported program of `fn` for the structure of `args` where there is one (and exported
-        where there is none). `fn`'s outputs must be dicts, lists and tuples of arrays (what
-        `jax.export` rebuilds by itself), e.g. a sweep chunk's metrics."""
+        where there is none). `fn`'s outputs are dicts, lists and tuples of arrays (what
+        `jax.export` rebuilds by itself, e.g. a sweep chunk's metrics), or anything of the
+        structure `out_tree` (a treedef made without tracing `fn`; checked against the traced
+        one before a file is written)."""
         dyn, static = eqx.partition(args, eqx.is_array)
         try:
             digest = _digest(f"{self.key}\n{_describe(fn)}", dyn, static)
@@ -160,23 +162,29 @@ class ExportedSolveCache:
             return jitted(*args)
         leaves, treedef = jax.tree.flatten(dyn)
         path = self.directory / f"{fn.__name__.strip('_')}-{digest}.jaxexport"
+        rebuild = (lambda out: out) if out_tree is None else (lambda out: jax.tree.unflatten(out_tree, out))
         exported = self._read(path)
-        if exported is not None:
+        if exported is not None and (out_tree is None or len(exported.out_avals) == out_tree.num_leaves):
             self.counts["hit"] += 1
-            return exported.call(*leaves)
+            return rebuild(exported.call(*leaves))
+        traced = []
 
         def flat(*values):
-            return fn(*eqx.combine(jax.tree.unflatten(treedef, values), static))
+            out = fn(*eqx.combine(jax.tree.unflatten(treedef, values), static))
+            traced.append(jax.tree.structure(out))
+            return out if out_tree is None else jax.tree.leaves(out)
 
         try:
             exported = _export_allowing_lapack(jax.jit(flat), [jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves])
             data = exported.serialize()
         except (ValueError, TypeError, NotImplementedError, ImportError):  # e.g. host callbacks
+            exported = None
+        if exported is None or (out_tree is not None and traced[-1] != out_tree):
             self.counts["traced"] += 1
             return jitted(*args)
         self._write(path, data)
         self.counts["exported"] += 1
-        return exported.call(*leaves)
+        return rebuild(exported.call(*leaves))
 
     def _write(self, path: Path, data: bytes) -> None:
         """`data` into `path`, whole or not at all (an unwritable cache is no reason to fail)."""

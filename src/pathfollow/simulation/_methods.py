@@ -57,7 +57,8 @@ class Sampled(AbstractMethod):
     def run(self, loop, state0, t_end, output_dt, *, progress=False, exported=None) -> Result:
         from ._sampled import simulate_sampled
 
-        return simulate_sampled(loop, state0, t_end, output_dt, period=self.period, substeps=self.substeps)
+        return simulate_sampled(loop, state0, t_end, output_dt, period=self.period, substeps=self.substeps,
+                                exported=exported)
 
 
 class MuJoCo(AbstractMethod):

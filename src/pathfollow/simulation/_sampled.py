@@ -127,6 +127,13 @@ def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, subste
 _run = eqx.filter_jit(_run_impl)
 
 
+def _out_tree(loop: ClosedLoop, state0: LoopState):
+    """The structure of `_run_impl`'s outputs, from the loop's signals alone (tracing them is fast;
+    tracing the run is what an exported program avoids)."""
+    signals = jax.eval_shape(loop.signals, 0.0, state0)
+    return jax.tree.structure((state0, signals, 0, 0, 0, state0, signals))
+
+
 def _check(cond: bool, message: str):
     if not cond:
         raise ValueError(message)
@@ -170,6 +177,7 @@ def simulate_sampled(
     *,
     period: float,
     substeps: int = DEFAULT_SUBSTEPS,
+    exported=None,
 ) -> Result:
     """Sampled control: the torque (`ClosedLoop.actuation`) is computed at t_k = k period from the
     state there and held over [t_k, t_k+1) while the plant, the foot point (s, u) and the frame's
@@ -179,7 +187,8 @@ def simulate_sampled(
     frozen from then on and the stop sample is the last row). Output: the samples at multiples of
     `output_dt` (a multiple of `period`) and the last sample, with `Signals` whose `torque` is the
     one computed at that sample, i.e. the one held over the next period. The paper's mode switch
-    (near_path = "switch") is not supported here."""
+    (near_path = "switch") is not supported here. `exported`: an `ExportedSolveCache` to take the
+    compiled run from (and add it to), for a new process that should not trace it again."""
     _check(int(substeps) == substeps and substeps >= 1, f"substeps must be an integer >= 1, got {substeps}")
     substeps = int(substeps)
     period = float(period)
@@ -190,8 +199,9 @@ def simulate_sampled(
     u_start = jnp.asarray(state0.u)
     conds = loop.stop_conditions(u_start)
     # the rows padded with the last sample (no periods in between): runs of other lengths share one compilation
-    raw = _run(loop, state0, u_start, jnp.asarray(period),
-               jnp.asarray(np.pad(rows, (0, padded_length(len(rows)) - len(rows)), mode="edge")), substeps)
+    args = (loop, state0, u_start, jnp.asarray(period),
+            jnp.asarray(np.pad(rows, (0, padded_length(len(rows)) - len(rows)), mode="edge")), substeps)
+    raw = _run(*args) if exported is None else exported.call(_run_impl, _run, *args, out_tree=_out_tree(loop, state0))
     out_states, signals, stopped, which, k_stop, stop_state, stop_signals = jax.tree.map(np.asarray, raw)
     out_states, signals = (jax.tree.map(lambda x: x[: len(rows)], tree) for tree in (out_states, signals))
     k_stop = int(k_stop)
