@@ -45,11 +45,20 @@ def _digests(names):
 
 def test_a_formula_path_has_one_digest_in_every_process():
     """inflection and erratum: paths given by formulas (they were uncacheable: a closure known by
-    its address); two new processes name their solves alike, and other numbers in the formula's
-    scenario do not change the name."""
+    its address); a new process names their solves as this one does, and two structures are two
+    names."""
+    import equinox as eqx
+
+    from pathfollow.simulation import _exported as E
+    from pathfollow.simulation._solve import first_solve_arguments
+
     names = ["inflection", "erratum"]
-    first, second = _digests(names), _digests(names)
-    assert first == second and len(set(first.values())) == 2
+    here = {}
+    for name in names:
+        built = build(*load_scenario(name))
+        args = first_solve_arguments(built.loop, built.state0, **built.simulate_kwargs())
+        here[name] = E._digest("", *eqx.partition(args, eqx.is_array))
+    assert _digests(names) == here and len(set(here.values())) == 2
 
 
 @pytest.mark.long  # every bundled scenario run twice in new processes (~5 minutes): `make test-long`
