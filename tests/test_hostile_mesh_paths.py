@@ -114,3 +114,20 @@ def test_the_library_refuses_too(layout):
     arm.write_text(urdf(str(layout / "outside" / "x.obj")))
     with pytest.raises(ArmFileError, match="lies outside"):
         from_urdf(arm, "l1")
+
+
+@pytest.mark.parametrize("include", ["../../outside/inc.xml", "ABSOLUTE", "file://ABSOLUTE"])
+def test_an_mjcf_include_from_outside_the_arms_folder_is_refused(layout, include):
+    """An MJCF's <include file=...> reads another file into the arm (MuJoCo merges it): only from
+    the arm's folder, as its meshes."""
+    outside = layout / "outside" / "inc.xml"
+    outside.write_text('<mujoco><compiler angle="radian"/></mujoco>')
+    include = include.replace("ABSOLUTE", str(outside))
+    arm = layout / "ws" / "arm.xml"
+    arm.write_text(f'<mujoco><include file="{include}"/><worldbody><body name="l1"><joint name="j1" type="hinge"/>'
+                   '<inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/></body></worldbody></mujoco>')
+    with pytest.raises(ArmFileError, match="lies outside"):
+        from_mjcf(arm, end_effector="l1")
+    (arm.parent / "inc.xml").write_text('<mujoco><compiler angle="radian"/></mujoco>')
+    arm.write_text(arm.read_text().replace(f'file="{include}"', 'file="inc.xml"'))
+    assert from_mjcf(arm, end_effector="l1").n_joints == 1  # one beside it is read

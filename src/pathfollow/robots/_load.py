@@ -213,6 +213,19 @@ def resolve_mesh(model_file, filename: str, meshdir: str = "") -> Path | None:
     return _locate_mesh(model_file, filename, meshdir)[0]
 
 
+def _check_includes(path: Path, root) -> None:
+    """An MJCF's `<include file=...>` reads another file into it: only one under the arm file's
+    folder (`mesh_root`, as for meshes), or it is an `ArmFileError` naming it."""
+    allowed = mesh_root(path)
+    for element in root.iter("include"):
+        name = element.get("file") or ""
+        target = Path(name[len("file://"):] if name.startswith("file://") else name)
+        target = target if target.is_absolute() else path.resolve().parent / target
+        if not _inside(target, allowed):
+            raise ArmFileError(path, "include", f"{name} lies outside {allowed}: an arm file reads included files only "
+                               "under its own folder (or its ROS package's); copy the file there")
+
+
 def _check_meshes(path: Path, spec, urdf: bool) -> None:
     """Every mesh the file names: one outside its folder (`resolve_mesh`) is an `ArmFileError`; a
     missing one that the inertia is computed from too; another missing one is one
@@ -284,7 +297,9 @@ def mujoco_spec(source, kind: str | None = None, *, balance_inertia: bool = Fals
             raise ArmFileError(path, "file", problem)
         urdf = _file_kind(path, kind) == "urdf"
         _check_readable(path, urdf)
-    parse_xml(source if text else path, label)  # no DTD, no entity: refused before MuJoCo reads it
+    root = parse_xml(source if text else path, label)  # no DTD, no entity: refused before MuJoCo reads it
+    if not text and root is not None:
+        _check_includes(path, root)
     try:
         spec = mujoco.MjSpec.from_string(source) if text else mujoco.MjSpec.from_file(str(path))
     except Exception as exc:  # MuJoCo raises ValueError with its parser's message
