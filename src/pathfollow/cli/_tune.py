@@ -32,7 +32,8 @@ def tune_command(source, out: Path, params, objective, max_torque, max_error, it
     try:
         result = tune(source, params, parse_objective(objective, width), overrides=overrides, max_torque=max_torque,
                       max_error=max_error, iterations=iterations, time_limit=time_limit, weight=penalty,
-                      on_iteration=lambda row: err_console.print(_line(row, keys), highlight=False))
+                      on_iteration=lambda row: err_console.print(_line(row, keys), markup=False, emoji=False,
+                                                                       highlight=False))
     except (TuneError, ScenarioError) as err:
         fail(str(err))
     if figures:
