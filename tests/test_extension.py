@@ -207,8 +207,9 @@ def test_run_through_the_api_and_the_cli(toy, tmp_path):
     result = build(scenario, label).simulate()
     assert result.status == "done"
     out = tmp_path / "run"
-    res = CliRunner().invoke(app, ["run", toy, "--out", str(out), "--no-view"])  # the view draws files' and sticks' arms
+    res = CliRunner().invoke(app, ["run", toy, "--out", str(out)])
     assert res.exit_code == 0, res.output
+    assert "view.html not written" not in res.output and (out / "view.html").stat().st_size > 10_000  # its tool shown
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "done"
     rows = np.genfromtxt(out / "trajectory.csv", delimiter=",", names=True)

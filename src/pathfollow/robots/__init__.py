@@ -26,7 +26,7 @@ from ._load import (
 from ._registry import ARMS, register
 from ._rtr import RTR, RTR_MJCF, rtr_as_sticks
 from ._tree import TreeArm
-from ._visual import MAX_FACES, LinkMesh, capsule, file_meshes, rtr_meshes, stick_meshes
+from ._visual import MAX_FACES, LinkMesh, capsule, file_meshes, rtr_meshes, stick_meshes, tool_meshes
 
 __all__ = [
     "ARMS",
@@ -64,6 +64,7 @@ __all__ = [
     "rtr_meshes",
     "stick_kinetic_energy",
     "stick_meshes",
+    "tool_meshes",
     "ur5",
     "xarm7",
 ]

@@ -53,6 +53,12 @@ class AbstractArm(eqx.Module):
         """J = dk/dtheta (34)."""
         return jax.jacfwd(self.fk)(theta)
 
+    def body_poses(self, theta) -> tuple[Float[Array, "b 3 3"], Float[Array, "b 3"]]:
+        """(R, p) of each body the 3-D view moves a mesh with, in the base frame. By default one:
+        the tool point (base axes), for an arm that knows no more of its bodies; `TreeArm` and
+        `RTR` give every body."""
+        return jnp.eye(3)[None], self.fk(theta)[None]
+
     @abc.abstractmethod
     def mass_matrix(self, theta) -> Float[Array, "n n"]:
         """Inertia matrix M(theta), symmetric positive definite."""

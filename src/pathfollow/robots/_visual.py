@@ -214,6 +214,12 @@ def stick_meshes(arm: TreeArm, radius: float | None = None) -> list[LinkMesh]:
     return out
 
 
+def tool_meshes(radius: float = 0.02) -> list[LinkMesh]:
+    """A ball at the tool point: the look of an arm that knows no more of its bodies than its
+    end effector (`AbstractArm.body_poses`' default: one body, the tool)."""
+    return [LinkMesh("tool", 0, *capsule(np.zeros(3), np.zeros(3), radius))]
+
+
 def rtr_meshes(arm: RTR, column: tuple[float, float] = (-0.5, 1.5)) -> list[LinkMesh]:
     """The RTR as capsules: the column (the vertical axis from column[0] to column[1] m, turned by
     theta1), link 2 (length l2, from the slider on the column to the elbow) and link 3 (length

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..geometry import TRANSPORT_POINTS, RotationMinimizingFrame
-from ..robots import RTR, LinkMesh, file_meshes, rtr_meshes, stick_meshes
+from ..robots import RTR, LinkMesh, TreeArm, file_meshes, rtr_meshes, stick_meshes, tool_meshes
 
 #: a page shows at most this many samples of a run (first and last kept; 300 s at 0.1 s is 3001 rows)
 MAX_SAMPLES = 1000
@@ -55,7 +55,8 @@ def arm_meshes(arm, robot=None, theta=None) -> list[LinkMesh]:
     """How `arm` looks: the geometry of its file where it has one (`arm.source`, resolved where
     the arm was read; `robot`, the scenario's [robot] section, is not needed for it), the RTR's
     capsules (its column spanning the heights `theta`'s θ2 visits), capsules between the bodies
-    otherwise."""
+    of a tree arm without geometry, and a ball at the tool point of any other arm (its one body,
+    `AbstractArm.body_poses`)."""
     if isinstance(arm, RTR):
         heights = np.asarray(theta)[:, 1] if theta is not None else np.zeros(1)
         reach = float(arm.l2 + arm.l3)
@@ -66,7 +67,7 @@ def arm_meshes(arm, robot=None, theta=None) -> list[LinkMesh]:
             meshes = file_meshes(Path(arm.source.file), arm, locked=dict(arm.source.locked))
         if meshes:
             return meshes
-    return stick_meshes(arm)
+    return stick_meshes(arm) if isinstance(arm, TreeArm) else tool_meshes()
 
 
 def _padded(a: np.ndarray, size: int) -> np.ndarray:
