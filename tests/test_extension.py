@@ -227,3 +227,13 @@ def test_a_two_case_sweep(toy):
 def test_one_tune_step(toy):
     result = pathfollow.tune(toy, ["controller.kp=0.5:2"], iterations=1)
     assert result.scenario.robot.model == "toy" and len(result.history["controller.kp"]) >= 1
+
+
+def test_a_set_of_the_kind_clears_the_old_kinds_own_keys(toy):
+    """`--set robot.model=rtr` on the toy scenario drops the toy arm's own `mass` (as it drops a
+    file arm's keys), and `--set path.frame=frenet` the toy frame's `angle`; a key the new kind
+    takes too is kept."""
+    scenario, _ = load_scenario(toy, ["robot.model=rtr", "path.frame=frenet", "plant.engine=jax"])
+    assert scenario.robot.model == "rtr" and not scenario.robot.model_extra
+    assert scenario.path.frame == "frenet" and not scenario.path.model_extra
+    assert scenario.plant.engine == "jax" and not scenario.plant.model_extra

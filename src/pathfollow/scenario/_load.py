@@ -10,6 +10,7 @@ import tomli_w
 from pydantic import ValidationError
 
 from .._errors import PathfollowError
+from .._kinds import ARMS, FRAMES, PLANTS
 from .._limits import MAX_JOINTS, MAX_PATH_POINTS, MAX_PERIODS, MAX_RK4_STEPS, InputFileError, read_limited
 from ._schema import Scenario
 
@@ -36,6 +37,18 @@ KIND_KEYS = {
     "robot.model": ("variant", "l2", "l3", "m2", "m3", "g", "file", "end_effector", "tool_offset", "locked",
                     "convention", "joints", "balance_inertia", "tool_rotation"),
 }
+
+
+def _kind_keys(key: str, value) -> tuple[str, ...]:
+    """The keys `--set key=value` clears: `KIND_KEYS`, and for a registered kind's key (`[robot]
+    model`, `[path] frame`, `[plant] engine`) the keys other kinds take that the new one does not
+    (a registered arm's own keys too)."""
+    registry = {"robot.model": ARMS, "path.frame": FRAMES, "plant.engine": PLANTS}.get(key)
+    extra = ()
+    if registry is not None:
+        keeps = set(registry[value].keys) if isinstance(value, str) and value in registry else set()
+        extra = tuple(k for kind in registry for k in kind.keys if k not in keeps)
+    return tuple(dict.fromkeys((*KIND_KEYS.get(key, ()), *extra)))
 
 
 def bundled_names() -> list[str]:
@@ -88,7 +101,7 @@ def apply_overrides(data: dict, overrides: list[str], label: str) -> dict:
             target = section
         target[parts[-1]] = _parse_value(value.strip())
         # a new kind of path or s_d clears the keys that belonged to the old kind
-        for section_key in KIND_KEYS.get(key.strip(), ()):
+        for section_key in _kind_keys(key.strip(), target[parts[-1]]):
             if f"{parts[0]}.{section_key}" not in keys:
                 target.pop(section_key, None)
     return data
