@@ -71,7 +71,11 @@ BAD = 'name = "bad"\n[robot]\nnosuch = 1\n'
     (["run", "paper-linear", "--out", "OUT", "--set", "reference.s_d='foo(t)'"], "[reference] s_d: a call to 'foo' is not allowed"),
     (["run", "paper-linear", "--out", "OUT", "--set", "controller.kd=-1"], "[controller] kd"),
     (["scenarios", "nosuch"], "no such bundled scenario"),
-], ids=["no such scenario", "unknown key", "bad formula", "bad value", "no such bundled"])
+    (["sweep", "BAD", "--out", "OUT", "--grid", "controller.kp=0.1:0.2:3"], "[robot] nosuch: unknown key"),
+    (["sweep", "paper-linear", "--out", "OUT", "--grid", "controller.nosuch=1"], "--grid"),
+    (["tune", "BAD", "--out", "OUT", "--param", "controller.kp"], "[robot] nosuch: unknown key"),
+], ids=["no such scenario", "unknown key", "bad formula", "bad value", "no such bundled", "sweep: unknown key",
+        "sweep: bad grid", "tune: unknown key"])
 def test_bad_input_imports_no_jax(tmp_path, args, words):
     (tmp_path / "bad.toml").write_text(BAD)
     args = [{"OUT": str(tmp_path / "out"), "BAD": str(tmp_path / "bad.toml")}.get(a, a) for a in args]

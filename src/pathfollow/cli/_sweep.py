@@ -17,15 +17,23 @@ from ._interrupt import Interrupted, check
 
 def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajectories, scheduler, chunk_size, tol,
                   resume, out_console, err_console, fail):
-    from ..scenario import ScenarioError
-    from ..simulation import EXIT_ENVIRONMENT
-    from ..sweep import GridError, Parts, ResumeError, SchedulerError, check_scheduler, connect, fingerprint, parse_grid, prepare
+    from .._exit import EXIT_ENVIRONMENT
+    from ..scenario import ScenarioError, load_scenario
+    from ..sweep import GridError, parse_grid
     from ._out import out_problem
 
     if (problem := out_problem(out)) is not None:
         fail(problem)
     if not grid:
         fail("--grid: give at least one KEY=VALUES, e.g. --grid controller.kp=0.02:0.1:64")
+    try:  # the scenario and the grid's syntax first: bad input there needs no JAX (a fraction of a second)
+        load_scenario(source, list(overrides))
+        for g in grid:
+            parse_grid(g)
+    except (GridError, ScenarioError) as err:
+        fail(str(err))
+    from ..sweep import Parts, ResumeError, SchedulerError, check_scheduler, connect, fingerprint, prepare
+
     try:
         if scheduler is not None:
             check_scheduler(scheduler)

@@ -10,7 +10,7 @@ from pathlib import Path
 def _line(row: dict, keys: list[str]) -> str:
     g = [v for k, v in row.items() if k.startswith("g_")]
     t_tol = row["t_tol"]
-    parts = [f"[bold]{row['iteration']:>4}[/]", f"objective {row['objective']:.6g}", f"merit {row['merit']:.6g}"]
+    parts = [f"{row['iteration']:>4}", f"objective {row['objective']:.6g}", f"merit {row['merit']:.6g}"]
     if g:
         parts.append(f"constraint {max(g):+.3g}")
     parts += [f"|grad| {row['grad_norm']:.3g}", "t_tol " + ("never" if math.isnan(t_tol) else f"{t_tol:.4g} s"),
@@ -22,12 +22,17 @@ def _line(row: dict, keys: list[str]) -> str:
 
 def tune_command(source, out: Path, params, objective, max_torque, max_error, iterations, time_limit, penalty, width,
                  overrides, figures, out_console, err_console, fail):
-    from ..scenario import ScenarioError
-    from ..tuning import TuneError, parse_objective, tune, write_tune
+    from ..scenario import ScenarioError, load_scenario
     from ._out import out_problem
 
     if (problem := out_problem(out)) is not None:
         fail(problem)
+    try:  # the scenario first: bad input there needs no JAX (a fraction of a second)
+        load_scenario(source, list(overrides))
+    except ScenarioError as err:
+        fail(str(err))
+    from ..tuning import TuneError, parse_objective, tune, write_tune
+
     keys = [p.partition("=")[0].strip() for p in params]
     try:
         result = tune(source, params, parse_objective(objective, width), overrides=overrides, max_torque=max_torque,
