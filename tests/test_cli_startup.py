@@ -74,8 +74,9 @@ BAD = 'name = "bad"\n[robot]\nnosuch = 1\n'
     (["sweep", "BAD", "--out", "OUT", "--grid", "controller.kp=0.1:0.2:3"], "[robot] nosuch: unknown key"),
     (["sweep", "paper-linear", "--out", "OUT", "--grid", "controller.nosuch=1"], "--grid"),
     (["tune", "BAD", "--out", "OUT", "--param", "controller.kp"], "[robot] nosuch: unknown key"),
+    (["view", "OUT"], "no such directory"),
 ], ids=["no such scenario", "unknown key", "bad formula", "bad value", "no such bundled", "sweep: unknown key",
-        "sweep: bad grid", "tune: unknown key"])
+        "sweep: bad grid", "tune: unknown key", "view: no folder"])
 def test_bad_input_imports_no_jax(tmp_path, args, words):
     (tmp_path / "bad.toml").write_text(BAD)
     args = [{"OUT": str(tmp_path / "out"), "BAD": str(tmp_path / "bad.toml")}.get(a, a) for a in args]
@@ -83,7 +84,8 @@ def test_bad_input_imports_no_jax(tmp_path, args, words):
     assert report["code"] == 2, res.stderr
     assert res.stderr.startswith("error: ") and words in res.stderr, res.stderr
     assert not (tmp_path / "out").exists()
-    assert report["heavy"] == [] and report["layers"] == [], f"pathfollow {' '.join(args)} imported {report}"
+    light = {"view"} if args[0] == "view" else set()  # the view layer's package: its folder check, no JAX
+    assert report["heavy"] == [] and set(report["layers"]) <= light, f"pathfollow {' '.join(args)} imported {report}"
 
 
 def test_the_compilation_cache_is_set_for_a_jax_imported_later(tmp_path):

@@ -314,10 +314,13 @@ def view(
     """
     import webbrowser
 
-    from ..view import ViewError, write_folder_view
+    from ..view import ViewError, check_folder
 
     with _internal_failures():
         try:
+            check_folder(out)  # without JAX: a folder that holds no run is one line at once
+            from ..view import write_folder_view
+
             path = write_folder_view(out)
         except ViewError as err:
             _fail(str(err))

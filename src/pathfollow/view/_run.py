@@ -9,17 +9,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .._errors import PathfollowError
 from .._limits import MAX_RUN_FILE_BYTES, MAX_VIEW_VALUE, read_limited
+from ._folder import ViewError, check_folder
 from ._page import write_view
 from ._scene import scene
-
-#: what `pathfollow view` reads from a run's folder
-RUN_FILES = ("trajectory.csv", "scenario.toml", "summary.json")
-
-
-class ViewError(PathfollowError, ValueError):
-    """A folder that holds no run to view: one line naming it and the missing file."""
 
 
 def read_csv(path: Path, limit: int = MAX_RUN_FILE_BYTES) -> dict[str, np.ndarray]:
@@ -88,12 +81,7 @@ def scene_of_folder(out: Path) -> dict:
     scenario.toml); a ViewError where a file is missing or unreadable."""
     from ..scenario import ScenarioError, load_scenario, make_arm, make_frame
 
-    out = Path(out)
-    if not out.is_dir():
-        raise ViewError(f"{out}: no such directory")
-    missing = [f for f in RUN_FILES if not (out / f).is_file()]
-    if missing:
-        raise ViewError(f"{out}: no run here (missing {', '.join(missing)}; `pathfollow run SCENARIO --out {out}` writes them)")
+    out = check_folder(out)
     try:
         scenario, label = load_scenario(str(out / "scenario.toml"), [])
         arm = make_arm(scenario.robot, label=label)
