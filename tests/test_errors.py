@@ -38,8 +38,6 @@ def test_there_are_error_classes_to_check():
 @pytest.mark.parametrize("module, name", _error_classes())
 def test_every_error_of_the_package_is_a_pathfollow_error(module, name):
     cls = getattr(importlib.import_module(module), name)
-    if not issubclass(cls, Exception) or name == "UnknownKind":  # the registry's lookup, turned into a ScenarioError
-        pytest.skip(f"{name}: not an error a user sees")
     assert issubclass(cls, PathfollowError), f"{module}.{name} is not a pathfollow.PathfollowError"
     assert cls.exit_code in (2, 4)
 

@@ -20,12 +20,10 @@ import sys
 import jax.numpy as jnp
 import pytest
 import tomli_w
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
-hypothesis = pytest.importorskip("hypothesis")  # in the test extras (pyproject.toml)
-from hypothesis import HealthCheck, given, settings  # noqa: E402
-from hypothesis import strategies as st  # noqa: E402
-
-from pathfollow.scenario import MAX_NODES, ExpressionError, Formula, parse_expression  # noqa: E402
+from pathfollow.scenario import MAX_NODES, ExpressionError, Formula, parse_expression
 
 # -- the formula grammar ----------------------------------------------------------------------
 

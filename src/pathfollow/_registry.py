@@ -14,6 +14,8 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
+from ._errors import PathfollowError
+
 
 @dataclasses.dataclass(frozen=True)
 class Kind:
@@ -35,7 +37,7 @@ class Kind:
         return self.options.get(name, default)
 
 
-class UnknownKind(KeyError):
+class UnknownKind(PathfollowError, KeyError):
     """A name nobody registered; `str(err)` is one line listing the valid names."""
 
     def __str__(self) -> str:

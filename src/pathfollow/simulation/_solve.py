@@ -289,23 +289,21 @@ def simulate(
     output_dt: float,
     *,
     method=None,
-    solver: diffrax.AbstractSolver | None = None,
-    stepsize_controller: diffrax.AbstractStepSizeController | None = None,
-    root_finder=None,
-    max_steps: int = 100_000,
     progress: bool | None = False,
     exported=None,
+    **choices,
 ) -> Result:
     """Simulate the closed loop from `state0` at t = 0 to t_end, output every output_dt, by
     `method` (`simulation.Continuous`, `Sampled`, `MuJoCo`: the one entry point of every way to
-    run a loop). Without one, the continuous loop with these numerical choices (what
-    `Continuous(solver, stepsize_controller, root_finder, max_steps)` runs)."""
-    if method is not None:
-        if any(x is not None for x in (solver, stepsize_controller, root_finder)) or max_steps != 100_000:
-            raise TypeError("simulate: give the numerical choices in the method (Continuous(solver=...)), not beside it")
-        return method.run(loop, state0, t_end, output_dt, progress=progress, exported=exported)
-    return simulate_continuous(loop, state0, t_end, output_dt, solver=solver, stepsize_controller=stepsize_controller,
-                               root_finder=root_finder, max_steps=max_steps, progress=progress, exported=exported)
+    run a loop). Without one, `Continuous(**choices)`: the continuous loop with these numerical
+    choices (solver, stepsize_controller, root_finder, max_steps; `simulate_continuous`)."""
+    if method is None:
+        from ._methods import Continuous
+
+        method = Continuous(**choices)
+    elif choices:
+        raise TypeError("simulate: give the numerical choices in the method (Continuous(solver=...)), not beside it")
+    return method.run(loop, state0, t_end, output_dt, progress=progress, exported=exported)
 
 
 def simulate_continuous(
