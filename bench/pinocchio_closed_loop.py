@@ -81,9 +81,11 @@ class Numbers:
 
 def _helix(path) -> tuple:
     """(cx, cy, cz, a, b) of r(u) = (cx + a cos u, cy + a sin u, cz + b u) from the path's three
-    expressions of u (evaluated with NumPy's cos and sin; checked at other parameters)."""
-    names = {"cos": np.cos, "sin": np.sin, "pi": np.pi, "__builtins__": {}}
-    r = lambda u: np.array([float(eval(e, names, {"u": u})) for e in (path.x, path.y, path.z)])  # noqa: E731, S307
+    expressions of u (evaluated with NumPy's functions; checked at other parameters)."""
+    from pathfollow.scenario import parse_expression  # the scenario's own parser (no JAX): its formulas as written
+
+    formulas = [parse_expression(e, "u") for e in (path.x, path.y, path.z)]
+    r = lambda u: np.array([float(f.numpy(u)) for f in formulas])  # noqa: E731
     r0, r1 = r(0.0), r(np.pi)
     a, b = 0.5 * (r0[0] - r1[0]), (r1[2] - r0[2]) / np.pi
     c = (0.5 * (r0[0] + r1[0]), r0[1], r0[2])

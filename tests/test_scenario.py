@@ -398,3 +398,10 @@ def test_bad_control_periods_name_the_key(tmp_path, text, words):
         build(*load_scenario(f))
     msg = str(info.value)
     assert "\n" not in msg and ": [control] period" in msg and words in msg, msg
+
+
+def test_a_formula_evaluates_on_the_host_as_in_jax():
+    """`Formula.numpy`: the same program with NumPy's functions (no JAX) agrees with JAX's to 1e-15."""
+    f = parse_expression("0.3*cos(u) + exp(-u/4)*sqrt(abs(u)) - tan(u/7)**2 + log(2 + u*u)", "u")
+    u = np.linspace(-3, 3, 13)
+    np.testing.assert_allclose(f.numpy(u), np.asarray(f(jnp.asarray(u))), rtol=1e-15, atol=1e-15)

@@ -88,6 +88,12 @@ class Formula:
     def __call__(self, x):
         return _run(self.program, x, FUNCTIONS)
 
+    def numpy(self, x):
+        """The formula at x (floats or NumPy arrays) with NumPy's functions: on the host, no JAX."""
+        import numpy as np
+
+        return _run(self.program, x, {name: getattr(np, name) for name in FUNCTIONS})
+
 
 def _run(program, x, functions):
     stack = []
