@@ -81,10 +81,13 @@ def _torque_limits(max_torque, loop, n: int):
             except ValueError:
                 raise TuneError(f'--max-torque {max_torque}: numbers (one, or one per joint) or "model"') from None
         else:
-            effort = getattr(loop.controller.model, "effort_limits", None)
+            model = loop.controller.model
+            effort = getattr(model, "effort_limits", None)
             if effort is None or not np.all(np.isfinite(np.asarray(effort))):
-                raise TuneError('--max-torque model: the arm gives no (finite) effort limits; give the limits, e.g. '
-                                '--max-torque 5,400,10')
+                names = getattr(model, "joint_names", None) or [f"joint {i + 1}" for i in range(n)]
+                without = names if effort is None else [j for j, e in zip(names, np.asarray(effort)) if not np.isfinite(e)]
+                raise TuneError(f"--max-torque model: the arm gives no (finite) effort limits for {', '.join(without)}; "
+                                "give the limits, e.g. --max-torque 5,400,10")
             max_torque = np.asarray(effort).tolist()
     limits = np.broadcast_to(np.asarray(max_torque, dtype=float).reshape(-1), (n,)) if np.size(max_torque) in (1, n) else None
     if limits is None or not np.all(np.isfinite(limits) & (limits > 0)):
