@@ -14,6 +14,7 @@ from pathlib import Path
 import jax
 import jax.numpy as jnp
 import numpy as np
+from helix_fit import helix_of
 
 BENCH = Path(__file__).resolve().parent
 SOURCE = BENCH / "native" / "panda_closed_loop.c"
@@ -37,17 +38,8 @@ def tree_library(tmp: Path, n_joints: int):
 
 
 def _helix(curve) -> tuple[float, ...]:
-    """(cx, cy, cz, a, b) with r(u) = (cx + a cos u, cy + a sin u, cz + b u), read off the
-    curve's own positions (and checked at other parameters): the C's path."""
-    r = lambda u: np.asarray(curve.position(jnp.asarray(float(u))))  # noqa: E731
-    r0, r1 = r(0.0), r(np.pi)
-    a, b = 0.5 * (r0[0] - r1[0]), (r1[2] - r0[2]) / np.pi
-    c = (0.5 * (r0[0] + r1[0]), r0[1], r0[2])
-    for u in (-3.1, -0.7, 0.4, 1.3, 2.9, 7.5):
-        want = np.array([c[0] + a * np.cos(u), c[1] + a * np.sin(u), c[2] + b * u])
-        if np.max(np.abs(r(u) - want)) > 1e-12:
-            raise ValueError("the native closed loop needs the path r(u) = (cx + a cos u, cy + a sin u, cz + b u)")
-    return (*c, a, b)
+    """(cx, cy, cz, a, b) of the curve, read off its own positions: the C's path (`helix_fit`)."""
+    return helix_of(lambda u: np.asarray(curve.position(jnp.asarray(float(u)))), "the native closed loop")
 
 
 def tree_params(loop) -> np.ndarray:

@@ -46,6 +46,7 @@ from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
+from helix_fit import helix_of
 from scipy.integrate import solve_ivp
 
 SCENARIO = "panda-helix"
@@ -80,20 +81,12 @@ class Numbers:
 
 
 def _helix(path) -> tuple:
-    """(cx, cy, cz, a, b) of r(u) = (cx + a cos u, cy + a sin u, cz + b u) from the path's three
-    expressions of u (evaluated with NumPy's functions; checked at other parameters)."""
-    from pathfollow.scenario import parse_expression  # the scenario's own parser (no JAX): its formulas as written
+    """(cx, cy, cz, a, b) of the path's three expressions of u, evaluated on the host with the
+    scenario's own parser (`Formula.numpy`, no JAX) and read off as a helix (`helix_fit`)."""
+    from pathfollow.scenario import parse_expression
 
     formulas = [parse_expression(e, "u") for e in (path.x, path.y, path.z)]
-    r = lambda u: np.array([float(f.numpy(u)) for f in formulas])  # noqa: E731
-    r0, r1 = r(0.0), r(np.pi)
-    a, b = 0.5 * (r0[0] - r1[0]), (r1[2] - r0[2]) / np.pi
-    c = (0.5 * (r0[0] + r1[0]), r0[1], r0[2])
-    for u in (-3.1, -0.7, 0.4, 1.3, 2.9, 7.5):
-        want = np.array([c[0] + a * np.cos(u), c[1] + a * np.sin(u), c[2] + b * u])
-        if np.max(np.abs(r(u) - want)) > 1e-12:
-            raise ValueError("this loop is written for a helix r(u) = (cx + a cos u, cy + a sin u, cz + b u)")
-    return (*c, a, b)
+    return helix_of(lambda u: np.array([float(f.numpy(u)) for f in formulas]), "this loop")
 
 
 def numbers(overrides=()) -> Numbers:
