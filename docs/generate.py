@@ -207,24 +207,24 @@ limit. Sources: `src/pathfollow/_limits.py` and, for formulas, `src/pathfollow/s
 
 # -- sweepable keys ---------------------------------------------------------------------------------
 def sweepable_keys() -> str:
-    from pathfollow.sweep import NEEDS, SWEEPABLE
-    from pathfollow.sweep._keys import expand
-    from pathfollow.tuning import tunable_keys
+    from pathfollow.scenario import NUMBERS
 
-    tunable = set(tunable_keys(7))
     rows = []
-    for entry in SWEEPABLE:
-        keys = [k for k, _ in expand(entry.name, 7)]
-        rows.append([f"`{entry.name}`", NEEDS[entry.needs], "yes" if all(k in tunable for k in keys) else "no",
-                     entry.meaning])
+    for number in NUMBERS:
+        for name in number.names():
+            meaning = number.meaning if name == number.key else number.index_meaning
+            rows.append([f"`{name}`", number.needs, "yes" if number.tunable else "no", meaning])
     intro = """
-A sweep changes numbers, never the structure of the problem (`pathfollow.sweep.sweepable_keys(n)`
-for an arm of n joints; `--grid KEY=VALUES`). `key[i]` stands for one key per joint, `key[0]` …
+A sweep changes numbers, never the structure of the problem: the scenario's numbers, one leaf per
+numeric key, are inputs of the one compiled program (`pathfollow.scenario.NUMBERS`;
+`scenario.sweepable_keys(n)` for an arm of n joints; `--grid KEY=VALUES`). `key[i]` stands for one key per joint, `key[0]` …
 `key[n−1]`; `key[a..b]` for the indices a to b inclusive. A key without an index that names a list
 (`controller.kp`, `controller.kd`) sets every entry. "tune" says whether `pathfollow tune --param`
 takes it (`tuning.tunable_keys`: all but the numerical choices and the noise's seed). The command
-line's `--grid` help and its error for an unknown key are made from the same list. Source:
-`sweep.SWEEPABLE` and `sweep.NEEDS` (`src/pathfollow/sweep/_keys.py`).
+line's `--grid` help, its error for an unknown key and the rerun commands of a sweep's cases (`--set
+leaf=value`, by the leaves' names) are made from the same list; "needs" is what the scenario must
+have for the number to be one of its leaves (`Number.present`). Source: `scenario.NUMBERS`
+(`src/pathfollow/scenario/_numbers.py`).
 
 Each case's start is placed and checked again by `simulation.check_start` inside the compiled
 solve, the same check as a single run's, so a key that moves the start works with an offset start

@@ -228,7 +228,7 @@ def documented_sweep_rows():
 
 @pytest.mark.parametrize("n_joints", [1, 3, 6])
 def test_sweepable_keys_are_the_code(n_joints):
-    from pathfollow.sweep import sweepable_keys
+    from pathfollow.scenario import sweepable_keys
 
     documented = [key for written, _, _ in documented_sweep_rows() for key in expand(written, n_joints)]
     assert len(documented) == len(set(documented)), "a sweepable key is listed twice"
@@ -240,15 +240,26 @@ def test_sweepable_keys_are_the_code(n_joints):
 
 
 def test_sweepable_key_requirements_are_the_code():
-    from pathfollow.sweep import sweepable_keys
+    from pathfollow.scenario import sweepable_keys
 
     keys = sweepable_keys(3)
     for written, header, row in documented_sweep_rows():
         needs = cell(header, row, "needs")
         for key in expand(written, 3):
-            k = keys[key]
-            assert (needs == "—") == (k.needs == "any") and (k.needs == "any" or k.needs in needs), (
-                f"{key}: needs {needs!r} in sweepable-keys.md, {k.needs!r} in the code")
+            assert needs == keys[key].needs, f"{key}: needs {needs!r} in sweepable-keys.md, {keys[key].needs!r} in the code"
+
+
+def test_a_number_is_present_where_its_needs_say():
+    """`Number.present` (the built loop's types and the scenario's kinds) agrees with `needs` in words:
+    the paper's RTR (linear s_d, helix, computed law, no noise) has exactly the numbers that need
+    nothing, the RTR, a helix, a linear s_d or an offset start, and the Frenet frame's (its frame)."""
+    from pathfollow.scenario import NUMBERS, build_loop, load_scenario, numbers_of
+
+    resolved, loop = build_loop(*load_scenario("paper-linear"))
+    have = set(numbers_of(resolved, loop))
+    words = ("—", 'robot.model = "rtr"', 'path.type = "helix"', 'reference.s_d = "linear"',
+             "an offset start (initial.offset)", f'path.frame = "{resolved.path.frame}"')
+    assert have == {number.key for number in NUMBERS if number.needs in words}
 
 
 def test_index_convention():
@@ -327,7 +338,7 @@ def test_metric_words_are_the_metrics_table():
 
 
 def test_grid_help_and_error_name_every_sweepable_key():
-    """One list (`sweep.SWEEPABLE`): the --grid help and the error for an unknown key name all of it."""
+    """One list (`scenario.NUMBERS`): the --grid help and the error for an unknown key name all of it."""
     from typer.testing import CliRunner
 
     from pathfollow.cli import app

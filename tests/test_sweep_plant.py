@@ -66,7 +66,7 @@ def test_bad_plant_grids(grid, overrides, words):
 
 def test_the_seed_key_is_the_single_runs_key():
     """jax.random.key of a traced seed and of the Python int give the same key data."""
-    from pathfollow.sweep._keys import _seed
+    from pathfollow.scenario._numbers import _seed
 
     b = build(*load_scenario("paper-linear", ["control.period=0.01", "plant.noise_theta=1e-4", "plant.seed=123"]))
 

@@ -25,7 +25,6 @@ from pathfollow.tuning import (
     parse_parameter,
     run_case,
     sample_times,
-    with_values,
 )
 
 from support import one_error_line
@@ -124,16 +123,16 @@ def test_parsing_parameters_and_objectives():
 
 
 def test_tuned_values_land_on_their_keys():
-    from pathfollow.scenario import build_loop
+    from pathfollow.scenario import build_loop, with_numbers
 
     scenario, _ = load_scenario("paper-linear")
     resolved, _ = build_loop(scenario, "paper-linear")
-    tuned = with_values(resolved, {"controller.kp[1]": 0.3, "controller.kd": 20.0, "reference.rate": 0.2})
+    tuned = with_numbers(resolved, {"controller.kp[1]": 0.3, "controller.kd": 20.0, "reference.rate": 0.2})
     assert tuned.controller.kp == [0.05, 0.3, 0.05] and tuned.controller.kd == [20.0] * 3
     assert tuned.reference.rate == 0.2
     # plant numbers the scenario leaves unset start from a unit scale and no payload
     resolved, _ = build_loop(load_scenario("ur5-circle")[0], "ur5-circle")
-    tuned = with_values(resolved, {"plant.mass_scale[2]": 1.2, "plant.payload.mass": 0.5})
+    tuned = with_numbers(resolved, {"plant.mass_scale[2]": 1.2, "plant.payload.mass": 0.5})
     assert tuned.plant.mass_scale == [1.0, 1.0, 1.2, 1.0, 1.0, 1.0]
     assert tuned.plant.payload.mass == 0.5 and tuned.plant.payload.com == [0.0, 0.0, 0.0]
 

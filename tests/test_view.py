@@ -272,15 +272,19 @@ def test_a_transported_frame_is_the_frames_own(name):
     np.testing.assert_allclose(transported_normals(frame, u), exact, atol=1e-6)
 
 
-def test_keys_into_one_list_or_the_payload_merge_into_one_item():
-    from pathfollow.sweep import case_overrides
+def test_a_case_is_written_as_its_leaves():
+    """A rerun command sets each leaf a case changes, whole, by its name (`scenario.case_items`):
+    two entries of one list are one item, the payload's mass and com two of its leaves."""
+    from pathfollow.scenario import NUMBERS, case_items
 
     scenario, label = load_scenario("panda-helix")
     scenario = resolve(scenario, 7, label)
-    items = case_overrides(scenario, {"plant.payload.mass": 1.5, "plant.payload.com[2]": 0.05, "controller.kd[1]": 3.0,
-                                      "controller.kd[6]": 0.5, "controller.kp": 0.2})
+    items = case_items(scenario, {"plant.payload.mass": 1.5, "plant.payload.com[2]": 0.05, "controller.kd[1]": 3.0,
+                                  "controller.kd[6]": 0.5, "controller.kp": 0.2}, compact=True)
     kd = list(scenario.controller.kd)
     kd[1], kd[6] = 3.0, 0.5
-    assert items == ["plant.payload={mass = 1.5, com = [0.0, 0.0, 0.05]}", f"controller.kd={kd!r}", "controller.kp=0.2"]
+    assert items == ["plant.payload.mass=1.5", "plant.payload.com=[0.0, 0.0, 0.05]", f"controller.kd={kd!r}",
+                     "controller.kp=0.2"]
+    assert {item.partition("=")[0] for item in items} <= {number.key for number in NUMBERS}
     case, _ = load_scenario("panda-helix", items)
     assert case.plant.payload.mass == 1.5 and list(case.plant.payload.com) == [0.0, 0.0, 0.05] and case.controller.kd == kd

@@ -3,6 +3,8 @@ paper's "parametric uncertainty of dynamics" (section 6) - from the tracking err
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -34,6 +36,8 @@ class AdaptiveController(AbstractDynamicController):
     0 and with it the path errors of (36), whatever pi_hat converges to. Y pi_hat and Y^T e' are
     one reverse-mode pass through `AbstractArm.reference_torque` (`jax.vjp`), never Y itself.
     `gamma`: Gamma's diagonal (> 0), one entry per adapted parameter."""
+
+    law_name: ClassVar[str] = "adaptive"
 
     model: AbstractArm
     kinematic: KinematicController

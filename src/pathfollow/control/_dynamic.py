@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -28,7 +29,11 @@ class AbstractDynamicController(eqx.Module):
     `singular_margin`: the model's singularity margin below which the run stops (the paper stops
     the motion at a singular configuration, section 4.2); `limit_margin`: how near a joint limit
     of the model (rad or m) the run stops. A law may have a state of its own (`init_state`,
-    integrated with the loop at the rate `state_rate`; None when it has none)."""
+    integrated with the loop at the rate `state_rate`; None when it has none). `law_name` is the
+    scenario's `controller.law` of the class; `parameter_names()` names an estimate in the law's
+    state (none by default)."""
+
+    law_name: ClassVar[str] = "custom"  # a law of its own (not a scenario's controller.law)
 
     model: eqx.AbstractVar[AbstractArm]
     kinematic: eqx.AbstractVar[KinematicController]
@@ -44,6 +49,10 @@ class AbstractDynamicController(eqx.Module):
             (t, theta, s, u, frame_state),
             (jnp.ones_like(t), dtheta, ds, du, dframe),
         )
+
+    def parameter_names(self) -> tuple[str, ...]:
+        """One name per entry of the law's estimate (empty: the law estimates nothing)."""
+        return ()
 
     def init_state(self) -> PyTree:
         """The law's own state at the start (None: it has none)."""
@@ -65,6 +74,8 @@ class DynamicController(AbstractDynamicController):
     """The paper's computed-torque law (37):
     u = M theta''_ref + C(theta, theta') theta'_ref + D - K_d (theta' - theta'_ref),
     M, C, D of the controller's `model` (`AbstractArm.reference_torque`)."""
+
+    law_name: ClassVar[str] = "computed"
 
     model: AbstractArm
     kinematic: KinematicController

@@ -129,7 +129,7 @@ def parameter_columns(result: Result, loop) -> dict[str, np.ndarray] | None:
     parameter by the model's names (`AdaptiveController.parameter_names`; SI units: kg, kg m,
     kg m^2). None when the controller has no estimate."""
     estimate = result.states.controller
-    if estimate is None or not hasattr(loop.controller, "parameter_names"):
+    if estimate is None or not loop.controller.parameter_names():
         return None
     estimate = np.asarray(estimate)
     return {"t": result.t, **{name: estimate[:, j] for j, name in enumerate(loop.controller.parameter_names())}}

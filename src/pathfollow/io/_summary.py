@@ -140,7 +140,7 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
             for i in range(n)}
     if loop is not None:
         summary.update(describe_path(loop, scenario))
-        summary["law"] = "adaptive" if hasattr(loop.controller, "parameter_names") else "computed"
+        summary["law"] = type(loop.controller).law_name
         params = parameter_columns(r, loop)
         if params is not None:  # the adaptive law's estimate at the start and at the end
             summary["estimate"] = {k: {"initial": float(v[0]), "final": float(v[-1])}

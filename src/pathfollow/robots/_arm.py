@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import abc
 import dataclasses
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -33,7 +34,16 @@ class AbstractArm(eqx.Module):
     Subclasses give `fk`, `mass_matrix`, `coriolis` and `gravity`; `jacobian` defaults to
     forward-mode differentiation of `fk`, and `singularity_margin` to the inverse condition
     number of J (override it with a closed form where one is known). The same model serves as a controller's model
-    and, wrapped in `plants.RigidBodyPlant`, as the simulated arm."""
+    and, wrapped in `plants.RigidBodyPlant`, as the simulated arm.
+
+    What an arm can do beyond that is said by its class: `limited` (it has joint limits: the
+    loop stops at them), `takes_mass_scale` / `takes_payload` (`with_mass_scale`, `with_payload`:
+    a plant's model error), `closed_form_ik` (`inverse_kinematics(p, elbow)`: the start's seed)."""
+
+    limited: ClassVar[bool] = False
+    takes_mass_scale: ClassVar[bool] = False
+    takes_payload: ClassVar[bool] = False
+    closed_form_ik: ClassVar[bool] = False
 
     @property
     @abc.abstractmethod
@@ -91,6 +101,14 @@ class AbstractArm(eqx.Module):
     def bias(self, theta, dtheta) -> Float[Array, " n"]:
         """C(theta, theta') theta' + D(theta): the torque needed at zero acceleration."""
         return self.coriolis(theta, dtheta) @ dtheta + self.gravity(theta)
+
+    def with_mass_scale(self, scale) -> AbstractArm:
+        """This arm with each link's mass and inertia times `scale[i]` (one per joint; `takes_mass_scale`)."""
+        raise NotImplementedError(f"{type(self).__name__} has no mass scale")
+
+    def with_payload(self, mass, com=(0.0, 0.0, 0.0)) -> AbstractArm:
+        """This arm carrying a point mass at `com` in the tool frame (`takes_payload`)."""
+        raise NotImplementedError(f"{type(self).__name__} carries no payload")
 
     # -- the inertial parameters: (1) is linear in them ------------------------------------------
 

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from importlib import resources
-from typing import Literal
+from typing import ClassVar, Literal
 
 import equinox as eqx
 import jax
@@ -28,6 +28,9 @@ class RTR(AbstractArm):
     M23 = (1/2) m3 l2 l3 cos(theta3), C23 = -(1/2) theta3' m3 l2 l3 sin(theta3) - off by a
     factor l2 and dimensionally wrong (kg m^2 where kg m belongs); kept to reproduce the paper."""
 
+    takes_mass_scale: ClassVar[bool] = True
+    closed_form_ik: ClassVar[bool] = True
+
     variant: Literal["physical", "paper"] = eqx.field(static=True, default="physical")
     l2: float = PAPER_RTR["l2"]
     l3: float = PAPER_RTR["l3"]
@@ -47,6 +50,11 @@ class RTR(AbstractArm):
     def source(self) -> ArmSource | None:
         """robots/models/rtr.xml for the physical variant (the printed (41) has no physical counterpart)."""
         return ArmSource(str(RTR_MJCF), "mjcf") if self.variant == "physical" else None
+
+    def with_mass_scale(self, scale) -> RTR:
+        """m2, m3 times the scale of joints 2, 3 (the sticks' masses; joint 1 moves no mass of its own)."""
+        scale = jnp.asarray(scale, dtype=float)
+        return eqx.tree_at(lambda a: (a.m2, a.m3), self, (self.m2 * scale[1], self.m3 * scale[2]))
 
     @property
     def _k23(self):

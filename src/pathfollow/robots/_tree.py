@@ -78,6 +78,8 @@ class TreeArm(AbstractArm):
 
     #: joint limits are read from the file: a run stops at them (`simulation.ClosedLoop`)
     limited: ClassVar[bool] = True
+    takes_mass_scale: ClassVar[bool] = True
+    takes_payload: ClassVar[bool] = True
 
     joint_names: tuple[str, ...] = eqx.field(static=True)
     joint_types: tuple[str, ...] = eqx.field(static=True)

@@ -4,6 +4,23 @@ from typing import TYPE_CHECKING
 
 from ._expressions import MAX_DEPTH, MAX_LENGTH, MAX_NODES, ExpressionError, Formula, parse_expression
 from ._keys import KEY_DOCS, KeyDoc
+from ._numbers import (
+    CASE_LEAVES,
+    KEY_HELP,
+    KEY_PATTERN,
+    NUMBERS,
+    Number,
+    case_items,
+    expand,
+    key_names,
+    leaf_of,
+    number_items,
+    numbers_of,
+    scenario_value,
+    sweepable_keys,
+    updated,
+    with_numbers,
+)
 from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._schema import Scenario
 
@@ -36,6 +53,21 @@ def __getattr__(name: str):
 
 __all__ = [
     "BUNDLED",
+    "CASE_LEAVES",
+    "KEY_HELP",
+    "KEY_PATTERN",
+    "NUMBERS",
+    "Number",
+    "case_items",
+    "expand",
+    "key_names",
+    "leaf_of",
+    "number_items",
+    "numbers_of",
+    "scenario_value",
+    "sweepable_keys",
+    "updated",
+    "with_numbers",
     "KEY_DOCS",
     "KIND_KEYS",
     "MAX_DEPTH",

@@ -71,6 +71,7 @@ class Built:
     scenario: Scenario
     loop: ClosedLoop
     state0: LoopState
+    arm: AbstractArm  # the robot's own arm (the plant's before its model errors: payload, mass scale)
     solver: diffrax.AbstractSolver
     stepsize_controller: diffrax.AbstractStepSizeController
 
@@ -269,11 +270,7 @@ def plant_arm(arm: AbstractArm, mass_scale=None, payload_mass=None, payload_com=
     the scale of joints 2, 3) and a payload on the tool, where given (traceable: a sweep varies
     them)."""
     if mass_scale is not None:
-        scale = jnp.asarray(mass_scale, dtype=float)
-        if isinstance(arm, RTR):
-            arm = eqx.tree_at(lambda a: (a.m2, a.m3), arm, (arm.m2 * scale[1], arm.m3 * scale[2]))
-        else:
-            arm = arm.with_mass_scale(scale)
+        arm = arm.with_mass_scale(jnp.asarray(mass_scale, dtype=float))
     if payload_mass is not None:
         com = jnp.zeros(3) if payload_com is None else jnp.asarray(payload_com, dtype=float)
         arm = arm.with_payload(jnp.asarray(payload_mass, dtype=float), com)
@@ -291,9 +288,9 @@ def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) ->
         raise ScenarioError(label, "[plant] engine", f'"{plant.engine}" runs sampled control: set [control] period '
                                                     '(e.g. 1e-3 s), or use engine = "jax"')
     scale = None if plant.mass_scale is None else per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
-    if scale is not None and not (isinstance(arm, RTR) or hasattr(arm, "with_mass_scale")):
+    if scale is not None and not type(arm).takes_mass_scale:
         raise ScenarioError(label, "[plant] mass_scale", f"not supported for {type(arm).__name__}")
-    if plant.payload is not None and not hasattr(arm, "with_payload"):
+    if plant.payload is not None and not type(arm).takes_payload:
         raise ScenarioError(label, "[plant] payload", 'needs an arm from a file, a DH table or a bundled arm (the RTR: '
                                                      "use mass_scale)")
     payload = (None, None) if plant.payload is None else (plant.payload.mass, plant.payload.com)
@@ -383,6 +380,12 @@ def resolve(scenario: Scenario, n: int, label: str, arm: AbstractArm | None = No
 
 def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
     """The resolved scenario and its closed loop (no start yet)."""
+    scenario, loop, _ = _assemble(scenario, label)
+    return scenario, loop
+
+
+def _assemble(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop, AbstractArm]:
+    """`build_loop`, and the robot's own arm (before the plant's model errors)."""
     rb, ctl, sim = scenario.robot, scenario.controller, scenario.simulation
     arm = make_arm(rb, label=label)
     if arm.n_joints < 3:
@@ -407,7 +410,7 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
                                     **make_redundancy(ctl, arm.n_joints))
     controller = make_controller(ctl, model, kinematic, sim, label)
     plant = make_plant(scenario.plant, arm, label, robot=rb, control=scenario.control)
-    return scenario, ClosedLoop(plant=plant, controller=controller)
+    return scenario, ClosedLoop(plant=plant, controller=controller), arm
 
 
 def make_controller(ctl, model: AbstractArm, kinematic, sim, label: str) -> AbstractDynamicController:
@@ -475,7 +478,7 @@ def check_control(scenario: Scenario, label: str) -> None:
 
 def build(scenario: Scenario, label: str) -> Built:
     """Raises ScenarioError (naming `label` and the key) for scenarios that cannot be simulated."""
-    scenario, loop = build_loop(scenario, label)
+    scenario, loop, arm = _assemble(scenario, label)
     sim = scenario.simulation
     check_control(scenario, label)
     u0 = path_u0(scenario)
@@ -489,5 +492,5 @@ def build(scenario: Scenario, label: str) -> Built:
         raise ScenarioError(label, f"[{section}]" + (f" {key}" if key else ""), str(err)) from None
     if not all(np.all(np.isfinite(np.asarray(x))) for x in (*loop.plant.measure(state0.plant), state0.s, state0.u)):
         raise ScenarioError(label, "[initial]", "the initial state is not finite")
-    return Built(scenario=scenario, loop=loop, state0=state0, solver=default_solver(),
+    return Built(scenario=scenario, loop=loop, state0=state0, arm=arm, solver=default_solver(),
                  stepsize_controller=default_stepsize_controller(rtol=sim.rtol, atol=sim.atol))

@@ -91,14 +91,18 @@ def apply_overrides(data: dict, overrides: list[str], label: str) -> dict:
     for item in overrides:
         key, sep, value = item.partition("=")
         parts = key.strip().split(".")
-        if not sep or not all(parts) or len(parts) > 2:
-            raise ScenarioError(label, f"--set {item}", "expected section.key=value, e.g. controller.kp=0.1")
+        if not sep or not all(parts) or len(parts) > 3:
+            raise ScenarioError(label, f"--set {item}", "expected section.key=value (or section.table.key=value), e.g. "
+                                "controller.kp=0.1, plant.payload.mass=0.5")
         target = data
-        if len(parts) == 2:
-            section = target.setdefault(parts[0], {})
-            if not isinstance(section, dict):
-                raise ScenarioError(label, f"--set {item}", f"{parts[0]} is not a section")
-            target = section
+        for depth, name in enumerate(parts[:-1]):  # a section, then a table in it (plant.payload)
+            table = target.get(name)
+            if table is None:
+                table = target[name] = {}
+            if not isinstance(table, dict):
+                raise ScenarioError(label, f"--set {item}", f"{'.'.join(parts[:depth + 1])} is not a "
+                                    f"{'section' if depth == 0 else 'table'}")
+            target = table
         target[parts[-1]] = _parse_value(value.strip())
         # a new kind of path or s_d clears the keys that belonged to the old kind
         for section_key in _kind_keys(key.strip(), target[parts[-1]]):
@@ -148,6 +152,17 @@ def load_scenario(source: str, overrides: list[str] = ()) -> tuple[Scenario, str
         label_set = f"{label} (with --set)"
         data = apply_overrides(data, list(overrides), label_set)
         label = label_set
+    scenario = validated(data, label)
+    robot, path = scenario.robot, scenario.path
+    if robot.file is not None and not Path(robot.file).is_absolute():
+        scenario = scenario.model_copy(update={"robot": robot.model_copy(update={"file": str(base / robot.file)})})
+    if path.file is not None and not Path(path.file).is_absolute():
+        scenario = scenario.model_copy(update={"path": path.model_copy(update={"file": str(base / path.file)})})
+    return scenario, label
+
+
+def validated(data: dict, label: str) -> Scenario:
+    """The schema's check of scenario data and the sizes against their limits: ScenarioError with one line."""
     try:
         scenario = Scenario.model_validate(data)
     except ValidationError as err:
@@ -155,12 +170,7 @@ def load_scenario(source: str, overrides: list[str] = ()) -> tuple[Scenario, str
         key, msg = _message(first)
         raise ScenarioError(label, key, msg) from None
     check_sizes(scenario, label)
-    robot, path = scenario.robot, scenario.path
-    if robot.file is not None and not Path(robot.file).is_absolute():
-        scenario = scenario.model_copy(update={"robot": robot.model_copy(update={"file": str(base / robot.file)})})
-    if path.file is not None and not Path(path.file).is_absolute():
-        scenario = scenario.model_copy(update={"path": path.model_copy(update={"file": str(base / path.file)})})
-    return scenario, label
+    return scenario
 
 
 def check_sizes(scenario: Scenario, label: str) -> None:

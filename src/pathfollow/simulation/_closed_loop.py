@@ -145,7 +145,7 @@ class ClosedLoop(eqx.Module):
              - ctrl.singular_margin, {}),
             ("tube", lambda t, k, s: frame.tube - frame.tube_measure(k.point, k.q), {}),
         ]
-        if getattr(type(ctrl.model), "limited", False):  # an arm with joint limits (static)
+        if type(ctrl.model).limited:  # an arm with joint limits (static)
             lo, hi = ctrl.model.joint_limits()
             conds.append(("joint_limit", lambda t, k, s: jnp.min(jnp.minimum(k.theta - lo, hi - k.theta))
                           - ctrl.limit_margin, {}))

@@ -76,7 +76,7 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     if theta is None:
         q2, q3 = jnp.asarray(offset, dtype=float)
         p = start_point.r + q2 * start_point.N1 + q3 * start_point.N2
-        if seed is None and hasattr(model, "inverse_kinematics"):
+        if seed is None and type(model).closed_form_ik:
             th, reachable = model.inverse_kinematics(p, elbow)
         else:
             home = getattr(model, "home", None)
@@ -156,7 +156,7 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
             f"must be < {tube:g} (1/kappa = {1 / f(c.curvature):.3g} m)",
         )
     if not bool(c.reachable):
-        how = "" if theta is not None or (seed is None and hasattr(loop.controller.model, "inverse_kinematics")) else (
+        how = "" if theta is not None or (seed is None and type(loop.controller.model).closed_form_ik) else (
             " (damped least squares from the seed found no solution inside the joint limits; try initial.seed)")
         raise InitialStateError(key, f"the start point ({', '.join(f'{float(v):.4g}' for v in c.p)}) m is out of the "
                                      f"arm's reach{how}")

@@ -5,7 +5,7 @@ on disk, to resume it."""
 from typing import TYPE_CHECKING
 
 from ._columns import INVALID_DOC, METRIC_DOCS, TRAJECTORIES_DOCS
-from ._keys import KEY_HELP, NEEDS, SWEEPABLE, Key, Sweepable, case_overrides, key_names, sweepable_keys
+from ..scenario import KEY_HELP, NUMBERS, key_names, sweepable_keys  # the numbers a sweep varies: their one list
 
 if TYPE_CHECKING:
     from ._grid import GridError, GridSpec, cases_from_specs, parse_grid
@@ -43,8 +43,8 @@ def __getattr__(name: str):
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
-__all__ = ["INVALID_DOC", "KEY_HELP", "MANIFEST", "METRIC_DOCS", "NEEDS", "PARTS", "SWEEPABLE", "TRAJECTORIES_DOCS",
-           "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Key", "Parts", "ResumeError", "SchedulerError", "Sweep",
-           "Sweepable", "Template", "apply_case", "case_overrides", "case_start", "cases_from_specs", "check_scheduler",
+__all__ = ["INVALID_DOC", "KEY_HELP", "MANIFEST", "METRIC_DOCS", "NUMBERS", "PARTS", "TRAJECTORIES_DOCS",
+           "TRAJECTORY_SIGNALS", "GridError", "GridSpec", "Parts", "ResumeError", "SchedulerError", "Sweep",
+           "Template", "apply_case", "case_start", "cases_from_specs", "check_scheduler",
            "chunk_bounds", "connect", "differences", "fingerprint", "key_names", "make_template", "parse_grid",
            "prepare", "run_chunk", "run_sweep", "solve_chunks", "sweepable_keys"]

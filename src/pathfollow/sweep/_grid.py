@@ -11,7 +11,7 @@ import numpy as np
 
 from .._errors import PathfollowError
 from .._limits import MAX_CASES, MAX_SEED
-from ._keys import KEY_HELP, KEY_PATTERN
+from ..scenario import KEY_HELP, KEY_PATTERN
 
 
 class GridError(PathfollowError, ValueError):

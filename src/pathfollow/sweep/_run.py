@@ -20,9 +20,23 @@ from jaxtyping import Array
 
 from .._errors import EnvironmentFault
 from .._limits import MAX_CHUNK_ROWS, MAX_CHUNK_SIZE, SCHEDULER_TIMEOUT_S
-from ..plants import PLANTS
 from ..robots import AbstractArm
-from ..scenario import Scenario, ScenarioError, build, build_loop, load_scenario, make_arm, path_u0, to_toml
+from ..plants import PLANTS, NoisyMeasurement
+from ..scenario import (
+    CASE_LEAVES,
+    Scenario,
+    ScenarioError,
+    build,
+    build_loop,
+    leaf_of,
+    load_scenario,
+    numbers_of,
+    path_u0,
+    plant_arm,
+    scenario_value,
+    to_toml,
+    with_numbers,
+)
 from ..simulation import (
     ClosedLoop,
     ExportedSolveCache,
@@ -42,7 +56,6 @@ from ..simulation import (
     step_points,
 )
 from ._grid import GridError, GridSpec, cases_from_specs
-from ._keys import finish_case, override_for, sweepable_keys
 from ._store import Parts, ResumeError
 
 #: the signals kept per case with --save-trajectories (fields of `simulation.Signals`)
@@ -50,25 +63,20 @@ TRAJECTORY_SIGNALS = ("e", "p", "torque")
 
 
 class Template(eqx.Module):
-    """The base scenario, built once; a case is this plus numbers (see `sweepable_keys`). The
-    frame is prepared for the u-range any case can reach (s_d of the base over the horizon, +-10 m).
-    `arm` is the robot's own arm, from which a case with other plant numbers (mass scale,
-    payload) builds its plant's arm; `period` is the control period of a sampled loop (None:
-    continuous)."""
+    """The base scenario, built once (`scenario.build`), and its numbers: a case is this with some
+    of its numbers changed (`apply_case`; the leaves of `scenario.NUMBERS`). The frame is prepared
+    for the u-range any case can reach (s_d of the base over the horizon, +-10 m). `numbers` holds
+    the start's, the numerics' and the plant's leaves by their names (`CASE_LEAVES`; None where the
+    scenario leaves one unset); the loop's leaves are in `loop`. `arm` is the robot's own arm, from
+    which a case with other plant numbers (mass scale, payload) makes its plant's arm; `period` is
+    the control period of a sampled loop (None: continuous)."""
 
     loop: ClosedLoop
     state0: LoopState
-    rtol: Array
-    atol: Array
-    s0: Array
-    offset: Array
+    numbers: dict
     theta: Array
-    dtheta: Array
     seed: Array | None
     arm: AbstractArm
-    mass_scale: Array | None
-    payload_mass: Array | None
-    payload_com: Array | None
     period: Array | None
     u0: float = eqx.field(static=True)
     elbow: str = eqx.field(static=True)
@@ -79,44 +87,44 @@ class Template(eqx.Module):
 
 def make_template(scenario: Scenario, label: str) -> Template:
     b = build(scenario, label)
-    ini, sim, plant = b.scenario.initial, b.scenario.simulation, b.scenario.plant
+    ini, sim = b.scenario.initial, b.scenario.simulation
     ts = jnp.asarray(output_times(sim.t_end, max(sim.output_dt, sim.t_end / 1000)))
-    f = lambda x: jnp.asarray(float(x))  # noqa: E731
     loop = prepared(b.loop, b.state0, ts, margin=10.0)
+    base = numbers_of(b.scenario, b.loop)
+    numbers = {key: None if base.get(key) is None else jnp.asarray(base[key], dtype=float) for key in CASE_LEAVES}
+    if numbers["initial.offset"] is None:
+        numbers["initial.offset"] = jnp.zeros(2)
     return Template(
-        loop=loop, state0=b.state0, rtol=f(sim.rtol), atol=f(sim.atol),
-        s0=f(ini.s0), offset=jnp.asarray(ini.offset if ini.offset is not None else [0.0, 0.0], dtype=float),
-        theta=jnp.asarray(b.loop.plant.measure(b.state0.plant)[0]), dtheta=jnp.asarray(ini.dtheta, dtype=float),
-        seed=None if ini.seed is None else jnp.asarray(ini.seed, dtype=float),
-        arm=make_arm(b.scenario.robot, label=label),
-        mass_scale=None if plant.mass_scale is None else jnp.broadcast_to(
-            jnp.asarray(plant.mass_scale, dtype=float), (b.loop.n,)),
-        payload_mass=None if plant.payload is None else f(plant.payload.mass),
-        payload_com=None if plant.payload is None else jnp.asarray(plant.payload.com, dtype=float),
-        period=None if b.scenario.control.period is None else f(b.scenario.control.period),
+        loop=loop, state0=b.state0, numbers=numbers, theta=jnp.asarray(b.loop.plant.measure(b.state0.plant)[0]),
+        seed=None if ini.seed is None else jnp.asarray(ini.seed, dtype=float), arm=b.arm,
+        period=None if b.scenario.control.period is None else jnp.asarray(float(b.scenario.control.period)),
         u0=float(path_u0(b.scenario)), elbow=ini.elbow, offset_start=ini.theta is None,
         step_points=tuple(step_points(loop)), substeps=b.scenario.control.substeps,
     )
 
 
-def apply_case(tpl: Template, numbers: dict):
-    """Apply one case's numbers to the template (traceable)."""
-    case = {"loop": tpl.loop, "rtol": tpl.rtol, "atol": tpl.atol, "s0": tpl.s0, "offset": tpl.offset,
-            "dtheta": tpl.dtheta, "arm": tpl.arm, "mass_scale": tpl.mass_scale, "payload_mass": tpl.payload_mass,
-            "payload_com": tpl.payload_com}
-    keys = sweepable_keys(tpl.loop.n)
+def apply_case(tpl: Template, numbers: dict) -> dict:
+    """The case of the template with `numbers` (sweepable keys -> values) in place (traceable): its
+    "loop", and the leaves of `CASE_LEAVES` by name. A changed plant number makes the plant's arm
+    again from the robot's (`scenario.plant_arm`; inside a noisy measurement where there is one)."""
+    case = {"loop": tpl.loop, "arm": tpl.arm, **tpl.numbers}
     for key, value in numbers.items():
-        keys[key].apply(case, value)
-    finish_case(case)
+        number, index = leaf_of(key)
+        number.place(case, value, index)
+    if case.pop("plant_changed", False):
+        arm = plant_arm(case["arm"], case["plant.mass_scale"], case["plant.payload.mass"], case["plant.payload.com"])
+        loop = case["loop"]
+        where = (lambda l: l.plant.plant.arm) if isinstance(loop.plant, NoisyMeasurement) else (lambda l: l.plant.arm)
+        case["loop"] = eqx.tree_at(where, loop, arm)
     return case
 
 
 def case_start(tpl: Template, case):
     """The state of a case and whether it is a valid start (`simulation.check_start`, the same
     check as a single run's); invalid cases run from the template's start."""
-    start = dict(offset=case["offset"]) if tpl.offset_start else dict(theta=tpl.theta)
-    check = check_start(case["loop"], s0=case["s0"], u0=tpl.u0, dtheta=case["dtheta"], elbow=tpl.elbow, seed=tpl.seed,
-                        **start)
+    start = dict(offset=case["initial.offset"]) if tpl.offset_start else dict(theta=tpl.theta)
+    check = check_start(case["loop"], s0=case["initial.s0"], u0=tpl.u0, dtheta=case["initial.dtheta"], elbow=tpl.elbow,
+                        seed=tpl.seed, **start)
     ok = check.ok
     return jax.tree.map(lambda a, b: jnp.where(ok, a, b), check.state, tpl.state0), ok
 
@@ -133,7 +141,7 @@ def _run_chunk(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol: flo
             m, kept = run_metrics_sampled(case["loop"], state0, tpl.period, rows, tpl.substeps, tol, keep)
             m["outcome"] = jnp.where(ok, m["outcome"], code_of("invalid_start"))
             return m, kept
-        controller = default_stepsize_controller(rtol=case["rtol"], atol=case["atol"])
+        controller = default_stepsize_controller(rtol=case["simulation.rtol"], atol=case["simulation.atol"])
         if tpl.step_points:
             controller = diffrax.ClipStepSizeController(controller, jump_ts=jnp.asarray(tpl.step_points))
         m, kept = run_metrics(case["loop"], state0, t_end, ts, solver, controller, root_finder, max_steps, tol, keep)
@@ -181,35 +189,29 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
         raise GridError(f"a sweep runs batched on the JAX plant; plant.engine = {scenario.plant.engine!r} runs one case "
                         "at a time (`pathfollow run`, or many of them through Dask): set plant.engine=jax")
     resolved, loop = build_loop(scenario, label)
-    keys = sweepable_keys(loop.n)
-    kind = {"linear": "linear", "quadratic": "quadratic"}.get(scenario.reference.s_d, "expression")
+    present = numbers_of(resolved, loop)
     for spec in specs:
-        if spec.key not in keys:
-            raise GridError(f"--grid {spec.key}: the arm has {loop.n} joints (indices 0 to {loop.n - 1})")
-        needs = keys[spec.key].needs
-        if needs in ("linear", "quadratic") and needs != kind:
-            raise GridError(f"--grid {spec.key}: needs reference.s_d = \"{needs}\" (the scenario has {scenario.reference.s_d!r})")
-        if needs == "helix" and scenario.path.type != "helix":
-            raise GridError(f"--grid {spec.key}: needs path.type = \"helix\"")
-        if needs == "frenet" and scenario.path.frame != "frenet":
-            raise GridError(f"--grid {spec.key}: needs path.frame = \"frenet\" (the scenario has {scenario.path.frame!r})")
-        if needs == "payload" and not hasattr(loop.controller.model, "with_payload"):
-            raise GridError(f"--grid {spec.key}: needs an arm that carries a payload (from a file, a DH table or a "
-                            "bundled arm); the RTR's model error is plant.mass_scale[i]")
-        if needs == "noise" and not hasattr(loop.plant, "key"):
-            raise GridError(f"--grid {spec.key}: needs measurement noise (plant.noise_theta or plant.noise_dtheta)")
-        if needs == "adaptive" and scenario.controller.law != "adaptive":
-            raise GridError(f"--grid {spec.key}: needs controller.law = \"adaptive\"")
-        if needs == "rtr" and scenario.robot.model != "rtr":
-            raise GridError(f"--grid {spec.key}: needs robot.model = \"rtr\" (the scenario has {scenario.robot.model!r})")
-        if spec.key.startswith("initial.offset") and scenario.initial.theta is not None:
-            raise GridError(f"--grid {spec.key}: needs an offset start (initial.offset), not initial.theta")
+        number, index = leaf_of(spec.key)
+        if number.key not in present:
+            raise GridError(f"--grid {spec.key}: needs {number.needs}{_which(number, resolved)}")
+        size = len(present[number.key]) if isinstance(present[number.key], list) else None
+        if index is not None and size is not None and index >= size:
+            what = "joints" if number.size == "joint" else "entries"
+            raise GridError(f"--grid {spec.key}: {number.key} has {size} {what} (indices 0 to {size - 1})")
         for value in spec.to_check():
             try:
-                load_scenario(source, list(overrides) + [override_for(spec.key, value, resolved)])
+                with_numbers(resolved, {spec.key: value}, label)
             except ScenarioError as err:
                 raise GridError(f"--grid {spec.key}: value {value:g} is invalid: {err.key}: {err.message}") from None
     return Sweep(scenario, label, cases_from_specs(specs, samples, seed) if specs else {}, chunk_size, tol)
+
+
+def _which(number, scenario: Scenario) -> str:
+    """What the scenario has instead, for the error of a number it does not have."""
+    for key in ("robot.model", "path.type", "reference.s_d", "path.frame", "controller.law"):
+        if key in number.needs:
+            return f" (the scenario has {key} = {scenario_value(scenario, key)!r})"
+    return ""
 
 
 @functools.lru_cache(maxsize=4)

@@ -22,11 +22,11 @@ import optimistix as optx
 
 from .._limits import MAX_ITERATIONS
 from ..plants import PLANTS
-from ..scenario import Scenario, build_loop, load_scenario, to_toml
+from ..scenario import Scenario, build_loop, load_scenario, to_toml, with_numbers
 from ..simulation import code_of, name_of
 from ..sweep import GridError, GridSpec, make_template, prepare
 from ._objectives import Constraints, Objective, merit, parse_objective, true_metrics
-from ._parameters import Parameter, TuneError, resolve_parameters, start_point, with_values
+from ._parameters import Parameter, TuneError, resolve_parameters, start_point
 from ._run import INTEGRALS, Run, run_case, sample_times
 
 
@@ -194,7 +194,7 @@ def tune(
             break
     history = {k: np.asarray([r[k] for r in rows], dtype=object if k == "outcome" else None) for k in rows[0]}
     best = runs["best"]
-    tuned = with_values(resolved, {p.key: float(history[p.key][best]) for p in parameters})
+    tuned = with_numbers(resolved, {p.key: float(history[p.key][best]) for p in parameters}, label)
     return TuneResult(scenario=tuned, base=resolved, label=label, params=parameters, objective=obj,
                       constraints=constraints, history=history, best=best,
                       feasible=_feasible(rows[best], constraints), before=runs["before"], after=runs["after"],

@@ -1,7 +1,7 @@
-"""What is tuned: scenario keys with bounds. A parameter is a sweepable key (`sweep.sweepable_keys`:
-it lands on a leaf of the built closed loop, so every iterate runs the same compiled, differentiated
-solve) that is a number of the problem; the numerical choices (`simulation.*`) and the noise's seed
-(an integer) are not. The optimizer works in an unbounded coordinate z: x = lo (hi/lo)^sigmoid(z)
+"""What is tuned: scenario keys with bounds. A parameter is one of the scenario's numbers
+(`scenario.NUMBERS`: an input of the compiled program, so every iterate runs the same compiled,
+differentiated solve) that is a number of the problem (`Number.tunable`); the numerical choices
+(`simulation.*`) and the noise's seed (an integer) are not. The optimizer works in an unbounded coordinate z: x = lo (hi/lo)^sigmoid(z)
 for bounds lo > 0 (gains, masses: steps are relative), x = lo + (hi - lo) sigmoid(z) otherwise,
 so every iterate is strictly inside its bounds."""
 
@@ -17,10 +17,8 @@ from pydantic import BaseModel
 
 from .._errors import PathfollowError
 from ..scenario import Scenario
-from ..sweep import sweepable_keys
+from ..scenario import NUMBERS, expand
 
-#: sweepable keys that are not tuned: numerical choices and the noise's seed
-NOT_TUNABLE = re.compile(r"^(simulation\.|plant\.seed$)")
 _KEY = re.compile(r"^(?P<path>[a-z_0-9]+(\.[a-z_0-9]+)+)(\[(?P<index>\d+)\])?$")
 
 
@@ -54,8 +52,9 @@ class Parameter:
 
 
 def tunable_keys(n_joints: int) -> list[str]:
-    """Every key that can be tuned for an arm of n_joints joints."""
-    return [k for k in sweepable_keys(n_joints) if not NOT_TUNABLE.match(k)]
+    """Every key that can be tuned for an arm of n_joints joints: the sweep names of the tunable
+    numbers (`scenario.NUMBERS`)."""
+    return [key for number in NUMBERS if number.tunable for name in number.names() for key, _ in expand(name, n_joints)]
 
 
 def parse_parameter(item: str) -> tuple[str, float | None, float | None]:
@@ -117,7 +116,9 @@ def resolve_parameters(items: list[str], scenario: Scenario, n_joints: int) -> l
                 known = True
             except KeyError:
                 known = False
-            why = ("is not a number that can be tuned" if known and (not isinstance(value, int | float) or NOT_TUNABLE.match(key))
+            untunable = {number.key for number in NUMBERS if not number.tunable}
+            why = ("is not a number that can be tuned" if known and (not isinstance(value, int | float)
+                                                                       or key.split("[")[0] in untunable)
                    else "is not a tunable key here" if known else "is not a scenario key")
             raise TuneError(f"--param {key}: {why}; tunable keys: {listing}")
         base = key.split("[")[0]
@@ -140,30 +141,3 @@ def start_point(params: list[Parameter], scenario: Scenario) -> jnp.ndarray:
         v = base_value(scenario, p.key)
         zs.append(0.0 if v is None else p.unbounded(v))
     return jnp.asarray(zs)
-
-
-def with_values(scenario: Scenario, values: dict[str, float]) -> Scenario:
-    """The scenario with these numbers at these keys (a list key without an index: every entry)."""
-    data = scenario.model_dump(mode="python")
-    for key, v in values.items():
-        m = _KEY.match(key)
-        *path, last = m.group("path").split(".")
-        target = data
-        for name in path:
-            if target[name] is None:  # a payload the scenario does not have yet
-                target[name] = {"mass": 0.0, "com": [0.0, 0.0, 0.0]}
-            target = target[name]
-        index = m.group("index")
-        current = target[last]
-        if current is None and last == "mass_scale":  # unset: unit scale on every joint
-            current = [1.0] * len(data["controller"]["kd"])
-        if isinstance(current, list | tuple):
-            current = list(current)
-            if index is None:
-                current = [float(v)] * len(current)
-            else:
-                current[int(index)] = float(v)
-            target[last] = current
-        else:
-            target[last] = float(v)
-    return Scenario.model_validate(data)

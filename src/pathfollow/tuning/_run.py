@@ -98,7 +98,7 @@ def run_case(tpl: Template, numbers: dict, t_end, ts, max_steps: int, tol, width
 
 def _continuous(loop: ClosedLoop, state0, case, tpl: Template, t_end, ts, max_steps: int, tol, width) -> Run:
     """The diffrax solve of the loop with the integrals as extra states, saved at ts."""
-    controller = diffrax.PIDController(rtol=case["rtol"], atol=case["atol"], pcoeff=0.3, icoeff=0.3)
+    controller = diffrax.PIDController(rtol=case["simulation.rtol"], atol=case["simulation.atol"], pcoeff=0.3, icoeff=0.3)
     if tpl.step_points:
         controller = diffrax.ClipStepSizeController(controller, jump_ts=jnp.asarray(tpl.step_points))
     y0, unravel = ravel_pytree((state0, jnp.zeros(len(INTEGRALS))))

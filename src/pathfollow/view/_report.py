@@ -32,12 +32,13 @@ def report_kind(keys: list[str], table: dict) -> str:
 
 def rerun_commands(source: str, overrides: list[str], scenario, keys: list[str], table: dict) -> list[str]:
     """`pathfollow run SOURCE --set ... --out out/case-N` for every case: the sweep's own --set
-    items, then the case's swept values (`sweep.case_overrides`)."""
-    from ..sweep import case_overrides
+    items, then the case's swept numbers by their leaves' names (`scenario.number_items`: the whole
+    leaf where a key named one entry of it, `scenario.case_items`)."""
+    from ..scenario import case_items
 
     out = []
     for i, case in enumerate(np.asarray(table["case"]).tolist()):
-        items = list(overrides) + case_overrides(scenario, {k: float(table[k][i]) for k in keys})
+        items = list(overrides) + case_items(scenario, {k: float(table[k][i]) for k in keys}, compact=True)
         sets = " ".join(f"--set {shlex.quote(item)}" for item in items)
         out.append(f"pathfollow run {shlex.quote(source)} {sets} --out out/case-{case}")
     return out
