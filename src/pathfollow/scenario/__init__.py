@@ -4,6 +4,7 @@ from typing import TYPE_CHECKING
 
 from ._expressions import MAX_DEPTH, MAX_LENGTH, MAX_NODES, ExpressionError, Formula, parse_expression
 from ._keys import KEY_DOCS, KeyDoc
+from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._numbers import (
     CASE_LEAVES,
     KEY_HELP,
@@ -21,7 +22,6 @@ from ._numbers import (
     updated,
     with_numbers,
 )
-from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._schema import Scenario
 
 if TYPE_CHECKING:

@@ -8,7 +8,6 @@ import dataclasses
 import io
 
 import diffrax
-import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
@@ -42,7 +41,7 @@ from ..geometry import (
     Waypoints,
 )
 from ..plants import PLANTS, AbstractPlant, NoisyMeasurement
-from ..robots import ARMS, RTR, AbstractArm, ArmFileError
+from ..robots import ARMS, AbstractArm, ArmFileError
 from ..simulation import (
     AbstractMethod,
     ClosedLoop,

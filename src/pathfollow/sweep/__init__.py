@@ -4,8 +4,8 @@ on disk, to resume it."""
 
 from typing import TYPE_CHECKING
 
-from ._columns import INVALID_DOC, METRIC_DOCS, TRAJECTORIES_DOCS
 from ..scenario import KEY_HELP, NUMBERS, key_names, sweepable_keys  # the numbers a sweep varies: their one list
+from ._columns import INVALID_DOC, METRIC_DOCS, TRAJECTORIES_DOCS
 
 if TYPE_CHECKING:
     from ._grid import GridError, GridSpec, cases_from_specs, parse_grid

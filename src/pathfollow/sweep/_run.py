@@ -20,8 +20,8 @@ from jaxtyping import Array
 
 from .._errors import EnvironmentFault
 from .._limits import MAX_CHUNK_ROWS, MAX_CHUNK_SIZE, SCHEDULER_TIMEOUT_S
-from ..robots import AbstractArm
 from ..plants import PLANTS, NoisyMeasurement
+from ..robots import AbstractArm
 from ..scenario import (
     CASE_LEAVES,
     Scenario,

@@ -16,8 +16,7 @@ import jax.numpy as jnp
 from pydantic import BaseModel
 
 from .._errors import PathfollowError
-from ..scenario import Scenario
-from ..scenario import NUMBERS, expand
+from ..scenario import NUMBERS, Scenario, expand
 
 _KEY = re.compile(r"^(?P<path>[a-z_0-9]+(\.[a-z_0-9]+)+)(\[(?P<index>\d+)\])?$")
 
