@@ -105,3 +105,28 @@ def test_the_built_loop_of_a_formula_scenario_is_equal_when_built_again():
     a, b = (build(*load_scenario("inflection")) for _ in range(2))
     sa, sb = (jax.tree.structure(eqx.partition(x.loop, eqx.is_array)[1]) for x in (a, b))
     assert sa == sb
+
+
+@pytest.mark.long  # three tunes of the paper's arm in new processes (~3 minutes): `make test-long`
+def test_a_second_tune_neither_traces_nor_compiles_and_tunes_alike(tmp_path):
+    """`pathfollow tune` twice with one cache: the first exports its run, its optimizer step and
+    its convergence test, the second takes all three from the cache (tune.json's program_cache:
+    hits only) and another K_p bound is the same program; both tune as a tune without a cache."""
+    args = ["tune", "paper-linear", "--param", "controller.kp=0.01:0.5", "--iterations", "2", "--set",
+            "simulation.t_end=2", "--no-figures"]
+    outs = []
+    for i, (cache, bounds) in enumerate([(True, None), (True, None), (True, "0.02:0.4"), (False, None)]):
+        out = tmp_path / f"out{i}"
+        call = [a if bounds is None or not a.startswith("controller.kp=") else f"controller.kp={bounds}" for a in args]
+        env = _env(tmp_path / "cache") if cache else {**_env(), "PATHFOLLOW_NO_CACHE": "1"}
+        proc = subprocess.run([sys.executable, "-m", "pathfollow.cli", *call, "--out", str(out)], capture_output=True,
+                              text=True, timeout=900, env=env)
+        assert proc.returncode == 0, proc.stderr
+        outs.append(json.loads((out / "tune.json").read_text()))
+    first, second, other, plain = outs
+    assert first["program_cache"]["traced"] == 0 and first["program_cache"]["exported"] == 3, first["program_cache"]
+    assert second["program_cache"] == {"hit": sum(first["program_cache"].values()), "exported": 0, "traced": 0}
+    assert other["program_cache"]["exported"] == 0 and other["program_cache"]["traced"] == 0
+    assert "program_cache" not in plain
+    assert first["parameters"] == second["parameters"] == plain["parameters"]
+    assert other["parameters"][0]["tuned"] != first["parameters"][0]["tuned"]  # its own numbers

@@ -32,13 +32,15 @@ def tune_command(source, out: Path, params, objective, max_torque, max_error, it
     except ScenarioError as err:
         fail(str(err))
     from ..tuning import TuneError, parse_objective, tune, write_tune
+    from ._cache import exported_solves
 
     keys = [p.partition("=")[0].strip() for p in params]
     try:
         result = tune(source, params, parse_objective(objective, width), overrides=overrides, max_torque=max_torque,
                       max_error=max_error, iterations=iterations, time_limit=time_limit, weight=penalty,
                       on_iteration=lambda row: err_console.print(_line(row, keys), markup=False, emoji=False,
-                                                                       highlight=False))
+                                                                       highlight=False),
+                      exported=(cache := exported_solves()))
     except (TuneError, ScenarioError) as err:
         fail(str(err))
     if figures:

@@ -23,6 +23,7 @@ the platform, so a file is only ever read by the jaxlib that wrote it, and they 
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import hashlib
 import os
 import re
@@ -71,6 +72,12 @@ def _describe(x) -> str:
         if "<" in name:  # a lambda or a local function: its name does not say what it computes
             raise _Uncacheable(name)
         return name
+    if isinstance(x, tuple | list):
+        return f"{type(x).__name__}[{', '.join(_describe(v) for v in x)}]"
+    if dataclasses.is_dataclass(x) and not isinstance(x, type) and type(x).__dataclass_params__.frozen:
+        # a frozen dataclass (a tuned parameter, an objective): its class and its fields, by value
+        fields = ", ".join(f"{f.name}={_describe(getattr(x, f.name))}" for f in dataclasses.fields(x))
+        return f"{_describe(type(x))}({fields})"
     raise _Uncacheable(type(x).__name__)
 
 

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import dataclasses
+import functools
 import math
 import tempfile
 import time
@@ -23,7 +24,7 @@ import optimistix as optx
 from .._limits import MAX_ITERATIONS
 from ..plants import PLANTS
 from ..scenario import Scenario, build_loop, load_scenario, to_toml, with_numbers
-from ..simulation import code_of, name_of
+from ..simulation import ExportedSolveCache, code_of, name_of
 from ..sweep import GridError, GridSpec, make_template, prepare
 from ._objectives import Constraints, Objective, merit, parse_objective, true_metrics
 from ._parameters import Parameter, TuneError, resolve_parameters, start_point
@@ -48,6 +49,7 @@ class TuneResult:
     before: Run
     after: Run
     wall_s: float
+    program_cache: dict | None = None  # how the programs were served (`ExportedSolveCache.counts`), with a cache
 
     @property
     def values(self) -> dict[str, float]:
@@ -107,6 +109,7 @@ def tune(
     time_limit: float | None = None,
     weight: float = 1e3,
     on_iteration: Callable[[dict], None] | None = None,
+    exported: ExportedSolveCache | None = None,
 ) -> TuneResult:
     """Tune numeric scenario keys by gradient through the simulation.
 
@@ -115,7 +118,9 @@ def tune(
     limits); `max_error`: bound on the peak of max_j |e_j| [m]. Stops after `iterations`
     optimizer steps (each a run with its gradient; a step the line search rejects is no iterate
     of the history), at convergence, or after `time_limit` seconds. `on_iteration(row)` sees each
-    history row. Raises `TuneError` / `ScenarioError` (one line) on bad input."""
+    history row. `exported`: the exported programs (`simulation.ExportedSolveCache`) to take the
+    run, the optimizer's step and its test from, so that a new process neither traces nor compiles
+    them. Raises `TuneError` / `ScenarioError` (one line) on bad input."""
     start = time.perf_counter()
     obj = parse_objective(objective) if isinstance(objective, str) else objective
     if not (int(iterations) == iterations and 1 <= iterations <= MAX_ITERATIONS):
@@ -140,19 +145,13 @@ def tune(
     constraints = Constraints(_torque_limits(max_torque, loop, loop.n), max_error, weight)
     tpl = make_template(base, label)
     sim = resolved.simulation
-    ts = sample_times(sim.t_end, sim.output_dt, resolved.control.period)
-    t_end = jnp.asarray(float(sim.t_end))
-
-    def evaluate(z, scale):
-        numbers = {p.key: p.value(z[i]) for i, p in enumerate(parameters)}
-        run = run_case(tpl, numbers, t_end, ts, sim.max_steps, obj.tol, obj.width)
-        m, g = merit(run, obj, constraints, scale)
-        # a run that fails or crosses a stop condition is no iterate: the line search steps back
-        return jnp.where((run.outcome == code_of("completed")) & jnp.isfinite(m), m, jnp.inf), (g, run)
-
-    solver = optx.BFGS(rtol=1e-8, atol=1e-8)
+    problem = (tpl, tuple(parameters), obj, constraints, sample_times(sim.t_end, sim.output_dt, resolved.control.period),
+               jnp.asarray(float(sim.t_end)), sim.max_steps)
+    t_end = problem[5]
+    programs = _Programs(exported)
+    solver = SOLVER
     z = start_point(parameters, resolved)
-    (m0, (_, run0)) = eqx.filter_jit(evaluate)(z, jnp.asarray(1.0))
+    (m0, (g0, run0)) = programs.evaluate(problem, z, jnp.asarray(1.0))
     scale = float(run0.integrals[obj.index])  # the objective's value at the start normalises the merit
     if not (np.isfinite(float(m0)) and np.isfinite(scale) and scale > 0):
         raise TuneError(f"the run at the start does not complete or gives {obj.name} = {scale:g} "
@@ -162,16 +161,14 @@ def tune(
                         f"t_end = {float(t_end):g} s, where the surrogate is flat (no gradient): set a longer "
                         "simulation.t_end or start from gains that converge")
     scale = jnp.asarray(scale)
-    f_struct, aux_struct = eqx.filter_eval_shape(evaluate, z, scale)
-    state = solver.init(evaluate, z, scale, {}, f_struct, aux_struct, frozenset())
-    step = eqx.filter_jit(lambda z, state, scale: solver.step(evaluate, z, scale, {}, state, frozenset()))
-    done = eqx.filter_jit(lambda z, state, scale: solver.terminate(evaluate, z, scale, {}, state, frozenset())[0])
+    f_struct, aux_struct = jax.tree.map(lambda x: jax.ShapeDtypeStruct(jnp.shape(x), jnp.result_type(x)), (m0, (g0, run0)))
+    state = solver.init(functools.partial(_evaluate, *problem), z, scale, {}, f_struct, aux_struct, frozenset())
     to_x = eqx.filter_jit(lambda z: jnp.stack([p.value(z[i]) for i, p in enumerate(parameters)]))
     dx_dz = eqx.filter_jit(lambda z: jnp.diagonal(jax.jacfwd(to_x)(z)))
     names = constraints.names(loop.n)
     rows, runs = [], {}
     for evaluation in range(1, int(iterations) + 1):
-        z, state, _ = step(z, state, scale)
+        z, state, _ = programs.step(problem, z, state, scale)
         if int(state.num_accepted_steps) > len(rows):  # a new iterate: its merit, gradient and run are the state's
             g, run = jax.tree.map(np.asarray, state.aux)
             grad = np.asarray(state.f_info.grad)
@@ -190,7 +187,7 @@ def tune(
                 runs["best"], runs["after"] = row["iteration"], run
             if on_iteration is not None:
                 on_iteration(row)
-        if bool(done(z, state, scale)) or (time_limit is not None and time.perf_counter() - start > time_limit):
+        if bool(programs.done(problem, z, state, scale)) or (time_limit is not None and time.perf_counter() - start > time_limit):
             break
     history = {k: np.asarray([r[k] for r in rows], dtype=object if k == "outcome" else None) for k in rows[0]}
     best = runs["best"]
@@ -198,7 +195,57 @@ def tune(
     return TuneResult(scenario=tuned, base=resolved, label=label, params=parameters, objective=obj,
                       constraints=constraints, history=history, best=best,
                       feasible=_feasible(rows[best], constraints), before=runs["before"], after=runs["after"],
-                      wall_s=time.perf_counter() - start)
+                      wall_s=time.perf_counter() - start, program_cache=None if exported is None else exported.counts)
+
+
+def _evaluate(tpl, parameters, obj, constraints, ts, t_end, max_steps: int, z, scale):
+    """The merit of the parameters' unbounded coordinates z (`inf` where the run fails or crosses
+    a stop condition: the line search steps back) and (its constraints' values, the run)."""
+    numbers = {p.key: p.value(z[i]) for i, p in enumerate(parameters)}
+    run = run_case(tpl, numbers, t_end, ts, max_steps, obj.tol, obj.width)
+    m, g = merit(run, obj, constraints, scale)
+    return jnp.where((run.outcome == code_of("completed")) & jnp.isfinite(m), m, jnp.inf), (g, run)
+
+
+#: the optimizer: BFGS with optimistix's backtracking Armijo line search
+SOLVER = optx.BFGS(rtol=1e-8, atol=1e-8)
+
+
+def _step(problem, z, state, scale):
+    """One step of the optimizer on `_evaluate`: (z, state, aux)."""
+    return SOLVER.step(functools.partial(_evaluate, *problem), z, scale, {}, state, frozenset())
+
+
+def _done(problem, z, state, scale):
+    """Whether the optimizer has converged."""
+    return SOLVER.terminate(functools.partial(_evaluate, *problem), z, scale, {}, state, frozenset())[0]
+
+
+class _Programs:
+    """The compiled programs of a tune: one run (`_evaluate`), one optimizer step, its test; taken
+    from `exported` (found by their structure: every number, the parameters' values included, is
+    an input) where it is given. The outputs' structures are made without tracing: a `Run` of
+    placeholders, the optimizer's state as it came in."""
+
+    _jitted = {f: eqx.filter_jit(f) for f in (_evaluate, _step, _done)}
+
+    def __init__(self, exported: ExportedSolveCache | None):
+        self.exported = exported
+
+    def _call(self, fn, *args, out_tree=None):
+        if self.exported is None:
+            return self._jitted[fn](*args)
+        return self.exported.call(fn, self._jitted[fn], *args, out_tree=out_tree)
+
+    def evaluate(self, problem, z, scale):
+        placeholder = Run(integrals=0, t=0, e=0, torque=0, valid=0, outcome=0)
+        return self._call(_evaluate, *problem, z, scale, out_tree=jax.tree.structure((0, (0, placeholder))))
+
+    def step(self, problem, z, state, scale):
+        return self._call(_step, problem, z, state, scale, out_tree=jax.tree.structure((z, state, state.aux)))
+
+    def done(self, problem, z, state, scale):
+        return self._call(_done, problem, z, state, scale)
 
 
 #: relative slack of the constraints on the samples: a peak the gains cannot move (gravity at the

@@ -36,6 +36,7 @@ def summary(result: TuneResult) -> dict:
         "before": pick(0),
         "after": pick(best),
         "wall_s": result.wall_s,
+        **({} if result.program_cache is None else {"program_cache": dict(result.program_cache)}),
         "versions": versions(),
     }
 
