@@ -515,7 +515,9 @@ def study(
     start = time.perf_counter()
     with _internal_failures():
         try:
-            paths = robustness_study(out, engine=engine, t_end=t_end, console=err_console)
+            from ._cache import exported_solves
+
+            paths = robustness_study(out, engine=engine, t_end=t_end, console=err_console, exported=exported_solves())
         except ScenarioError as err:
             _fail(str(err))
     out_console.print(f"wrote {len(paths)} files to {out}/ (robustness.md, robustness.png, ...) in "

@@ -42,10 +42,12 @@ class RobustnessCase:
 ROBUSTNESS_CASES = tuple(RobustnessCase(law, period) for law in ("computed", "adaptive") for period in (1e-3, 1e-2))
 
 
-def robustness_study(out: Path, *, engine: str = "mujoco", t_end: float | None = None, console=None) -> list[Path]:
+def robustness_study(out: Path, *, engine: str = "mujoco", t_end: float | None = None, console=None,
+                     exported=None) -> list[Path]:
     """Run the four cases, write <case>.csv (trajectory), <case>.summary.json, <case>.parameters.csv
     (adaptive), robustness.png/.svg and robustness.md into `out` (staged: all or nothing).
-    Returns the written paths."""
+    `exported`: the program cache (`simulation.ExportedSolveCache`) the runs take their programs
+    from where their method takes one. Returns the written paths."""
     from ..io import parameter_columns, staged, summarize, trajectory_columns, write_csv, write_json
     from ..scenario import build, load_scenario
 
@@ -57,7 +59,7 @@ def robustness_study(out: Path, *, engine: str = "mujoco", t_end: float | None =
                 console.print(f"running {case.name} on {engine} ...", markup=False)
             built = build(*load_scenario("robustness", overrides))
             start = time.perf_counter()
-            result = built.simulate(progress=False)
+            result = built.simulate(progress=False, exported=exported)
             wall = time.perf_counter() - start
             summary = summarize(result, scenario_name=f"robustness {case.name}", state0=built.state0, wall_s=wall,
                                 loop=built.loop, scenario=built.scenario)
@@ -77,11 +79,11 @@ def robustness_study(out: Path, *, engine: str = "mujoco", t_end: float | None =
 def _true_parameters(built) -> dict[str, float]:
     """The simulated arm's inertial parameters by name (what the adaptive law should find): the
     robot's arm with the plant's mass scale and payload, whichever engine simulates it."""
-    from ..scenario import make_arm, plant_arm
+    from ..scenario import plant_arm
 
     plant = built.scenario.plant
     payload = (None, None) if plant.payload is None else (plant.payload.mass, plant.payload.com)
-    arm = plant_arm(make_arm(built.scenario.robot), plant.mass_scale, *payload)
+    arm = plant_arm(built.arm, plant.mass_scale, *payload)
     return dict(zip(arm.inertial_parameter_names(), np.asarray(arm.inertial_parameters()).tolist()))
 
 
