@@ -303,6 +303,22 @@ def test_bad_set_syntax():
         load_scenario("paper-linear", ["controller.kd=-1"])
 
 
+def test_set_reaches_a_key_of_a_table_in_a_section():
+    """`--set plant.payload.mass=...` (a leaf's name, as rerun commands write it): the table is
+    made where the scenario has none (its other keys at their defaults); deeper or through a
+    number is one line naming the item."""
+    s, _ = load_scenario("ur5-circle", ["plant.payload.mass=0.5"])
+    assert s.plant.payload.mass == 0.5 and list(s.plant.payload.com) == [0.0, 0.0, 0.0]
+    s, _ = load_scenario("ur5-circle", ["plant.payload.mass=0.5", "plant.payload.com=[0.0, 0.0, 0.1]"])
+    assert list(s.plant.payload.com) == [0.0, 0.0, 0.1]
+    with pytest.raises(ScenarioError, match=r"--set controller\.kp\.x=1: controller\.kp is not a table"):
+        load_scenario("paper-linear", ["controller.kp.x=1"])
+    with pytest.raises(ScenarioError, match="section.key=value"):
+        load_scenario("paper-linear", ["plant.payload.com.x.y=1"])
+    with pytest.raises(ScenarioError, match=r"\[plant\] payload"):
+        load_scenario("ur5-circle", ["plant.payload.com=[0.0, 0.0, 0.1]"])  # a payload needs its mass
+
+
 def test_a_start_from_joint_angles_projects_onto_the_path():
     s, label = load_scenario("paper-linear", ["initial.theta=[0.5, 0.0, 1.4]", "initial.s0=0.7"])
     built = build(s, label)

@@ -58,6 +58,9 @@ def test_plant_keys_build_the_plant_a_single_run_builds():
     ({"plant.seed": [1.0]}, [], "needs measurement noise"),
     ({"controller.gamma": [1.0]}, [], 'controller.law = "adaptive"'),
     ({"plant.mass_scale[1]": [-1.0]}, [], "> 0"),
+    ({"reference.c0": [0.1]}, [], "needs reference.s_d = \"quadratic\" \\(the scenario has reference.s_d = 'linear'\\)"),
+    ({"initial.offset[0]": [0.1]}, ["initial.theta=[0.5, 0.0, 1.4]"], "needs an offset start"),
+    ({"controller.kd[3]": [1.0]}, [], "controller.kd has 3 joints"),
 ])
 def test_bad_plant_grids(grid, overrides, words):
     with pytest.raises(GridError, match=words):
