@@ -3,10 +3,11 @@
 
 from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._closed_loop import ClosedLoop, Kinematics, Signals
+from ._controller import CHECKS, Controller, ControllerState, MeasuredJoints, controller_state, controller_step, measured
 from ._exported import ExportedSolveCache
 from ._methods import AbstractMethod, Continuous, MuJoCo, Sampled
 from ._metrics import run_metrics, run_metrics_sampled
-from ._mujoco import describe_mujoco, path_over_period, simulate_mujoco
+from ._mujoco import describe_mujoco, simulate_mujoco
 from ._outcome import (
     EXIT_BAD_INPUT,
     EXIT_DONE,
@@ -62,13 +63,17 @@ __all__ = [
     "KINDS",
     "RESULTS",
     "WHEN",
+    "CHECKS",
     "AbstractMethod",
     "ClosedLoop",
+    "Controller",
+    "ControllerState",
     "Continuous",
     "ExportedSolveCache",
     "InitialStateError",
     "Kind",
     "Kinematics",
+    "MeasuredJoints",
     "LoopState",
     "MuJoCo",
     "Result",
@@ -77,6 +82,8 @@ __all__ = [
     "StartCheck",
     "check_start",
     "code_of",
+    "controller_state",
+    "controller_step",
     "default_root_finder",
     "default_solver",
     "default_stepsize_controller",
@@ -89,9 +96,9 @@ __all__ = [
     "held_torque_field",
     "initial_state",
     "kind_of",
+    "measured",
     "name_of",
     "output_times",
-    "path_over_period",
     "prepared",
     "run_metrics",
     "run_metrics_sampled",

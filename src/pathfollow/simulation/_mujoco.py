@@ -16,9 +16,10 @@ import numpy as np
 
 from ..plants import JointState, MuJoCoPlant, NoisyMeasurement
 from ._closed_loop import ClosedLoop
+from ._controller import ControllerState, _Static, controller_state, controller_step, measured
 from ._outcome import code_of, describe
 from ._result import Result
-from ._sampled import DEFAULT_SUBSTEPS, _fired, checked_rows, control_sample, initial_values
+from ._sampled import DEFAULT_SUBSTEPS, checked_rows
 from ._solve import prepared
 from ._state import LoopState
 
@@ -42,100 +43,32 @@ def _with_joints(plant, plant_state, joints: JointState):
     return dataclasses.replace(plant_state, inner=joints) if isinstance(plant, NoisyMeasurement) else joints
 
 
-def _hermite_midpoint(a: JointState, b: JointState, h) -> JointState:
-    """(theta, theta') halfway through a step of length h, by the cubic through theta and theta'
-    at both ends (error O(h^4) in theta, O(h^3) in theta')."""
-    theta = (a.theta + b.theta) / 2 + h * (a.dtheta - b.dtheta) / 8
-    dtheta = 1.5 * (b.theta - a.theta) / h - (a.dtheta + b.dtheta) / 4
-    return JointState(theta=theta, dtheta=dtheta)
+def _read(loop: ClosedLoop, plant_state, theta, dtheta, k):
+    """Sample k: MuJoCo's (theta, theta') in the loop's plant state, read as the controller sees
+    it (the sample's noise drawn). Returns (the plant state as read, the measurement)."""
+    read = loop.plant.sample(_with_joints(loop.plant, plant_state, JointState(theta=theta, dtheta=dtheta)), k)
+    return read, loop.plant.measure(read)
 
 
-def path_over_period(loop: ClosedLoop, state: LoopState, thetas, dthetas, h):
-    """(s, u, frame state) at the end of a period: the foot point's and the frame state's rates
-    (`ClosedLoop.velocities`, from the measured joint velocities, as the JAX sampled loop)
-    integrated by classical RK4, one step per MuJoCo step h, driven by MuJoCo's (theta, theta')
-    at its steps (`thetas`, `dthetas`: (steps + 1) x n) and the cubic Hermite midpoint between
-    them. The measurement noise held over the period (a noisy plant) is added as the controller
-    would see it."""
-
-    def rates(path, joints):
-        s, u, frame = path
-        st = LoopState(plant=_with_joints(loop.plant, state.plant, joints), s=s, u=u, frame=frame,
-                       controller=state.controller)
-        return loop.velocities(loop.kinematics(st), st)
-
-    add = lambda y, k, c: jax.tree.map(lambda a, b: a + c * b, y, k)  # noqa: E731
-
-    def one_step(i, path):
-        a, b = JointState(thetas[i], dthetas[i]), JointState(thetas[i + 1], dthetas[i + 1])
-        mid = _hermite_midpoint(a, b, h)
-        k1 = rates(path, a)
-        k2 = rates(add(path, k1, h / 2), mid)
-        k3 = rates(add(path, k2, h / 2), mid)
-        k4 = rates(add(path, k3, h), b)
-        return jax.tree.map(lambda y, p, q, r, w: y + h * (p + 2 * q + 2 * r + w) / 6, path, k1, k2, k3, k4)
-
-    return jax.lax.fori_loop(0, thetas.shape[0] - 1, one_step, (state.s, state.u, state.frame))
-
-
-def _sample(loop: ClosedLoop, state: LoopState, t, period, k):
-    """Sample k: the plant read (its noise drawn), the torque to hold and the controller's next
-    state (`control_sample`)."""
-    state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
-    torque, controller = control_sample(loop, t, state, period)
-    return state, torque, controller
+def _next(loop: ClosedLoop, plant_state, c: ControllerState, theta, dtheta, period, k):
+    """Sample k after a period with MuJoCo's (theta, theta') at its end: the plant read and the
+    controller's step there (`controller_step`, as `simulate_sampled`). Returns (the plant state
+    as read, torque, the controller's next state, the stop flags)."""
+    read, (th, dth) = _read(loop, plant_state, theta, dtheta, k)
+    torque, c, signals = controller_step(measured(loop), c, k * period, th, dth)
+    return read, torque, c, signals["stop"]
 
 
 @eqx.filter_jit
 def _start(loop: ClosedLoop, state0: LoopState, u_start, period):
-    """Sample 0: the stop conditions' values there, and `_sample`."""
-    conds = loop.stop_conditions(u_start)
-    t0 = jnp.zeros(())
-    g0 = initial_values(loop, conds, state0)
-    return g0, *_sample(loop, state0, t0, period, 0)
-
-
-def _next(loop: ClosedLoop, state: LoopState, controller, thetas, dthetas, g_prev, u_start, period, k):
-    """Sample k after a period that started from `state` (sample k - 1 as read) with MuJoCo's
-    (theta, theta') at its steps: the foot point and frame state integrated over the period
-    (`path_over_period`), the stop conditions evaluated at the state before the new sample is
-    read (as `simulate_sampled`), then `_sample`. Returns (flags, their values, sample k as read,
-    torque, the controller's next state)."""
-    s, u, frame = path_over_period(loop, state, thetas, dthetas, period / (thetas.shape[0] - 1))
-    joints = JointState(theta=thetas[-1], dtheta=dthetas[-1])
-    state = LoopState(plant=_with_joints(loop.plant, state.plant, joints), s=s, u=u, frame=frame, controller=controller)
-    t = k * period
-    flags, g_now = _fired(loop, loop.stop_conditions(u_start), t, state, g_prev)
-    return jnp.stack(flags), g_now, *_sample(loop, state, t, period, k)
+    """Sample 0: the controller's state from the start, and its step there."""
+    read = loop.plant.sample(state0.plant, 0)
+    c = controller_state(loop, jnp.zeros(()), dataclasses.replace(state0, plant=read), u_start)
+    torque, c, _ = controller_step(measured(loop), c, jnp.zeros(()), *loop.plant.measure(read))
+    return read, torque, c
 
 
 _signals = eqx.filter_jit(lambda loop, t, states: jax.vmap(loop.signals)(t, states))
-
-
-class _Static:
-    """The loop's non-array part as a static argument of `jax.jit`, hashed once and interned (one
-    instance per distinct part, the last few kept): jit hashes its static arguments at every call
-    and compares them with the cached ones, and an equinox module's hash and == walk the module."""
-
-    _interned: list[_Static] = []
-
-    def __init__(self, static):
-        self.static, self.hash = static, hash(static)
-
-    @classmethod
-    def of(cls, static) -> _Static:
-        new = cls(static)
-        for old in cls._interned:
-            if old == new:
-                return old
-        cls._interned = [*cls._interned[-7:], new]
-        return new
-
-    def __hash__(self):
-        return self.hash
-
-    def __eq__(self, other):
-        return self is other or (isinstance(other, _Static) and self.hash == other.hash and self.static == other.static)
 
 
 @functools.partial(jax.jit, static_argnums=(0, 1))
@@ -162,8 +95,8 @@ def describe_mujoco(plant: MuJoCoPlant, period: float, steps: int) -> str:
     import mujoco
 
     return (f"MuJoCo {mujoco.__version__} mj_step, {plant.integrator}, fixed step h = {period / steps:g} s ({steps} per "
-            f"period), torque held over period = {period:g} s (zero-order hold, joint forces); foot point and frame "
-            "by RK4 on MuJoCo's states at its steps")
+            f"period), torque held over period = {period:g} s (zero-order hold, joint forces); the controller's "
+            "step at each sample")
 
 
 class _Bar:
@@ -202,13 +135,10 @@ def simulate_mujoco(
     """Sampled control with MuJoCo as the plant (`loop.plant` a `plants.MuJoCoPlant`, or one in
     `NoisyMeasurement`). At each sample t_k = k period: MuJoCo's (theta, theta') is read into the
     loop's state (the sample's measurement noise drawn), the stop conditions are checked, the
-    torque is computed (`control_sample`: (37), or the controller's own law and its next state)
-    and held for period / timestep mj_steps (the plant's timestep; without one, period /
-    `DEFAULT_SUBSTEPS`). The foot point (s, u) and the frame's own state are
-    integrated over the period from MuJoCo's states at its steps (`path_over_period`) - as the
-    JAX sampled loop integrates them from the measured theta' (re-projecting p onto the path
-    instead would need the rotation-minimizing frame's N1 transported along u separately, and
-    would differ from the JAX loop by its integration error). Everything else is
+    torque is computed by the controller's step (`controller_step`, the one `simulate_sampled`
+    and a robot run: it advances the foot point (s, u) and the frame's state from the measured
+    joints at the samples) and held for period / timestep mj_steps (the plant's timestep;
+    without one, period / `DEFAULT_SUBSTEPS`). Everything else is
     `simulate_sampled`'s: floor(t_end / period) periods, output rows at multiples of `output_dt`
     and the last sample, a stop condition ends the run at the sample where it fires (the last
     row), `Signals.torque` at a row is the torque held over the next period. A MuJoCo state that
@@ -229,23 +159,26 @@ def simulate_mujoco(
     sim.reset(np.asarray(joints0.theta), np.asarray(joints0.dtheta))
 
     jperiod = jnp.asarray(period)
-    g, state, torque, controller = _start(loop, state0, u_start, jperiod)
+    plant_state, torque, c = _start(loop, state0, u_start, jperiod)
     kept, name, values, k, bar, flat = [], "completed", {}, 0, _Bar(progress, n_periods), _Flat(loop)
     wanted = set(rows.tolist())
+
+    def keep(k, plant_state, c, torque):
+        row = LoopState(plant=plant_state, s=c.s, u=c.u, frame=c.frame, controller=c.law)
+        kept.append((k, jax.device_get(row), np.asarray(torque)))
+
     try:
         while True:
             if k in wanted:
-                kept.append((k, jax.device_get(state), np.asarray(torque)))
+                keep(k, plant_state, c, torque)
             if k == n_periods:
                 break
             thetas, dthetas, ok = sim.hold(np.asarray(torque), steps)
             if not ok:
                 name = "solver_failed"
                 break
-            flags, g, read, next_torque, next_controller = flat.next(state, controller, thetas, dthetas, g, u_start,
-                                                                     jperiod, k + 1)
+            plant_state, torque, c, flags = flat.next(plant_state, c, thetas[-1], dthetas[-1], jperiod, k + 1)
             k += 1
-            state, torque, controller = read, next_torque, next_controller
             flags = np.asarray(flags)
             if flags.any():
                 name, _, vals = conds[int(np.argmax(flags))]
@@ -255,7 +188,7 @@ def simulate_mujoco(
     finally:
         bar.close()
     if kept[-1][0] != k:
-        kept.append((k, jax.device_get(state), np.asarray(torque)))
+        keep(k, plant_state, c, torque)
     t = np.array([i for i, _, _ in kept]) * period
     states = jax.tree.map(lambda *xs: np.stack(xs), *(s for _, s, _ in kept))
     signals = jax.tree.map(np.asarray, _signals(loop, jnp.asarray(t), jax.tree.map(jnp.asarray, states)))

@@ -1,10 +1,12 @@
 """Sampled control on the plant: the controller is evaluated every `period` seconds at the sample
-time t_k from the state there, and its torque is held (zero-order hold) while the plant - and with
-it the foot point (s, u) and the frame's own state - is integrated to t_{k+1}. Each period is a
-fixed-step classical RK4 of `substeps` steps (h = period / substeps) on the held-torque vector
-field; the whole run is one `jax.lax.scan` (over the output rows, each a `fori_loop` over its
-periods) inside `eqx.filter_jit`, no Python loop over time. The stop
-conditions are evaluated at the samples only, so a run stops at a sample."""
+time t_k from the plant as read there, and its torque is held (zero-order hold) while the plant
+is integrated to t_{k+1} (a fixed-step classical RK4 of `substeps` steps, h = period / substeps:
+`AbstractPlant.step`). The controller is `controller_step`, the step a robot runs
+(`simulation.Controller`, docs/controller.md): it advances its own state - the foot point (s, u),
+the frame's transported state, the law's estimate - from the measured joints at the samples, and
+evaluates the stop conditions there, so a run stops at a sample. The whole run is one
+`jax.lax.scan` (over the output rows, each a `fori_loop` over its periods) inside
+`eqx.filter_jit`, no Python loop over time."""
 
 from __future__ import annotations
 
@@ -17,6 +19,7 @@ import numpy as np
 
 from ..plants import rk4_steps
 from ._closed_loop import ClosedLoop
+from ._controller import check_sampleable, controller_state, controller_step, measured
 from ._outcome import code_of, describe
 from ._result import Result
 from ._solve import padded_length, prepared
@@ -89,38 +92,50 @@ def initial_values(loop: ClosedLoop, conds, state0: LoopState) -> list:
 def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, substeps: int):
     """One scan over the output rows (sample indices `rows`, traced: runs that differ in the
     period or in output_dt / period share one compilation when they have as many rows); inside
-    each row a `fori_loop` over its periods: integrate k-1 -> k with the torque of sample k-1
-    held, then evaluate the stop conditions at sample k. After a stop the state is frozen."""
-    conds = loop.stop_conditions(u_start)
-    g0 = initial_values(loop, conds, state0)
+    each row a `fori_loop` over its periods: the plant integrated k-1 -> k with the torque of
+    sample k-1 held (`AbstractPlant.step`), read at sample k (its noise drawn), and the
+    controller's `controller_step` there - the same step a robot runs (`Controller`), which
+    advances the foot point from the measurements and reports the stop conditions. After a stop
+    the state is frozen."""
+    m = measured(loop)
+    read0 = loop.plant.sample(state0.plant, 0)
+    c0 = controller_state(loop, jnp.zeros(()), dataclasses.replace(state0, plant=read0), u_start)
+    torque0, c0, signals0 = controller_step(m, c0, jnp.zeros(()), *loop.plant.measure(read0))
+    no_stop = jnp.zeros_like(signals0["stop"])
 
     def one_period(k, carry):
-        state, g_prev, stopped, which, k_stop = carry
-        state = jax.lax.cond(stopped, lambda s: s, lambda s: sampled_period(loop, (k - 1) * period, s, period,
-                                                                            substeps, k - 1)[1], state)
-        if conds:
-            flags, g_now = _fired(loop, conds, k * period, state, g_prev)
-            fires = ~stopped & jnp.any(jnp.stack(flags))
-            which = jnp.where(fires, jnp.argmax(jnp.stack(flags)), which)
+        plant, c, torque, stopped, which, k_stop = carry
+
+        def advance(args):
+            plant, c, torque = args
+            read = loop.plant.sample(loop.plant.step((k - 1) * period, plant, torque, period, substeps), k)
+            torque, c, signals = controller_step(m, c, k * period, *loop.plant.measure(read))
+            return read, c, torque, signals["stop"]
+
+        plant, c, torque, flags = jax.lax.cond(stopped, lambda a: (*a, no_stop), advance, (plant, c, torque))
+        if flags.shape[0]:
+            fires = ~stopped & jnp.any(flags)
+            which = jnp.where(fires, jnp.argmax(flags), which)
             k_stop = jnp.where(fires, k, k_stop)
             stopped = stopped | fires
-            g_prev = [jnp.where(stopped, a, b) for a, b in zip(g_prev, g_now)]
-        return state, g_prev, stopped, which, k_stop
+        return plant, c, torque, stopped, which, k_stop
+
+    def row_state(carry) -> LoopState:
+        plant, c = carry[0], carry[1]
+        return LoopState(plant=plant, s=c.s, u=c.u, frame=c.frame, controller=c.law)
 
     def one_row(carry, bounds):
         lo, hi = bounds
         carry = jax.lax.fori_loop(lo + 1, hi + 1, one_period, carry)
-        return carry, carry[0]
+        return carry, (row_state(carry), carry[2])
 
-    carry0 = (state0, g0, jnp.asarray(False), jnp.asarray(0), rows[-1])
-    (stop_state, _, stopped, which, k_stop), states = jax.lax.scan(
-        one_row, carry0, (jnp.concatenate([rows[:1], rows[:-1]]), rows))
-    # each row as the controller read it at its sample (the measurement noise of that sample)
-    read = lambda k, s: eqx.tree_at(lambda x: x.plant, s, loop.plant.sample(s.plant, k))  # noqa: E731
-    states = jax.vmap(read)(rows, states)
-    stop_state = read(k_stop, stop_state)
-    signals = jax.vmap(loop.signals)(rows * period, states)
-    stop_signals = loop.signals(k_stop * period, stop_state)
+    carry0 = (read0, c0, torque0, jnp.asarray(False), jnp.asarray(0), rows[-1])
+    last, (states, torques) = jax.lax.scan(one_row, carry0, (jnp.concatenate([rows[:1], rows[:-1]]), rows))
+    _, _, stop_torque, stopped, which, k_stop = last
+    stop_state = row_state(last)
+    # the torque each row's sample computed (held over the next period), bit for bit
+    signals = eqx.tree_at(lambda s: s.torque, jax.vmap(loop.signals)(rows * period, states), torques)
+    stop_signals = eqx.tree_at(lambda s: s.torque, loop.signals(k_stop * period, stop_state), stop_torque)
     return states, signals, stopped, which, k_stop, stop_state, stop_signals
 
 
@@ -149,9 +164,7 @@ def checked_rows(loop: ClosedLoop, t_end: float, output_dt: float, period: float
     m = round(ratio)
     _check(m >= 1 and abs(ratio - m) <= 1e-9 * max(ratio, 1.0),
            f"output_dt ({output_dt:g} s) must be a multiple of the control period ({period:g} s)")
-    if any(name == "switch" for name, _ in loop.controller.kinematic.mode_conditions()):
-        raise ValueError("sampled control does not support the paper's mode switch (near_path = 'switch'); use "
-                         "formulation 'consistent' (or the paper's with near_path = 'stop')")
+    check_sampleable(loop)
     return sample_rows(t_end, output_dt, period)
 
 
