@@ -26,4 +26,12 @@ def __getattr__(name: str):
         from .tuning import tune
 
         return tune
+    if name == "controller":  # a scenario's controller as a component of a robot's loop (docs/controller.md)
+        from .scenario import controller
+
+        return controller
+    if name == "load_controller":  # a controller file, run with JAX alone (a leaf: _pfc.py)
+        from ._pfc import load_controller
+
+        return load_controller
     raise AttributeError(f"module 'pathfollow' has no attribute {name!r}")

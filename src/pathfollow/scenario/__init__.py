@@ -21,6 +21,7 @@ if TYPE_CHECKING:
         resolve,
         start_arguments,
     )
+    from ._controller import built_of, controller
 
 
 def __getattr__(name: str):
@@ -28,9 +29,9 @@ def __getattr__(name: str):
     # loading and validating a scenario needs no JAX (the command line's bad-input errors, issue 21)
     if name in __all__:
         from .. import _jax  # noqa: F401
-        from . import _build
+        from . import _build, _controller
 
-        return getattr(_build, name)
+        return getattr(_controller if name in ("controller", "built_of") else _build, name)
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
@@ -50,7 +51,9 @@ __all__ = [
     "apply_overrides",
     "build",
     "build_loop",
+    "built_of",
     "bundled_names",
+    "controller",
     "load_scenario",
     "make_arm",
     "make_curve",

@@ -3,7 +3,16 @@
 
 from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._closed_loop import ClosedLoop, Kinematics, Signals
-from ._controller import CHECKS, Controller, ControllerState, MeasuredJoints, controller_state, controller_step, measured
+from ._controller import (
+    CHECKS,
+    Controller,
+    ControllerState,
+    MeasuredJoints,
+    controller_state,
+    controller_step,
+    export_controller,
+    measured,
+)
 from ._exported import ExportedSolveCache
 from ._methods import AbstractMethod, Continuous, MuJoCo, Sampled
 from ._metrics import run_metrics, run_metrics_sampled
@@ -91,6 +100,7 @@ __all__ = [
     "describe_mujoco",
     "describe_sampled",
     "describe_solver",
+    "export_controller",
     "control_sample",
     "held_step",
     "held_torque_field",

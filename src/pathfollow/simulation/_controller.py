@@ -32,6 +32,8 @@ given; only the plant's `actuate` is kept)."""
 
 from __future__ import annotations
 
+import json
+
 import equinox as eqx
 import jax
 import jax.numpy as jnp
@@ -264,112 +266,210 @@ class _Static:
         return self is other or (isinstance(other, _Static) and self.hash == other.hash and self.static == other.static)
 
 
+class Layout:
+    """Arrays packed into one float64 vector and back (exactly: every leaf's values are
+    representable as float64 - floats, booleans, 32-bit integers such as a PRNG key): a compiled
+    call's cost on the CPU grows with its number of arguments and results (~2 us each), so the
+    step takes and returns few. `names` (optional) name the leaves (a dict's keys)."""
+
+    def __init__(self, leaves, names=None):
+        self.shapes = tuple(tuple(np.shape(x)) for x in leaves)
+        self.dtypes = tuple(np.dtype(x.dtype) for x in leaves)
+        self.sizes = tuple(int(np.prod(s)) for s in self.shapes)
+        self.offsets = tuple(int(o) for o in np.cumsum((0, *self.sizes))[:-1])
+        self.size = int(sum(self.sizes))
+        self.names = None if names is None else tuple(names)
+
+    def pack(self, leaves):
+        """The leaves as one vector (traceable)."""
+        if not leaves:
+            return jnp.zeros(0)
+        return jnp.concatenate([jnp.ravel(jnp.asarray(x)).astype(float) for x in leaves])
+
+    def unpack(self, vec) -> list:
+        """The leaves of a vector (traceable)."""
+        return [vec[o:o + n].reshape(s).astype(d) for o, n, s, d in zip(self.offsets, self.sizes, self.shapes, self.dtypes)]
+
+    def unpack_host(self, vec) -> dict | list:
+        """The leaves as NumPy arrays (a dict by `names` where there are names)."""
+        vec = np.asarray(vec)
+        out = [vec[o:o + n].reshape(s).astype(d) for o, n, s, d in zip(self.offsets, self.sizes, self.shapes, self.dtypes)]
+        return out if self.names is None else dict(zip(self.names, out))
+
+    def describe(self) -> dict:
+        """The layout as JSON (a controller file's header)."""
+        return {"names": list(self.names) if self.names else None, "shapes": [list(s) for s in self.shapes],
+                "dtypes": [d.name for d in self.dtypes]}
+
+
 #: how many times the step was traced in this process (tests/test_controller.py: once per structure)
 TRACES = {"step": 0, "init": 0}
-
-
-def _flat_step(treedef, static, path_substeps, state_def, numbers, state, t, theta, dtheta):
-    """`controller_step` on flat lists (the loop's arrays, the state's leaves): what is jitted
-    and what `export_controller` exports."""
-    TRACES["step"] += 1
-    loop = eqx.combine(jax.tree.unflatten(treedef, numbers), static.static)
-    torque, nxt, signals = controller_step(loop, jax.tree.unflatten(state_def, state), t, theta, dtheta,
-                                           path_substeps)
-    return torque, jax.tree.leaves(nxt), signals
-
-
-def _flat_init(treedef, static, s0, u0, search_window, numbers, t0, theta, dtheta):
-    """The start check and the controller's state at t0 from the measured joints: the foot point
-    by the global projection of k(theta) (`check_start` with theta), on flat lists."""
-    TRACES["init"] += 1
-    loop = eqx.combine(jax.tree.unflatten(treedef, numbers), static.static)
-    c = check_start(loop, s0=s0, u0=u0, theta=theta, dtheta=dtheta, search_window=search_window)
-    state = controller_state(loop, t0, c.state, u_start=c.u_start)
-    checks = {name: getattr(c, name) for name in CHECKS}
-    return jax.tree.leaves(state), c.ok, checks
-
 
 #: the start's conditions (`StartCheck`) that `init` checks, by name
 CHECKS = ("regular", "frame_exists", "reachable", "inside_tube", "unique_projection", "within_limits", "arm_margin")
 
-_step_jit = jax.jit(_flat_step, static_argnums=(0, 1, 2, 3))
-_init_jit = jax.jit(_flat_init, static_argnums=(0, 1))
-
 
 class Controller:
-    """A closed loop's controller as a component: `init(t0, theta, theta') -> state`,
-    `step(state, t, theta, theta') -> (torque, state, signals)`, each one compiled call (traced
-    at the first call, never again for the same structure: `TRACES`). `loop`: the closed loop
-    (its plant's `actuate` is kept: a torque limit), prepared for the run's range
-    (`simulation.prepared`); `s0`, `u0`, `search_window`: where `init` looks for the foot point of
-    the measured start (`check_start` with theta). `path_substeps`: RK4 steps of the foot point per
-    sample interval. `stop_names`: the name of each flag of `signals["stop"]`."""
+    """A closed loop's controller as a component of a robot's loop: `init(t0, theta, theta') ->
+    state`, `step(state, t, theta, theta') -> (torque, state, signals)`, each one compiled call
+    (traced and compiled at the controller's construction, never again: `TRACES`).
+
+    `loop`: the closed loop (its plant's `actuate` is kept: a torque limit), prepared for the
+    run's range (`simulation.prepared`); `s0`, `u0`, `search_window`: where `init` looks for the
+    foot point of the measured start (`check_start` with theta); `path_substeps`: RK4 steps of
+    the foot point per sample interval (`controller_step`).
+
+    The state is one float64 vector (`state_of` reads it as a `ControllerState`); the signals
+    one vector too, read by name (`StepSignals`: e, q1, s, u, singularity_margin, tube, stop,
+    stopped, and e_rot, saturated where the loop has them); `stop_names` names the flags of
+    `signals["stop"]`. The numbers of the loop (`numbers`) are an input of the compiled step,
+    as in the exported file (`export_controller`), which runs the same program."""
 
     def __init__(self, loop: ClosedLoop, *, s0=0.0, u0=0.0, search_window=5.0, path_substeps: int = PATH_SUBSTEPS):
         check_sampleable(loop)
         self.loop = measured(loop)
         self.path_substeps = int(path_substeps)
         self.s0, self.u0, self.search_window = (jnp.asarray(float(x)) for x in (s0, u0, search_window))
-        dynamic, static = eqx.partition(self.loop, eqx.is_array)
-        self.numbers, self.treedef = jax.tree.flatten(dynamic)
-        self.static = _Static.of(static)
+        dynamic, self._static = eqx.partition(self.loop, eqx.is_array)
+        leaves, self._treedef = jax.tree.flatten(dynamic)
+        self.numbers_layout = Layout(leaves)
+        self.numbers = self.numbers_layout.pack(leaves)
+        back = self.numbers_layout.unpack(self.numbers)
+        if not all(np.array_equal(np.asarray(a), np.asarray(b)) for a, b in zip(leaves, back)):
+            raise ValueError("a number of the loop is not representable as float64")
         self.n = self.loop.n
         self.stop_names = tuple(name for name, _, _ in self.loop.stop_conditions(self.u0))
-        self._state_def = None
+        z, zero = jnp.zeros(self.n), jnp.zeros(())
+        state = jax.eval_shape(lambda: controller_state(self.loop, zero, LoopState(
+            plant=JointState(z, z), s=zero, u=zero, frame=self.loop.frame.init_state(zero),
+            controller=self.loop.controller.init_state())))
+        self._state_def = jax.tree.structure(state)
+        self.state_layout = Layout(jax.tree.leaves(state))
+        spec = jax.ShapeDtypeStruct
+        self.arg_specs = (spec((self.numbers_layout.size,), float), spec((self.state_layout.size,), float),
+                          spec((), float), spec((self.n,), float), spec((self.n,), float))
+        sig = jax.eval_shape(self._step_dict, *self.arg_specs)[2]
+        self.signals_layout = Layout(list(sig.values()), names=list(sig.keys()))
+        self.step_fn, self.init_fn = jax.jit(self._step_vec), jax.jit(self._init_vec)
+        self._step = self.step_fn.lower(*self.arg_specs).compile()
+        self._init = None
 
-    def _check(self, t0, theta, dtheta):
-        arr = lambda x: jnp.asarray(x, dtype=float)  # noqa: E731
-        return _init_jit(self.treedef, self.static, self.s0, self.u0, self.search_window, self.numbers, arr(t0),
-                         arr(theta), arr(dtheta))
+    # -- the programs (traced once; what export_controller exports) -----------------------------------
+    def _loop_of(self, numbers) -> ClosedLoop:
+        return eqx.combine(jax.tree.unflatten(self._treedef, self.numbers_layout.unpack(numbers)), self._static)
 
+    def _state(self, vec) -> ControllerState:
+        return jax.tree.unflatten(self._state_def, self.state_layout.unpack(vec))
+
+    def _step_dict(self, numbers, state, t, theta, dtheta):
+        TRACES["step"] += 1
+        torque, nxt, signals = controller_step(self._loop_of(numbers), self._state(state), t, theta, dtheta,
+                                               self.path_substeps)
+        return torque, self.state_layout.pack(jax.tree.leaves(nxt)), signals
+
+    def _step_vec(self, numbers, state, t, theta, dtheta):
+        torque, nxt, signals = self._step_dict(numbers, state, t, theta, dtheta)
+        return torque, nxt, self.signals_layout.pack([signals[k] for k in self.signals_layout.names])
+
+    def _init_vec(self, numbers, t0, theta, dtheta):
+        """The start check and the state at t0: the foot point by the global projection of k(theta)."""
+        TRACES["init"] += 1
+        loop = self._loop_of(numbers)
+        c = check_start(loop, s0=self.s0, u0=self.u0, theta=theta, dtheta=dtheta, search_window=self.search_window)
+        state = controller_state(loop, t0, c.state, u_start=c.u_start)
+        return self.state_layout.pack(jax.tree.leaves(state)), jnp.stack([getattr(c, k) for k in CHECKS])
+
+    # -- the API ------------------------------------------------------------------------------------
     def check(self, t0, theta, dtheta) -> dict:
         """The start's conditions at the measured joints (name -> bool; `CHECKS`)."""
-        _, _, checks = self._check(t0, theta, dtheta)
-        return {k: bool(v) for k, v in checks.items()}
-
-    def init(self, t0, theta, dtheta) -> ControllerState:
-        """The controller's state at t0 from the measured joints (before the loop starts: it raises
-        `InitialStateError` naming the failed start conditions, the one place that raises)."""
+        if self._init is None:
+            self._init = self.init_fn.lower(self.arg_specs[0], *self.arg_specs[2:]).compile()
         theta, dtheta = np.asarray(theta, dtype=float), np.asarray(dtheta, dtype=float)
         if theta.shape != (self.n,) or dtheta.shape != (self.n,):
-            raise InitialStateError("initial.theta", f"init needs {self.n} joint positions and velocities, got {theta.shape} and "
-                                       f"{dtheta.shape}")
-        leaves, ok, checks = self._check(t0, theta, dtheta)
-        if not bool(ok):
-            failed = ", ".join(k for k, v in checks.items() if not bool(v))
-            raise InitialStateError("initial.theta", f"the measured start fails its check: {failed}")
-        return self.state_from_leaves(leaves)
+            raise InitialStateError("initial.theta", f"init needs {self.n} joint positions and velocities, got "
+                                                     f"{theta.shape} and {dtheta.shape}")
+        self._last_init, checks = self._init(self.numbers, np.float64(t0), theta, dtheta)
+        return dict(zip(CHECKS, (bool(x) for x in np.asarray(checks))))
 
-    def state_def(self):
-        """The tree structure of the controller's state."""
-        if self._state_def is None:
-            z, zero = jnp.zeros(self.n), jnp.zeros(())
-            loop = self.loop
-            state = jax.eval_shape(lambda: controller_state(loop, zero, LoopState(
-                plant=JointState(z, z), s=zero, u=zero, frame=loop.frame.init_state(zero),
-                controller=loop.controller.init_state())))
-            self._state_def = jax.tree.structure(state)
-        return self._state_def
+    def init(self, t0, theta, dtheta):
+        """The controller's state at t0 from the measured joints. Before the loop starts, the one
+        place that raises: `InitialStateError` naming the start conditions that fail (`check`)."""
+        checks = self.check(t0, theta, dtheta)
+        if not all(checks.values()):
+            raise InitialStateError("initial.theta", "the measured start fails its check: "
+                                    + ", ".join(k for k, v in checks.items() if not v))
+        return self._last_init
 
-    def state_from_leaves(self, leaves) -> ControllerState:
-        return jax.tree.unflatten(self.state_def(), list(leaves))
+    def step(self, state, t, theta, dtheta):
+        """One sample: (torque, next state, signals) (`controller_step`); t, theta, theta' as
+        float64 (a NumPy array or scalar, a Python float)."""
+        torque, state, signals = self._step(self.numbers, state, np.float64(t), theta, dtheta)
+        return torque, state, StepSignals(signals, self.signals_layout)
 
-    def from_loop_state(self, t0, state: LoopState) -> ControllerState:
-        """The controller's state at t0 from a closed loop's state (as `simulate_sampled` starts)."""
-        return _from_loop_state(self.loop, jnp.asarray(t0, dtype=float), state)
+    def state_of(self, state) -> ControllerState:
+        """The state vector as a `ControllerState` (NumPy arrays)."""
+        return jax.tree.unflatten(self._state_def, self.state_layout.unpack_host(state))
 
-    def step(self, state: ControllerState, t, theta, dtheta):
-        """One sample: (torque, next state, signals) (`controller_step`)."""
-        torque, leaves, signals = self.step_flat(jax.tree.leaves(state), t, theta, dtheta)
-        return torque, jax.tree.unflatten(self.state_def(), leaves), signals
+    def state_from(self, t0, state: LoopState):
+        """The state vector at t0 from a closed loop's state (as `simulate_sampled` starts)."""
+        c = _from_loop_state(self.loop, jnp.asarray(t0, dtype=float), state)
+        return self.state_layout.pack(jax.tree.leaves(c))
 
-    def step_flat(self, leaves, t, theta, dtheta):
-        """`step` on the state's leaves (a list of arrays): what the exported file runs."""
-        return _step_jit(self.treedef, self.static, self.path_substeps, self.state_def(), self.numbers, list(leaves),
-                         jnp.asarray(t, dtype=float), jnp.asarray(theta, dtype=float),
-                         jnp.asarray(dtheta, dtype=float))
+
+class StepSignals:
+    """A step's signals, read by name (`signals["e"]`: NumPy arrays, unpacked on the first read)."""
+
+    __slots__ = ("vec", "layout", "_dict")
+
+    def __init__(self, vec, layout: Layout):
+        self.vec, self.layout, self._dict = vec, layout, None
+
+    def __getitem__(self, name):
+        if self._dict is None:
+            self._dict = self.layout.unpack_host(self.vec)
+        return self._dict[name]
+
+    def keys(self):
+        return self.layout.names
 
 
 @eqx.filter_jit
 def _from_loop_state(loop, t0, state):
     return controller_state(loop, t0, state)
+
+
+# -- the deployable file ----------------------------------------------------------------------------
+
+def export_controller(ctrl: Controller, path, meta: dict | None = None) -> dict:
+    """Write `ctrl` as a controller file (`pathfollow._pfc`: the format, and the loader that runs
+    it with JAX alone): its numbers, and `init` and `step` as `jax.export` programs taking them
+    as an input - the same programs `Controller` compiles (LAPACK calls allowed: the file then
+    names the jaxlib that must run it). `meta`: more header fields (the scenario, the period).
+    Returns the header."""
+    import io
+    import os
+
+    import jaxlib
+
+    from .. import _pfc
+    from ._exported import _export_allowing_lapack
+
+    specs = ctrl.arg_specs
+    init_x = _export_allowing_lapack(ctrl.init_fn, [specs[0], *specs[2:]])
+    step_x = _export_allowing_lapack(ctrl.step_fn, list(specs))
+    buf = io.BytesIO()
+    np.save(buf, np.asarray(ctrl.numbers), allow_pickle=False)
+    parts = {"numbers": buf.getvalue(), "init": bytes(init_x.serialize()), "step": bytes(step_x.serialize())}
+    lapack = any("lapack" in str(c) for x in (init_x, step_x) for c in x.disabled_safety_checks)
+    header = {"format": "pathfollow-controller", "version": _pfc.VERSION, "n": ctrl.n,
+              "stop_names": list(ctrl.stop_names), "checks": list(CHECKS), "signals": ctrl.signals_layout.describe(),
+              "state_size": ctrl.state_layout.size, "sizes": {k: len(v) for k, v in parts.items()},
+              "jax": jax.__version__, "jaxlib": jaxlib.__version__, "platform": jax.default_backend(),
+              "lapack": bool(lapack), **(meta or {})}
+    payload = parts["numbers"] + parts["init"] + parts["step"]
+    header["sha256"] = _pfc.digest(header, payload)
+    tmp = f"{os.fspath(path)}.tmp"
+    with open(tmp, "wb") as f:
+        f.write(_pfc.MAGIC + json.dumps(header, sort_keys=True).encode() + b"\n" + payload)
+    os.replace(tmp, path)
+    return header
