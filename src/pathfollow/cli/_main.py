@@ -522,6 +522,111 @@ def study(
                       f"{time.perf_counter() - start:.1f} s", markup=False)
 
 
+_SCENARIO_HELP = "A scenario file (TOML) or a bundled name (see `pathfollow scenarios`)."
+_SET_HELP = "Override a key, section.key=value in TOML syntax (as `pathfollow run --set`)."
+
+
+@app.command("export-controller")
+def export_controller(
+    scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP, show_default=False)],
+    out: Annotated[Path, typer.Option("--out", help="The controller file to write (e.g. controller.pfc).",
+                                      show_default=False)],
+    period: Annotated[float | None, typer.Option("--period", help="The control period [s] it is prepared for "
+                                                 "(default: [control] period).", show_default=False)] = None,
+    set_: Annotated[list[str], typer.Option("--set", help=_SET_HELP, show_default=False)] = [],
+):
+    """Write the scenario's controller as a file a robot's process runs with JAX alone.
+
+    The file holds the compiled step and init (`jax.export` programs), the loop's numbers and a
+    header (format version, sha256). Load it with the ten-line loader `pathfollow.load_controller`
+    (src/pathfollow/_pfc.py imports nothing else of pathfollow: copy it beside your loop):
+    init(t0, theta, dtheta) -> state, step(state, t, theta, dtheta) -> (torque, state, signals).
+    docs/controller.md.
+
+    Example:
+
+      pathfollow export-controller panda-helix --period 1e-3 --out panda.pfc
+    """
+    from . import _realtime
+
+    with _internal_failures():
+        try:
+            if period is not None:
+                _realtime.check_period(period)
+            header = _realtime.export(scenario, set_, out, period)
+        except _realtime.RealtimeInputError as err:
+            _fail(str(err))
+    kib = sum(header["sizes"].values()) / 1024
+    out_console.print(f"wrote {one_line(out)} ({kib:.0f} KiB): {header['n']} joints, period {header['period']}, "
+                      f"format version {header['version']}, jaxlib {header['jaxlib']} on {header['platform']}",
+                      markup=False)
+
+
+@app.command()
+def realtime(
+    scenario: Annotated[str, typer.Argument(help=_SCENARIO_HELP, show_default=False)],
+    engine: Annotated[str, typer.Option("--engine", help='The robot: "mujoco" (MuJoCo simulates the arm) or "jax" '
+                                        "(the arm's own equations of motion).")] = "mujoco",
+    period: Annotated[float, typer.Option("--period", help="The control period [s].")] = 1e-3,
+    duration: Annotated[float, typer.Option("--duration", help="Wall-clock time [s] to run (the horizon t_end).")] = 30.0,
+    deadline: Annotated[float | None, typer.Option("--deadline", help="The step's deadline after each tick [s] "
+                                                   "(default: the period).", show_default=False)] = None,
+    controller: Annotated[Path | None, typer.Option("--controller", help="Run this exported controller file "
+                                                    "(export-controller) instead of the in-process step.",
+                                                    show_default=False)] = None,
+    viewer: Annotated[bool, typer.Option("--viewer/--no-viewer", help="MuJoCo's passive viewer (needs a display).")]
+    = False,
+    json_: Annotated[Path | None, typer.Option("--json", help="Also write the report as JSON here.",
+                                               show_default=False)] = None,
+    set_: Annotated[list[str], typer.Option("--set", help=_SET_HELP, show_default=False)] = [],
+):
+    """Run the controller's step against a simulated robot at wall-clock rate and measure it.
+
+    Each period the robot (MuJoCo, or the JAX plant) is read, the step computes the torque and the
+    loop sleeps until the next period's deadline; a torque later than the deadline is a miss (the
+    robot holds the previous one). Reports the step's latency (p50, p99, max), the share of the
+    period it uses, deadline misses, and the path errors against the same scenario simulated
+    offline with the sampled plant (they agree when no deadline is missed). docs/controller.md.
+
+    Example:
+
+      pathfollow realtime panda-helix --engine mujoco --period 1e-3 --duration 30
+    """
+    from . import _realtime
+
+    with _internal_failures():
+        try:
+            _realtime.check_period(period, duration)
+            if engine not in _realtime.ENGINES:
+                raise _realtime.RealtimeInputError(f'--engine {engine}: must be "mujoco" or "jax"')
+            if deadline is not None and not deadline > 0:
+                raise _realtime.RealtimeInputError(f"--deadline {deadline:g}: must be > 0 s")
+            if viewer and not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+                raise _realtime.RealtimeInputError("--viewer: no display here (DISPLAY is not set); run headless")
+            if controller is not None:
+                from .._pfc import read_controller_file
+
+                read_controller_file(controller)  # a bad file is refused before anything runs
+            report = _realtime.realtime(scenario, set_, engine, period, duration, viewer=viewer, deadline=deadline,
+                                        controller_file=controller)
+        except _realtime.RealtimeInputError as err:
+            _fail(str(err))
+        if json_ is not None:
+            _realtime.write_json(json_, report)
+    lat, off = report["latency_us"], report["offline"]
+    table = Table(title=Text(f"{one_line(report['scenario'])} in real time on {engine}: {report['steps']} steps of "
+                             f"{period * 1e3:g} ms, {report['outcome']}"))
+    table.add_column("measure")
+    table.add_column("value", justify="right")
+    table.add_row("step latency p50 / p99 / max [us]", f"{lat['p50']:.1f} / {lat['p99']:.1f} / {lat['max']:.1f}")
+    table.add_row("share of the period (p99)", f"{100 * report['share_of_period']:.1f} %")
+    table.add_row("deadline misses / overruns", f"{report['deadline_misses']} / {report['overruns']}")
+    table.add_row("max |e| (e_s, e_2, e_3) [m]", ", ".join(f"{x:.3e}" for x in report["max_abs_e"]))
+    table.add_row("offline sampled run: max |delta e| [m]", ", ".join(f"{x:.1e}" for x in off["max_abs_delta_e"]))
+    table.add_row("agrees with the offline run", "yes" if off["agree"] else "no")
+    out_console.print(table)
+
+
 @app.command()
 def scenarios(
     name: Annotated[str | None, typer.Argument(help="Print this bundled scenario's file.")] = None,

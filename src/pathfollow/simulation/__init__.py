@@ -33,6 +33,7 @@ from ._outcome import (
     kind_of,
     name_of,
 )
+from ._realtime import RealtimeRun, realtime_loop
 from ._result import Result
 from ._sampled import (
     DEFAULT_SUBSTEPS,
@@ -85,6 +86,7 @@ __all__ = [
     "MeasuredJoints",
     "LoopState",
     "MuJoCo",
+    "RealtimeRun",
     "Result",
     "Sampled",
     "Signals",
@@ -112,6 +114,7 @@ __all__ = [
     "prepared",
     "run_metrics",
     "run_metrics_sampled",
+    "realtime_loop",
     "sample_rows",
     "sampled_period",
     "simulate",
