@@ -7,11 +7,17 @@ import json
 import math
 from pathlib import Path
 
+from .._errors import PathfollowError
+
 ENGINES = ("mujoco", "jax")
 
 
-class RealtimeInputError(ValueError):
-    """Bad input to the real-time commands, worded for one `error:` line."""
+class RealtimeInputError(PathfollowError, ValueError):
+    """Bad input to the real-time commands (an option), worded for one `error:` line."""
+
+    def __init__(self, message: str, key: str | None = None):
+        super().__init__(message)
+        self.key = key or message.split(" ", 1)[0]
 
 
 def check_period(period: float, duration: float | None = None) -> None:

@@ -103,6 +103,7 @@ class ControllerState(eqx.Module):
     g: tuple
     stopped: Bool[Array, ""]
     u_start: Float[Array, ""]
+    rates: tuple = ()  # (s', u', frame state') at this sample: the next interval's first RK4 stage
 
     def loop_state(self, plant_state=None) -> LoopState:
         """The closed loop's state at this sample (the plant's state: the measured joints unless given)."""
@@ -129,10 +130,11 @@ def controller_state(loop: ClosedLoop, t0, state: LoopState, u_start=None) -> Co
     conds = m.stop_conditions(u_start)
     g = tuple(_real(_values(m, conds, t0, m.kinematics(st), st)))
     law = state.controller
+    rates = tuple(m.velocities(m.kinematics(st), st))
     return ControllerState(t=jnp.asarray(t0, dtype=float), theta=theta, dtheta=dtheta, s=jnp.asarray(state.s),
                            u=jnp.asarray(state.u), frame=state.frame, law=law,
                            law_rate=jax.tree.map(jnp.zeros_like, law), g=g, stopped=jnp.asarray(False),
-                           u_start=jnp.asarray(u_start, dtype=float))
+                           u_start=jnp.asarray(u_start, dtype=float), rates=rates)
 
 
 def _hermite(a: JointState, b: JointState, h, tau) -> JointState:
@@ -161,16 +163,16 @@ def advance_foot_point(loop: ClosedLoop, c: ControllerState, t, theta, dtheta, p
         return m.velocities(m.kinematics(st), st)
 
     dt = h / path_substeps
-
-    def rk4(i, path):
+    path = (c.s, c.u, c.frame)
+    for i in range(path_substeps):  # unrolled (a static count, 1 by default)
         tau0, dtau = i / path_substeps, 1.0 / path_substeps
-        k1 = rates(path, tau0)
+        # the first stage is the previous sample's rates, at its joints and foot point (as rates(path, 0.0))
+        k1 = tuple(c.rates) if i == 0 and c.rates else rates(path, tau0)
         k2 = rates(add(path, k1, dt / 2), tau0 + dtau / 2)
         k3 = rates(add(path, k2, dt / 2), tau0 + dtau / 2)
         k4 = rates(add(path, k3, dt), tau0 + dtau)
-        return jax.tree.map(lambda y, p, q, r, w: y + dt * (p + 2 * q + 2 * r + w) / 6, path, k1, k2, k3, k4)
-
-    s, u, frame = jax.lax.fori_loop(0, path_substeps, rk4, (c.s, c.u, c.frame))
+        path = jax.tree.map(lambda y, p, q, r, w: y + dt * (p + 2 * q + 2 * r + w) / 6, path, k1, k2, k3, k4)
+    s, u, frame = path
     # one Newton step of (7) at the measured p: the path rates of the displacement q1 T
     st = LoopState(plant=b, s=s, u=u, frame=frame)
     k = m.kinematics(st)
@@ -192,7 +194,7 @@ def controller_step(loop: ClosedLoop, c: ControllerState, t, theta, dtheta, path
     h = t - c.t
     law = jax.tree.map(lambda x, r: x + h * r, c.law, c.law_rate)
     st = LoopState(plant=JointState(theta, dtheta), s=s, u=u, frame=frame, controller=law)
-    k, _, ref, dref, torque = m.actuation(t, st)
+    k, rates, ref, dref, torque = m.actuation(t, st)
     ctrl = m.controller
     law_rate = ctrl.state_rate(k.theta, k.dtheta, ref, dref, law)
     if law_rate is None:
@@ -227,7 +229,8 @@ def controller_step(loop: ClosedLoop, c: ControllerState, t, theta, dtheta, path
     if limit is not None:
         signals["saturated"] = jnp.abs(ctrl.law(k.theta, k.dtheta, ref, dref, law)) > limit
     nxt = ControllerState(t=t, theta=theta, dtheta=dtheta, s=s, u=u, frame=frame, law=law, law_rate=law_rate,
-                          g=tuple(real), stopped=stopped, u_start=c.u_start)
+                          g=tuple(real), stopped=stopped, u_start=c.u_start,
+                          rates=tuple(rates))
     return torque, nxt, signals
 
 
