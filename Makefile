@@ -60,6 +60,7 @@ clean:
 bench: install
 	$(BIN)/python bench/run.py
 	$(BIN)/python bench/arm.py
+	$(BIN)/python bench/controller_step.py
 
 bench-large: install
 	$(BIN)/python bench/large.py

@@ -100,13 +100,12 @@ def errors_of(overrides, engine):
 def test_mujoco_and_the_sampled_jax_plant_agree_on_the_papers_case():
     """Paper's case (helix (42), s_d = t/10, start 0.1 m off along N and B), control period 1 ms,
     t_end = 3 s: MuJoCo's RK4 at h = 0.1 ms (10 steps a period) and the JAX plant's RK4 at the same
-    step, the same torque held. Measured: max |delta e_s| = 3.6e-15 m, |delta e_2| = 6.2e-16 m,
-    |delta e_3| = 1.4e-16 m (e itself ~0.1 m): rounding, not the integrators. Not smaller
-    because the two evaluate different formulas for the same dynamics - MuJoCo's composite
-    rigid body and recursive Newton-Euler in C against the RTR's closed form (section 5) - which
-    differ at ~1e-16 relative in every one of the 30 000 steps, and the foot point, integrated
-    jointly with the arm on the JAX plant, is integrated here from MuJoCo's states at its steps
-    with Hermite midpoints (an O(h^4) = 1e-16 difference in theta at the stages)."""
+    step, the same torque held, the same controller step (`simulation.controller_step`: the foot
+    point advanced from the measured joints at the samples on both). Measured: max |delta e| =
+    5.6e-17, 1.2e-16, 1.4e-17 m (e itself ~0.1 m): rounding, not the integrators. Not zero
+    because the two evaluate different formulas for the same dynamics - MuJoCo's composite rigid
+    body and recursive Newton-Euler in C against the RTR's closed form (section 5) - which differ
+    at ~1e-16 relative in every one of the 30 000 steps."""
     overrides = [f"control.period={PERIOD}", "control.substeps=10", "simulation.t_end=3", "simulation.output_dt=0.01"]
     on_mujoco, on_jax = errors_of(overrides, "mujoco"), errors_of(overrides, "jax")
     assert on_mujoco.outcome_name == on_jax.outcome_name == "completed"

@@ -1,4 +1,4 @@
-"""The `pathfollow` command line (Typer): run, reproduce, sweep, study, scenarios."""
+"""The `pathfollow` command line (Typer): run, reproduce, sweep, tune, study, scenarios, export-controller, realtime."""
 
 from ._main import app
 
