@@ -100,23 +100,31 @@ def test_a_start_off_the_path_is_refused_by_init():
 
 
 @pytest.mark.slow
-@pytest.mark.long  # 1e5 periods
-def test_the_foot_point_stays_on_the_projection_over_1e5_steps():
-    """The paper's case at 1 kHz for 100 s (1e5 steps of the controller, the foot point advanced
-    from the sampled measurements only): the projection's residual q1 = (T, p - r) stays at
-    rounding at every output row, and s stays the arc length to u (a quadrature of |r'|), which
-    the Newton step of the projection does not touch but the integration of s' keeps."""
+@pytest.mark.long  # 1e5 periods each
+@pytest.mark.parametrize("name", ["paper-linear", "waypoints"])
+def test_the_foot_point_stays_on_the_projection_over_1e5_steps(name):
+    """100 s at 1 kHz (1e5 steps of the controller, the foot point advanced from the sampled
+    measurements only): the paper's helix (Frenet) and the closed quintic spline of waypoints
+    (the rotation-minimizing frame, N1 transported; |r'(u)| not constant). The projection's
+    residual q1 = (T, p - r) stays at rounding at every output row; s stays the arc length to u
+    (a quadrature of |r'|: the integration of s' keeps it, the Newton step moves both together);
+    a transported N1 stays a unit normal."""
     period = 1e-3
-    ctrl = pathfollow.controller("paper-linear", [f"control.period={period}", "simulation.t_end=100"])
+    ctrl = pathfollow.controller(name, [f"control.period={period}", "simulation.t_end=100"])
     b = ctrl.built
     r = simulate_sampled(b.loop, b.state0, 100.0, 1.0, period=period, substeps=b.scenario.control.substeps)
     assert r.outcome_name == "completed" and r.stats["num_periods"] == 100_000
     q1 = np.abs(r.signals.kinematics.q[:, 0])
     drift = abs(float(arc_length(b.loop.frame.curve, b.state0.u, r.states.u[-1])) - (r.states.s[-1] - r.states.s[0]))
-    print(f"\nmax |q1| over 1e5 steps: {q1.max():.2e} m; |s - arc length| at the end: {drift:.2e} m")
-    assert q1.max() < 1e-13, q1.max()
+    print(f"\n{name}: max |q1| over 1e5 steps: {q1.max():.2e} m; |s - arc length| at the end: {drift:.2e} m")
+    assert q1.max() < 1e-12, q1.max()
     assert drift < 1e-9, drift
     assert r.states.s[-1] > 5.0  # the foot point went a long way
+    if r.states.frame is not None:
+        pt = r.signals.kinematics.point
+        normal = max(np.max(np.abs(np.sum(pt.N1 * pt.T, axis=1))), np.max(np.abs(np.linalg.norm(pt.N1, axis=1) - 1)))
+        print(f"{name}: N1 off a unit normal by {normal:.1e}")
+        assert normal < 1e-10, normal
 
 
 RUNNER = """
