@@ -9,7 +9,8 @@ would write), and the share of a 1 ms period the step uses.
 
 Each scenario: its controller at a 1 ms period, driven by its JAX plant (the step, then the plant's
 held-torque step, the plant's time not counted); the step's wall time per call (`time.perf_counter`
-around the call, the torque read back as NumPy, as a robot's loop needs it). The Pinocchio step is
+around the call, the torque read back as NumPy, as a robot's loop needs it), with JAX's CPU dispatch
+synchronous (`jax_cpu_enable_async_dispatch = False`, as `pathfollow realtime` and the file's loader set it). The Pinocchio step is
 timed on the same measurements (panda-helix) and its torque compared with ours at the start.
 Target: p99 <= 100 us for the Panda; no step above 1 ms over the run."""
 
@@ -125,6 +126,10 @@ def main(argv=None) -> int:
     parser.add_argument("--out", type=Path, default=HERE / "RESULTS-controller.md")
     parser.add_argument("--only", action="append", default=None, help="scenario names (default: all four)")
     args = parser.parse_args(argv)
+    import jax
+
+    # as a robot's loop runs it (docs/controller.md, "Timing"): before JAX starts its CPU backend
+    jax.config.update("jax_cpu_enable_async_dispatch", False)
     pinned = one_core()
     rows, anchor = [], None
     for label, name in CASES:
@@ -140,7 +145,6 @@ def main(argv=None) -> int:
             anchor = (stats(plat), delta)
             print(f"{'Pinocchio step':16s} {name:13s} p50 {anchor[0]['p50']:7.1f} us  p99 {anchor[0]['p99']:7.1f} us  "
                   f"max {anchor[0]['max']:8.1f} us  (torque at the start: max |delta| {delta:.1e} N m)", flush=True)
-    import jax
     import pinocchio
 
     lines = ["# The controller's step, timed (bench/controller_step.py)", "",

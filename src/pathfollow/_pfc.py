@@ -75,6 +75,9 @@ class LoadedController:
         import numpy as np
 
         jax.config.update("jax_enable_x64", True)
+        # a robot's loop waits for each result: run it in the calling thread (takes effect when this is the
+        # process's first use of JAX; about 60 us less per step on the CPU, docs/controller.md)
+        jax.config.update("jax_cpu_enable_async_dispatch", False)
         self.header, parts = read_controller_file(path)
         if self.header.get("lapack") and self.header.get("jaxlib") != _jaxlib_version():
             raise ControllerFileError(path, f"was exported by jaxlib {self.header.get('jaxlib')} with LAPACK calls; "

@@ -607,6 +607,7 @@ def realtime(
                 from .._pfc import read_controller_file
 
                 read_controller_file(controller)  # a bad file is refused before anything runs
+            _realtime.synchronous_dispatch()
             report = _realtime.realtime(scenario, set_, engine, period, duration, viewer=viewer, deadline=deadline,
                                         controller_file=controller)
         except _realtime.RealtimeInputError as err:

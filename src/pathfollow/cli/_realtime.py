@@ -20,6 +20,15 @@ class RealtimeInputError(PathfollowError, ValueError):
         self.key = key or message.split(" ", 1)[0]
 
 
+def synchronous_dispatch() -> None:
+    """JAX runs a compiled call in the calling thread, not handed to a worker (a robot's loop waits for each
+    result anyway): measured on the RTR's step, p50 45 us against 104 us. Only where the process has not yet
+    started JAX's CPU backend (it is read there): call it first."""
+    import jax
+
+    jax.config.update("jax_cpu_enable_async_dispatch", False)
+
+
 def check_period(period: float, duration: float | None = None) -> None:
     """--period > 0, finite, and not above --duration (before anything is loaded)."""
     if not (math.isfinite(period) and period > 0):
