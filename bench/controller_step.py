@@ -25,6 +25,9 @@ from pathlib import Path
 
 import numpy as np
 
+# as the command line runs (cli/_main.py): equinox's runtime checks as NaN, not host callbacks
+os.environ.setdefault("EQX_ON_ERROR", "nan")
+
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 

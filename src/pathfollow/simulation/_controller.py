@@ -458,8 +458,15 @@ def export_controller(ctrl: Controller, path, meta: dict | None = None) -> dict:
     from ._exported import _export_allowing_lapack
 
     specs = ctrl.arg_specs
-    init_x = _export_allowing_lapack(ctrl.init_fn, [specs[0], *specs[2:]])
-    step_x = _export_allowing_lapack(ctrl.step_fn, list(specs))
+    try:
+        init_x = _export_allowing_lapack(ctrl.init_fn, [specs[0], *specs[2:]])
+        step_x = _export_allowing_lapack(ctrl.step_fn, list(specs))
+    except NotImplementedError as err:
+        if "host_callback" not in str(err):
+            raise
+        raise ValueError("the controller's programs call back to Python (equinox's runtime checks): export them "
+                         "from a process where EQX_ON_ERROR=nan was set before equinox was imported, as the command "
+                         "line sets it") from None
     buf = io.BytesIO()
     np.save(buf, np.asarray(ctrl.numbers), allow_pickle=False)
     parts = {"numbers": buf.getvalue(), "init": bytes(init_x.serialize()), "step": bytes(step_x.serialize())}
