@@ -3,10 +3,20 @@
 
 from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._closed_loop import ClosedLoop, Kinematics, Signals
+from ._controller import (
+    CHECKS,
+    Controller,
+    ControllerState,
+    MeasuredJoints,
+    controller_state,
+    controller_step,
+    export_controller,
+    measured,
+)
 from ._exported import ExportedSolveCache
 from ._methods import AbstractMethod, Continuous, MuJoCo, Sampled
 from ._metrics import run_metrics, run_metrics_sampled
-from ._mujoco import describe_mujoco, path_over_period, simulate_mujoco
+from ._mujoco import describe_mujoco, simulate_mujoco
 from ._outcome import (
     EXIT_BAD_INPUT,
     EXIT_DONE,
@@ -23,6 +33,7 @@ from ._outcome import (
     kind_of,
     name_of,
 )
+from ._realtime import RealtimeRun, realtime_loop
 from ._result import Result
 from ._sampled import (
     DEFAULT_SUBSTEPS,
@@ -62,21 +73,28 @@ __all__ = [
     "KINDS",
     "RESULTS",
     "WHEN",
+    "CHECKS",
     "AbstractMethod",
     "ClosedLoop",
+    "Controller",
+    "ControllerState",
     "Continuous",
     "ExportedSolveCache",
     "InitialStateError",
     "Kind",
     "Kinematics",
+    "MeasuredJoints",
     "LoopState",
     "MuJoCo",
+    "RealtimeRun",
     "Result",
     "Sampled",
     "Signals",
     "StartCheck",
     "check_start",
     "code_of",
+    "controller_state",
+    "controller_step",
     "default_root_finder",
     "default_solver",
     "default_stepsize_controller",
@@ -84,17 +102,19 @@ __all__ = [
     "describe_mujoco",
     "describe_sampled",
     "describe_solver",
+    "export_controller",
     "control_sample",
     "held_step",
     "held_torque_field",
     "initial_state",
     "kind_of",
+    "measured",
     "name_of",
     "output_times",
-    "path_over_period",
     "prepared",
     "run_metrics",
     "run_metrics_sampled",
+    "realtime_loop",
     "sample_rows",
     "sampled_period",
     "simulate",
