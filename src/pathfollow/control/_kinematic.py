@@ -9,7 +9,15 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..geometry import AbstractPathFrame, FrenetFrame, paper_drift, paper_matrix, solve_small
+from ..geometry import (
+    AbstractFoot,
+    AbstractPathFrame,
+    FrenetFrame,
+    OrthogonalFoot,
+    paper_drift,
+    paper_matrix,
+    solve_small,
+)
 from ..robots import AbstractArm
 from ._orientation import AbstractOrientationTask, FreeOrientation
 from ._redundancy import AbstractSecondaryObjective, DampedPseudoInverse, NoSecondary
@@ -37,6 +45,10 @@ class KinematicController(eqx.Module):
     v = [xi'_d - K_p e_xi; omega_ref] (`control._orientation`: the orientation error decays as
     exp(-ko t)); with n = 6 the exact solve, with n > 6 the pseudo-inverse and null space as above.
 
+    `foot` chooses the foot point (`geometry.OrthogonalFoot`, the default: the projection (7);
+    `geometry.FreeFoot`: s moves by a law of its own and q1 is an error too, no tube); the
+    consistent form solves its rows B J theta' = b (B = Pbar, b = v for the orthogonal foot).
+
     The arguments (arm, t, theta, s, u, frame_state) are the controller's arm model, time, joints,
     arc length of the foot point, the curve parameter there and the frame's own state."""
 
@@ -49,6 +61,7 @@ class KinematicController(eqx.Module):
     secondary: AbstractSecondaryObjective = NoSecondary()
     inverse: DampedPseudoInverse = DampedPseudoInverse()
     orientation: AbstractOrientationTask = FreeOrientation()
+    foot: AbstractFoot = OrthogonalFoot()
 
     def __check_init__(self):
         if self.formulation not in FORMULATIONS:
@@ -58,6 +71,9 @@ class KinematicController(eqx.Module):
         if self.formulation == "paper" and not isinstance(self.frame, FrenetFrame):
             raise ValueError("formulation 'paper' needs the Serret-Frenet frame (the paper's P, R are Frenet's); "
                              "use formulation 'consistent' with this frame")
+        if self.formulation == "paper" and not isinstance(self.foot, OrthogonalFoot):
+            raise ValueError("formulation 'paper' is the orthogonal projection's by construction; projection "
+                             f"'{self.foot.name}' needs formulation 'consistent'")
         if self.formulation == "paper" and not isinstance(self.orientation, FreeOrientation):
             raise ValueError(f"formulation 'paper' is a 3-D position task only; orientation = '{self.orientation.name}' "
                              "needs formulation 'consistent'")
@@ -78,8 +94,9 @@ class KinematicController(eqx.Module):
         if J.shape[1] < 3:
             raise ValueError(f"a 3-D position task needs at least 3 joints; the arm has {J.shape[1]}")
         if self.formulation == "consistent":
-            A = self.frame.coordinate_matrix(point, q) @ J
-            J_o, v_o = self.orientation.rows(arm, theta, point, v[0])
+            B, v, ds = self.foot.task(self.frame, point, q, v, self.kp[0])
+            A = B @ J
+            J_o, v_o = self.orientation.rows(arm, theta, point, ds)
             if J_o.shape[0]:
                 A, v = jnp.concatenate([A, J_o]), jnp.concatenate([v, v_o])
             if J.shape[1] == A.shape[0]:
@@ -91,6 +108,21 @@ class KinematicController(eqx.Module):
             raise ValueError("formulation 'paper' needs a non-redundant arm (3 joints); use 'consistent'")
         R = paper_drift(point, q, point.T * v[0])
         return solve_small(J, solve_small(paper_matrix(point, q), v - R))
+
+    def commanded_rate(self, t, s):
+        """s'_ref = s'_d - K_p[0] (s - s_d) at time t for a foot point at s."""
+        xi_d, dxi_d = self.reference.xi_d_and_rate(t)
+        return dxi_d[0] - self.kp[0] * (s - xi_d[0])
+
+    def foot_rates(self, t, s, point, q, dp):
+        """(s', u') of the foot point at s with the frame `point` there, offsets q, end-effector
+        velocity p' (the foot's `rates`; t is needed by a foot with a law of its own)."""
+        def commanded():
+            if t is None:
+                raise ValueError(f"the {self.foot.name} foot point's rate needs the time t")
+            return self.commanded_rate(t, s)
+
+        return self.foot.rates(self.frame, point, q, dp, commanded)
 
     def orientation_error(self, arm: AbstractArm, theta, u, frame_state=None):
         """e_R (world frame, rad) of the orientation task at the foot point u (zeros for FreeOrientation);

@@ -5,6 +5,7 @@ frame a scenario's `[path] frame` can name."""
 from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from ._arclength import arc_length, parameter_at_arc_length
 from ._curve import AbstractCurve, FrenetSerret
+from ._foot import PROJECTIONS, AbstractFoot, FreeFoot, OrthogonalFoot, make_foot
 from ._frames import ZERO_BAND, AbstractPathFrame, FrenetFrame, PathPoint, frame_range
 from ._helix import Helix
 from ._linalg import inverse_small, solve_small
@@ -19,16 +20,20 @@ from ._spline import SmoothingSpline, Spline, Waypoints
 
 __all__ = [
     "FRAMES",
+    "PROJECTIONS",
     "TRANSPORT_POINTS",
     "ZERO_BAND",
     "AbstractCurve",
+    "AbstractFoot",
     "AbstractPathFrame",
     "ArcMove",
+    "FreeFoot",
     "FrenetFrame",
     "FrenetSerret",
     "Helix",
     "Line",
     "LineMove",
+    "OrthogonalFoot",
     "ParametricCurve",
     "PathPoint",
     "Projection",
@@ -40,6 +45,7 @@ __all__ = [
     "arc_length",
     "frame_range",
     "inverse_small",
+    "make_foot",
     "paper_drift",
     "paper_matrix",
     "parameter_at_arc_length",

@@ -105,6 +105,13 @@ class AbstractPathFrame(eqx.Module):
         ds = jnp.dot(point.T, dp) / (1.0 - point.k1 * q[1] - point.k2 * q[2])
         return ds, ds / point.speed
 
+    def carried(self, point: PathPoint, q) -> Float[Array, "3"]:
+        """c(q) with q' = Q^T p' - s' c(q) for a foot point that moves at s' on its own (q1 free,
+        `geometry.FreeFoot`): c = (1 - k1 q2 - k2 q3, k1 q1 - w q3, k2 q1 + w q2). With q1 = 0 and
+        s' = `path_rates`' it gives the orthogonal form's q2', q3'."""
+        return jnp.stack([1.0 - point.k1 * q[1] - point.k2 * q[2], point.k1 * q[0] - point.w * q[2],
+                          point.k2 * q[0] + point.w * q[1]])
+
     def tube_measure(self, point: PathPoint, q) -> Float[Array, ""]:
         """sqrt(k1^2 + k2^2) |(q2, q3)|: 1 on the focal surface, where Pbar is singular."""
         return jnp.hypot(point.k1, point.k2) * jnp.hypot(q[1], q[2])

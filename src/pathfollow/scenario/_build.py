@@ -33,6 +33,7 @@ from ..control import (
 from ..geometry import (
     FRAMES,
     AbstractCurve,
+    AbstractFoot,
     AbstractPathFrame,
     Helix,
     Line,
@@ -40,6 +41,7 @@ from ..geometry import (
     Segments,
     SmoothingSpline,
     Waypoints,
+    make_foot,
 )
 from ..plants import PLANTS, AbstractPlant, NoisyMeasurement
 from ..robots import ARMS, RTR, AbstractArm, ArmFileError
@@ -214,6 +216,12 @@ def make_frame(path, simulation, label: str = "scenario") -> AbstractPathFrame:
         if isinstance(err, ScenarioError):
             raise
         raise ScenarioError(label, *_keyed(err, "path", kind.keys, "frame")) from None
+
+
+def make_foot_of(path) -> AbstractFoot:
+    """[path] projection as the foot point's law (`geometry.OrthogonalFoot` | `FreeFoot(gain)`)."""
+    gain = None if path.projection_gain is None else _num(path.projection_gain)
+    return make_foot(path.projection, gain)
 
 
 def make_reference(ref, s0: float = 0.0, curve: AbstractCurve | None = None, label: str = "scenario") -> Reference:
@@ -392,6 +400,9 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
     if ctl.formulation == "paper" and arm.n_joints != 3:
         raise ScenarioError(label, "[controller] formulation", f'"paper" needs 3 joints (the paper\'s P is square); '
                                    f'the arm has {arm.n_joints}: use "consistent"')
+    if ctl.formulation == "paper" and scenario.path.projection != "orthogonal":
+        raise ScenarioError(label, "[path] projection", f'"{scenario.path.projection}" needs formulation = "consistent" '
+                                   "(the paper's P, R are the orthogonal projection's by construction)")
     scenario = resolve(scenario, arm.n_joints, label, arm)
     ctl = scenario.controller
     frame = make_frame(scenario.path, sim, label)
@@ -404,7 +415,7 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
     orientation = make_orientation(scenario.task, ctl, model, label)
     kinematic = KinematicController(frame=frame, orientation=orientation, reference=reference, kp=jnp.asarray(ctl.kp),
                                     formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
-                                    **make_redundancy(ctl, arm.n_joints))
+                                    foot=make_foot_of(scenario.path), **make_redundancy(ctl, arm.n_joints))
     controller = make_controller(ctl, model, kinematic, sim, label)
     plant = make_plant(scenario.plant, arm, label, robot=rb, control=scenario.control)
     return scenario, ClosedLoop(plant=plant, controller=controller)

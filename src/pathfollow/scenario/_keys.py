@@ -133,6 +133,20 @@ KEY_DOCS: dict[str, KeyDoc] = {
         'rotation-minimizing only: N1 at s = 0 is the component of this vector normal to T(0) (refused within ~6° of '
         'T)',
     ),
+    "path.projection": KeyDoc(
+        '`"orthogonal"` | `"free"`',
+        '`"orthogonal"`',
+        '—',
+        'the foot point: the orthogonal projection (7) (q1 = 0; unique only inside the tube: a start outside it is '
+        'refused, a run stops at `tube`) or free, moved by its own law with q1 an error too and no tube '
+        '(docs/path-kinematics.md; not with `controller.formulation = "paper"`)',
+    ),
+    "path.projection_gain": KeyDoc(
+        'number > 0',
+        '1.0 with `projection = "free"`',
+        '1/s',
+        "free projection only: k_q in the foot point's law s' = s'_d − K_p[0] e_s + k_q q1",
+    ),
     "path.start": KeyDoc('3 numbers', '— (required)', 'm', 'line, segments: where the path starts'),
     "path.end": KeyDoc('3 numbers', '— (required)', 'm', 'line: where it ends (L = |end − start|, u = s)'),
     "path.points": KeyDoc(

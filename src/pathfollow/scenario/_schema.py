@@ -194,7 +194,9 @@ class Path(Section):
     within that distance of every point). frame: "frenet" (the paper's; default for helix and
     parametric) or "rotation-minimizing" (exists where the curvature vanishes; default for the
     others), normal: the rotation-minimizing frame's N1 at s = 0 (its component normal to T); or
-    a frame registered with `geometry.register_frame` (its keys)."""
+    a frame registered with `geometry.register_frame` (its keys). projection: "orthogonal" (the
+    paper's (7), default: valid inside the tube) or "free" (the foot point moves by its own law,
+    s' = s'_d - K_p[0] e_s + projection_gain q1 [1/s], default gain 1: no tube)."""
 
     model_config = ConfigDict(extra="allow")  # the keys of a registered frame, checked by its kind
 
@@ -215,6 +217,8 @@ class Path(Section):
     blend: Annotated[float, Field(ge=0)] | None = None
     file: str | None = None
     tolerance: Positive | None = None
+    projection: Literal["orthogonal", "free"] = "orthogonal"
+    projection_gain: Positive | None = None
 
     _frame = field_validator("frame")(classmethod(lambda cls, v: v if v is None else _registered(FRAMES, v)))
 
@@ -251,6 +255,10 @@ class Path(Section):
                 self.tolerance = 1e-4 if self.tolerance is None else self.tolerance
         if self.frame is None:
             self.frame = "frenet" if self.type in ("helix", "parametric") else "rotation-minimizing"
+        if self.projection == "orthogonal":
+            _forbid(self, ("projection_gain",), 'projection = "orthogonal"')
+        elif self.projection_gain is None:
+            self.projection_gain = 1.0
         _by_kind(self, FRAMES, "frame", [k for kind in FRAMES for k in kind.keys if k in type(self).model_fields])
         return self
 

@@ -79,11 +79,12 @@ class ClosedLoop(eqx.Module):
         p = model.fk(theta)
         return Kinematics(theta=theta, dtheta=dtheta, point=point, p=p, q=frame.offsets(point, p))
 
-    def velocities(self, k: Kinematics, state: LoopState):
-        """Stage 2: (s', u', frame state') of the foot point from the measured joint velocities."""
-        frame = self.frame
-        ds, du = frame.path_rates(k.point, k.q, self.controller.model.jacobian(k.theta) @ k.dtheta)
-        return ds, du, frame.state_rate(k.point, state.frame, du)
+    def velocities(self, k: Kinematics, state: LoopState, t=None):
+        """Stage 2: (s', u', frame state') of the foot point: from the measured joint velocities
+        (the orthogonal projection), or by its own law at time t (a free foot point)."""
+        kin = self.controller.kinematic
+        ds, du = kin.foot_rates(t, state.s, k.point, k.q, self.controller.model.jacobian(k.theta) @ k.dtheta)
+        return ds, du, self.frame.state_rate(k.point, state.frame, du)
 
     def actuation(self, t, state: LoopState):
         """Stages 1-3: positions; velocities (the foot point's rates from the measured joint
@@ -91,7 +92,7 @@ class ClosedLoop(eqx.Module):
         plant receives). Returns (kinematics, (s', u', frame state'), theta'_ref, theta''_ref, torque)."""
         k = self.kinematics(state)
         ctrl = self.controller
-        rates = self.velocities(k, state)
+        rates = self.velocities(k, state, t)
         ref, dref = ctrl.reference(t, k.theta, k.dtheta, state.s, state.u, state.frame, rates)
         torque = self.plant.actuate(ctrl.law(k.theta, k.dtheta, ref, dref, state.controller))
         return k, rates, ref, dref, torque
@@ -143,8 +144,9 @@ class ClosedLoop(eqx.Module):
         conds = [
             ("singular", lambda t, k, s: ctrl.kinematic.orientation.singularity_margin(ctrl.model, k.theta)
              - ctrl.singular_margin, {}),
-            ("tube", lambda t, k, s: frame.tube - frame.tube_measure(k.point, k.q), {}),
         ]
+        for name, g in ctrl.kinematic.foot.stop_conditions(frame):  # the tube, for the orthogonal projection
+            conds.append((name, lambda t, k, s, g=g: g(k.point, k.q), {}))
         if getattr(type(ctrl.model), "limited", False):  # an arm with joint limits (static)
             lo, hi = ctrl.model.joint_limits()
             conds.append(("joint_limit", lambda t, k, s: jnp.min(jnp.minimum(k.theta - lo, hi - k.theta))
@@ -177,7 +179,7 @@ class ClosedLoop(eqx.Module):
                 # a boolean condition: the run ends at the end of the first step where it holds
                 # (|e| ~ 1e-6 changes too slowly against rounding for a root-find to 1e-12 s)
                 e = jnp.stack([y.s, k.q[1], k.q[2]]) - reference.xi_d(t)
-                return (t >= profile.t_final) & (jnp.linalg.norm(e) < profile.tolerance)
+                return (t >= profile.t_final) & (self.controller.kinematic.foot.error_norm(e, k.q) < profile.tolerance)
 
             return [("completed", arrived, {})]
         if reference.s_end is None:

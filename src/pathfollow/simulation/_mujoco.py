@@ -50,29 +50,31 @@ def _hermite_midpoint(a: JointState, b: JointState, h) -> JointState:
     return JointState(theta=theta, dtheta=dtheta)
 
 
-def path_over_period(loop: ClosedLoop, state: LoopState, thetas, dthetas, h):
+def path_over_period(loop: ClosedLoop, state: LoopState, thetas, dthetas, h, t0=None):
     """(s, u, frame state) at the end of a period: the foot point's and the frame state's rates
     (`ClosedLoop.velocities`, from the measured joint velocities, as the JAX sampled loop)
     integrated by classical RK4, one step per MuJoCo step h, driven by MuJoCo's (theta, theta')
     at its steps (`thetas`, `dthetas`: (steps + 1) x n) and the cubic Hermite midpoint between
     them. The measurement noise held over the period (a noisy plant) is added as the controller
-    would see it."""
+    would see it. `t0`: the time at the period's start (a free foot point's law needs it)."""
 
-    def rates(path, joints):
+    def rates(path, joints, t):
         s, u, frame = path
         st = LoopState(plant=_with_joints(loop.plant, state.plant, joints), s=s, u=u, frame=frame,
                        controller=state.controller)
-        return loop.velocities(loop.kinematics(st), st)
+        return loop.velocities(loop.kinematics(st), st, t)
 
     add = lambda y, k, c: jax.tree.map(lambda a, b: a + c * b, y, k)  # noqa: E731
 
     def one_step(i, path):
         a, b = JointState(thetas[i], dthetas[i]), JointState(thetas[i + 1], dthetas[i + 1])
         mid = _hermite_midpoint(a, b, h)
-        k1 = rates(path, a)
-        k2 = rates(add(path, k1, h / 2), mid)
-        k3 = rates(add(path, k2, h / 2), mid)
-        k4 = rates(add(path, k3, h), b)
+        t = None if t0 is None else t0 + i * h
+        half, end = (None, None) if t0 is None else (t + h / 2, t + h)
+        k1 = rates(path, a, t)
+        k2 = rates(add(path, k1, h / 2), mid, half)
+        k3 = rates(add(path, k2, h / 2), mid, half)
+        k4 = rates(add(path, k3, h), b, end)
         return jax.tree.map(lambda y, p, q, r, w: y + h * (p + 2 * q + 2 * r + w) / 6, path, k1, k2, k3, k4)
 
     return jax.lax.fori_loop(0, thetas.shape[0] - 1, one_step, (state.s, state.u, state.frame))
@@ -101,7 +103,7 @@ def _next(loop: ClosedLoop, state: LoopState, controller, thetas, dthetas, g_pre
     (`path_over_period`), the stop conditions evaluated at the state before the new sample is
     read (as `simulate_sampled`), then `_sample`. Returns (flags, their values, sample k as read,
     torque, the controller's next state)."""
-    s, u, frame = path_over_period(loop, state, thetas, dthetas, period / (thetas.shape[0] - 1))
+    s, u, frame = path_over_period(loop, state, thetas, dthetas, period / (thetas.shape[0] - 1), (k - 1) * period)
     joints = JointState(theta=thetas[-1], dtheta=dthetas[-1])
     state = LoopState(plant=_with_joints(loop.plant, state.plant, joints), s=s, u=u, frame=frame, controller=controller)
     t = k * period

@@ -30,7 +30,7 @@ def held_torque_field(loop: ClosedLoop, t, state: LoopState, torque) -> LoopStat
     """d(state)/dt with the plant's torque held: the plant's `vector_field` at `torque`, and the
     foot point's and the frame state's rates from the measured joint velocities
     (`ClosedLoop.velocities`; the controller is not evaluated here)."""
-    ds, du, dframe = loop.velocities(loop.kinematics(state), state)
+    ds, du, dframe = loop.velocities(loop.kinematics(state), state, t)
     return LoopState(plant=loop.plant.vector_field(t, state.plant, torque), s=ds, u=du, frame=dframe,
                      controller=jax.tree.map(jnp.zeros_like, state.controller))
 

@@ -29,7 +29,8 @@ class StartCheck(eqx.Module):
     """The initial state and each condition of a valid start, with the numbers behind them:
     regular (|r'| > 0 at the start), frame_exists (e.g. kappa > kappa_min for Frenet), reachable
     (inverse kinematics), inside_tube (tube measure < the frame's tube), unique_projection (the
-    start projects to one foot point - the intended one for an offset start), within_limits (the
+    start projects to one foot point - the intended one for an offset start; both True for a
+    free foot point, which needs neither), within_limits (the
     joints inside the model's joint limits), arm_margin (the model's singularity margin > the
     controller's)."""
 
@@ -68,7 +69,10 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     (the RTR), else by damped least squares from `seed` (default: the model's home posture, or
     zeros) - with an orientation task on the tool's rotation too, the desired one at r(s0); with
     `theta` it starts there and s0 only centres the projection search (+-
-    search_window in u). u0 is the curve parameter where s = 0; theta' = `dtheta` (zero if None)."""
+    search_window in u): the foot point is the nearest point of the curve there. With a free
+    foot point (`geometry.FreeFoot`) neither the tube nor a unique projection is required: an
+    offset start's foot point is s0 as given, a theta start's the nearest point in the window
+    (q1 = 0 unless it is at the window's end). u0 is the curve parameter where s = 0; theta' = `dtheta` (zero if None)."""
     frame, ctrl = loop.frame, loop.controller
     model, curve = ctrl.model, frame.curve
     u_start = parameter_at_arc_length(curve, u0, s0)
@@ -99,6 +103,9 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     frame_state = frame.init_state(u)
     point = frame.point(u, frame_state)
     measure = frame.tube_measure(point, frame.offsets(point, p))
+    inside = measure < frame.tube
+    if not ctrl.kinematic.foot.tube_bounded:  # a free foot point: no tube, any foot point will do
+        inside = unique = jnp.asarray(True)
     margin = model.singularity_margin(th)
     lo, hi = model.joint_limits()
     dth = jnp.zeros_like(th) if dtheta is None else jnp.asarray(dtheta, dtype=float)
@@ -106,7 +113,7 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
                       frame=frame_state, controller=ctrl.init_state())
     return StartCheck(
         state=state, regular=point.speed > 1e-12, frame_exists=frame.exists_at(point), reachable=reachable,
-        inside_tube=measure < frame.tube, unique_projection=unique, within_limits=jnp.all((th >= lo) & (th <= hi)),
+        inside_tube=inside, unique_projection=unique, within_limits=jnp.all((th >= lo) & (th <= hi)),
         arm_margin=margin > ctrl.singular_margin, p=p, u_start=u_start, speed=point.speed,
         curvature=jnp.hypot(point.k1, point.k2), tube_measure=measure, distance=proj.distance,
         runner_up=proj.runner_up, u_projected=proj.u, margin=margin, theta=th,
@@ -165,7 +172,8 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
         th = np.asarray(c.theta)
         i = int(np.argmax(np.maximum(lo - th, th - hi)))
         raise InitialStateError(key, f"joint {i + 1} starts at {th[i]:.6g}, outside its limits [{lo[i]:.6g}, {hi[i]:.6g}]")
-    if not (bool(c.inside_tube) and bool(c.runner_up > c.distance * (1 + 1e-6))):
+    if loop.controller.kinematic.foot.tube_bounded and not (bool(c.inside_tube)
+                                                            and bool(c.runner_up > c.distance * (1 + 1e-6))):
         raise InitialStateError(
             key,
             f"the start point is outside the tube where the orthogonal projection is unique "
