@@ -283,3 +283,42 @@ def test_the_free_foot_of_a_theta_start_is_the_nearest_point():
 def test_bad_projection_input_is_one_line_exit_2(tmp_path, sets, words):
     one_error_line(_run("paper-linear", sets, tmp_path / "out"), *words)
     assert not (tmp_path / "out").exists()
+
+
+# -- every law, plant and frame ---------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario, sets", [
+    ("paper-linear", RTR + FAR + FREE + ["controller.law=adaptive", "simulation.t_end=5"]),
+    ("paper-linear", RTR + FAR + FREE + ["control.period=0.005", "simulation.t_end=5"]),
+    ("paper-linear", RTR + FAR + FREE + ["path.frame=rotation-minimizing", "simulation.t_end=5"]),
+    ("line", FREE + ["initial.offset=[0.3, -0.2]", "controller.kp=1", "controller.kd=400"]),
+], ids=["adaptive", "sampled", "rotation-minimizing", "line-profile"])
+def test_the_free_foot_point_with_other_laws_plants_and_frames(scenario, sets):
+    """Far off the path with the adaptive law, sampled control, the rotation-minimizing frame, and
+    a straight line whose profile ends the run `completed` once |(e_xi, q1)| < its tolerance."""
+    built = build(*load_scenario(scenario, sets))
+    result = built.simulate()
+    q = np.asarray(result.signals.kinematics.q)
+    errors = np.column_stack([np.asarray(result.signals.e), q[:, 0]])
+    size = np.linalg.norm(errors, axis=1)
+    if scenario == "line":
+        assert result.outcome_name == "completed" and size[-1] < 1e-6, (result.reason, size[-1])
+    else:
+        assert result.status == "done", result.reason
+        assert size[0] > 0.7 and size[-1] < 1e-3 * size[0], size[[0, -1]]
+
+
+@pytest.mark.slow
+def test_mujoco_and_the_sampled_jax_plant_agree_with_a_free_foot_point():
+    """The foot point's own law integrated over each period from MuJoCo's states (its time
+    passed to every RK4 stage) against the sampled JAX plant: the same run to rounding."""
+    pytest.importorskip("mujoco", reason="the MuJoCo plant needs the mujoco package")
+    sets = RTR + FAR + FREE + ["control.period=0.001", "control.substeps=10", "simulation.t_end=0.4",
+                               "simulation.output_dt=0.01"]
+    runs = [build(*load_scenario("paper-linear", sets + [f"plant.engine={e}"])).simulate() for e in ("mujoco", "jax")]
+    assert runs[0].status == runs[1].status == "done"
+    q = [np.asarray(r.signals.kinematics.q) for r in runs]
+    e = [np.asarray(r.signals.e) for r in runs]
+    delta = max(np.max(np.abs(q[0] - q[1])), np.max(np.abs(e[0] - e[1])))
+    assert delta < 1e-12, delta
+    assert np.max(np.abs(q[1][:, 0])) > 1e-4  # q1 moves: the foot point's own law is exercised
