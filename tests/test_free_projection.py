@@ -288,9 +288,9 @@ def test_bad_projection_input_is_one_line_exit_2(tmp_path, sets, words):
 # -- every law, plant and frame ---------------------------------------------------------------------
 @pytest.mark.slow
 @pytest.mark.parametrize("scenario, sets", [
-    ("paper-linear", RTR + FAR + FREE + ["controller.law=adaptive", "simulation.t_end=5"]),
-    ("paper-linear", RTR + FAR + FREE + ["control.period=0.005", "simulation.t_end=5"]),
-    ("paper-linear", RTR + FAR + FREE + ["path.frame=rotation-minimizing", "simulation.t_end=5"]),
+    ("paper-linear", RTR + FAR + FREE + ["controller.kp=2", "controller.law=adaptive", "simulation.t_end=5"]),
+    ("paper-linear", RTR + FAR + FREE + ["controller.kp=2", "control.period=0.005", "simulation.t_end=5"]),
+    ("paper-linear", RTR + FAR + FREE + ["controller.kp=2", "path.frame=rotation-minimizing", "simulation.t_end=5"]),
     ("line", FREE + ["initial.offset=[0.3, -0.2]", "controller.kp=1", "controller.kd=400"]),
 ], ids=["adaptive", "sampled", "rotation-minimizing", "line-profile"])
 def test_the_free_foot_point_with_other_laws_plants_and_frames(scenario, sets):
@@ -305,7 +305,10 @@ def test_the_free_foot_point_with_other_laws_plants_and_frames(scenario, sets):
         assert result.outcome_name == "completed" and size[-1] < 1e-6, (result.reason, size[-1])
     else:
         assert result.status == "done", result.reason
-        assert size[0] > 0.7 and size[-1] < 1e-3 * size[0], size[[0, -1]]
+        # the adaptive law converges more slowly (its estimate's transient), as with the orthogonal form
+        assert size[0] > 0.7 and size[-1] < (1e-2 if "controller.law=adaptive" in sets else 1e-3) * size[0], size[[0, -1]]
+        half = size[len(size) // 2:]
+        assert np.all(np.diff(half) < 0)
 
 
 @pytest.mark.slow
@@ -322,3 +325,48 @@ def test_mujoco_and_the_sampled_jax_plant_agree_with_a_free_foot_point():
     delta = max(np.max(np.abs(q[0] - q[1])), np.max(np.abs(e[0] - e[1])))
     assert delta < 1e-12, delta
     assert np.max(np.abs(q[1][:, 0])) > 1e-4  # q1 moves: the foot point's own law is exercised
+
+
+# -- the long tier ------------------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.long  # 64 RTR runs in one vmapped sweep (about a minute): `make test-long`
+def test_a_sweep_of_64_far_starts_all_converge():
+    """8 x 8 offsets, |q| from 0.6 to 1.3 m (kappa |q| = 1.15 to 2.5, the tube ends at 0.9), the
+    gain swept too: every case valid (no tube, no unique projection needed), done, and on the path
+    to 1e-6 m."""
+    from pathfollow.sweep import run_sweep
+
+    grid = {"initial.offset[0]": np.repeat(np.linspace(-1.0, -0.6, 8), 8),
+            "initial.offset[1]": np.tile(np.linspace(-0.8, 0.8, 8), 8),
+            "path.projection_gain": np.tile([0.3, 1.0, 3.0, 0.7], 16)}
+    assert np.min(np.hypot(grid["initial.offset[0]"], grid["initial.offset[1]"])) * 0.5 / 0.26 > 1.1
+    table = run_sweep("paper-linear", grid, RTR + FREE + ["controller.kp=2", "simulation.t_end=12",
+                                                          "simulation.output_dt=0.5"], chunk_size=64)
+    assert len(table["case"]) == 64 and list(np.unique(table["status"])) == ["done"], np.unique(table["status"])
+    final = np.abs(np.column_stack([table[f"final_{k}"] for k in ("e_s", "e_2", "e_3")]))
+    assert np.max(final) < 1e-6, np.max(final, axis=0)
+    assert np.min(np.abs(table["peak_e_2"])) > 0.5
+
+
+@pytest.mark.slow
+@pytest.mark.long  # the Panda for 20 s from its home posture (about a minute): `make test-long`
+def test_far_start_reaches_the_path_by_an_independent_distance(tmp_path):
+    """The bundled far-start: the orthogonal form refuses it (exit 2, one line: outside the tube);
+    the free form brings the Panda's tool onto the 5 cm helix - the distance found by a search on
+    the curve (the scenario's formulas, not the loop's s) below 1e-6 m; inside the tube it lies
+    between |q| - 2|q1| and |q|; with q1 -> 0 it equals |q|."""
+    one_error_line(_run("far-start", ["path.projection=orthogonal"], tmp_path / "refused"), "[initial] theta",
+                   "outside the tube")
+    built = build(*load_scenario("far-start", ["simulation.t_end=20", "simulation.output_dt=0.5"]))
+    result = built.simulate()
+    assert result.status == "done", result.reason
+    k = result.signals.kinematics
+    p, q, tube = np.asarray(k.p), np.asarray(k.q), np.asarray(result.signals.tube)
+    assert tube[0] > 3.0  # kappa |q| at the start: far outside the tube
+    dist = np.array([distance_to_curve(_far_start_curve(), pi, -3.0, 6.0) for pi in p])
+    assert dist[0] > 0.15 and dist[-1] < 1e-6, dist[[0, -1]]
+    norm = np.linalg.norm(q, axis=1)
+    inside = tube < 0.9
+    assert np.all(dist[inside] <= norm[inside] * (1 + 1e-9))
+    assert np.all(dist[inside] >= norm[inside] - 2 * np.abs(q[inside, 0]) - 1e-12)
+    np.testing.assert_allclose(dist[-1], norm[-1], rtol=1e-2)

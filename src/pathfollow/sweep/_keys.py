@@ -21,7 +21,7 @@ class Key:
     """A sweepable key: `apply(case, value)` sets it in a case (a dict of loop, start, plant
     numbers and numerics); `needs` is what the base scenario must be ("any", "linear",
     "quadratic", "helix", "rtr", "frenet", "payload": an arm that carries one, "noise": a
-    measured plant with noise, "adaptive": law = "adaptive")."""
+    measured plant with noise, "adaptive": law = "adaptive", "free": projection = "free")."""
 
     apply: Callable
     needs: str = "any"
@@ -121,6 +121,7 @@ NEEDS = {
     "payload": "an arm that carries a payload (not the RTR)",
     "noise": "measurement noise (`plant.noise_theta` / `noise_dtheta`)",
     "adaptive": 'controller.law = "adaptive"',
+    "free": 'path.projection = "free"',
 }
 
 
@@ -150,6 +151,8 @@ SWEEPABLE: tuple[Sweepable, ...] = (
       for k, what in zip(ARM_KEYS, ("link length", "link length", "link mass", "link mass", "gravity"))),
     Sweepable("path.radius", "helix", "helix radius", _fixed(_at(lambda l: _frame(l).curve.radius))),
     Sweepable("path.rise", "helix", "helix rise", _fixed(_at(lambda l: _frame(l).curve.rise))),
+    Sweepable("path.projection_gain", "free", "the free foot point's pull towards the end effector",
+              _fixed(_at(lambda l: l.controller.kinematic.foot.gain))),
     Sweepable("reference.rate", "linear", "rate of s_d", _fixed(_at(lambda l: _ref(l).s_d.c1))),
     Sweepable("reference.c0", "quadratic", "s_d coefficient", _fixed(_at(lambda l: _ref(l).s_d.c0))),
     Sweepable("reference.c1", "quadratic", "s_d coefficient", _fixed(_at(lambda l: _ref(l).s_d.c1))),
