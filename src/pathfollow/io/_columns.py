@@ -44,7 +44,8 @@ MORE_DOCS: tuple[ColumnDoc, ...] = (
         'offsets along N1, N2 of the frame in use (Frenet: N, B; rotation-minimizing: its transported '
         'normals), = `e_2`, `e_3` + q2d, q3d',
     ),
-    ColumnDoc('q1', 'q1 = (T, p − r)', 'm', 'residual of the orthogonal projection (7); ≈ 0 all along'),
+    ColumnDoc('q1', 'q1 = (T, p − r)', 'm', 'residual of the orthogonal projection (7), ≈ 0 all along; with '
+              '`path.projection = "free"` the tangential offset, an error driven to 0'),
     ColumnDoc('r_x, r_y, r_z', 'r(s)', 'm', 'the foot point on the path'),
     ColumnDoc('u_path', 'u', 'unit of u (helix: m, u = s)', 'curve parameter of the foot point'),
     ColumnDoc('ds', 'ṡ', 'm/s', 'rate of the foot point'),

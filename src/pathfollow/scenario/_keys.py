@@ -466,7 +466,7 @@ KEY_DOCS: dict[str, KeyDoc] = {
         'number in (0, 1)',
         '0.9',
         '—',
-        'stop (`tube`) when the tube measure κ|(q2, q3)| reaches it',
+        'stop (`tube`) when the tube measure κ|(q2, q3)| reaches it (the orthogonal projection only)',
     ),
     "simulation.kappa_min": KeyDoc(
         'number ≥ 0',
