@@ -370,3 +370,24 @@ def test_far_start_reaches_the_path_by_an_independent_distance(tmp_path):
     assert np.all(dist[inside] <= norm[inside] * (1 + 1e-9))
     assert np.all(dist[inside] >= norm[inside] - 2 * np.abs(q[inside, 0]) - 1e-12)
     np.testing.assert_allclose(dist[-1], norm[-1], rtol=1e-2)
+
+
+def test_the_projection_figure_draws_both_forms_and_the_far_start(tmp_path):
+    """plots.projection_figure from trajectory-like columns: six panels, saved as PNG and SVG."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from pathfollow.plots import projection_figure, save
+
+    t = np.linspace(0.0, 5.0, 51)
+
+    def columns(scale):
+        decay = scale * np.exp(-t)
+        return {"t": t, "e_s": decay, "q1": 0.1 * decay, "q2": decay, "q3": -decay, "distance": 1.7 * decay,
+                "kappa_q": 3.0 * decay, "x": np.cos(t), "y": np.sin(t), "z": 0.1 * t,
+                "r_x": np.cos(t), "r_y": np.sin(t), "r_z": 0.1 * t}
+
+    fig = projection_figure({"orthogonal": columns(0.1), "free": columns(0.12)}, columns(1.0), titles=("a", "b"))
+    assert len(fig.axes) == 6
+    paths = save(fig, tmp_path, "far-start")
+    assert all(p.stat().st_size > 1000 for p in paths)
