@@ -331,15 +331,14 @@ def test_mujoco_and_the_sampled_jax_plant_agree_with_a_free_foot_point():
 @pytest.mark.slow
 @pytest.mark.long  # 64 RTR runs in one vmapped sweep (about a minute): `make test-long`
 def test_a_sweep_of_64_far_starts_all_converge():
-    """8 x 8 offsets, |q| from 0.6 to 1.3 m (kappa |q| = 1.15 to 2.5, the tube ends at 0.9), the
-    gain swept too: every case valid (no tube, no unique projection needed), done, and on the path
-    to 1e-6 m."""
+    """4 x 4 offsets (the grid's product), |q| from 0.6 to 1.3 m (kappa |q| = 1.15 to 2.5, the
+    tube ends at 0.9), times 4 gains: every case valid (no tube, no unique projection needed),
+    done, and on the path to 1e-6 m."""
     from pathfollow.sweep import run_sweep
 
-    grid = {"initial.offset[0]": np.repeat(np.linspace(-1.0, -0.6, 8), 8),
-            "initial.offset[1]": np.tile(np.linspace(-0.8, 0.8, 8), 8),
-            "path.projection_gain": np.tile([0.3, 1.0, 3.0, 0.7], 16)}
-    assert np.min(np.hypot(grid["initial.offset[0]"], grid["initial.offset[1]"])) * 0.5 / 0.26 > 1.1
+    grid = {"initial.offset[0]": np.linspace(-1.0, -0.6, 4), "initial.offset[1]": np.linspace(-0.8, 0.8, 4),
+            "path.projection_gain": np.array([0.3, 0.7, 1.0, 3.0])}
+    assert np.min(np.abs(grid["initial.offset[0]"])) * 0.5 / 0.26 > 1.1
     table = run_sweep("paper-linear", grid, RTR + FREE + ["controller.kp=2", "simulation.t_end=12",
                                                           "simulation.output_dt=0.5"], chunk_size=64)
     assert len(table["case"]) == 64 and list(np.unique(table["status"])) == ["done"], np.unique(table["status"])
