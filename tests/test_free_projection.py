@@ -390,3 +390,10 @@ def test_the_projection_figure_draws_both_forms_and_the_far_start(tmp_path):
     assert len(fig.axes) == 6
     paths = save(fig, tmp_path, "far-start")
     assert all(p.stat().st_size > 1000 for p in paths)
+
+
+def test_the_gain_is_sweepable_only_with_a_free_foot_point(tmp_path):
+    res = runner.invoke(app, ["sweep", "paper-linear", "--grid", "path.projection_gain=0.5,1", "--out",
+                              str(tmp_path / "out")])
+    one_error_line(res, "path.projection_gain", 'needs path.projection = "free"')
+    assert not (tmp_path / "out").exists()
