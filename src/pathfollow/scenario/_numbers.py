@@ -143,6 +143,10 @@ def _helix(scenario, loop) -> bool:
     return scenario.path.type == "helix"
 
 
+def _free(scenario, loop) -> bool:
+    return scenario.path.projection == "free"
+
+
 def _s_d(kind: str):
     return lambda scenario, loop: scenario.reference.s_d == kind
 
@@ -180,6 +184,8 @@ NUMBERS: tuple[Number, ...] = (
       for k, what in zip(ARM_NUMBERS, ("link length", "link length", "link mass", "link mass", "gravity"))),
     Number("path.radius", "helix radius", _loop_leaf(lambda l: _frame(l).curve.radius), _helix, 'path.type = "helix"'),
     Number("path.rise", "helix rise", _loop_leaf(lambda l: _frame(l).curve.rise), _helix, 'path.type = "helix"'),
+    Number("path.projection_gain", "the free foot point's pull towards the end effector",
+           _loop_leaf(lambda l: l.controller.kinematic.foot.gain), _free, 'path.projection = "free"'),
     Number("reference.rate", "rate of s_d", _loop_leaf(lambda l: _ref(l).s_d.c1), _s_d("linear"),
            'reference.s_d = "linear"'),
     *(Number(f"reference.c{i}", "s_d coefficient", _loop_leaf(lambda l, i=i: getattr(_ref(l).s_d, f"c{i}")),

@@ -14,7 +14,9 @@ samples - and advances the controller's own state over the elapsed time h = t - 
    path rates of an end-effector displacement q1 T (`AbstractPathFrame.path_rates`), the frame's
    state moved with it. The integration keeps q1 at O(h^5) per sample, the Newton step removes
    what is left quadratically, so the foot point stays on the projection to rounding however
-   long the loop runs (tests/test_controller.py: 1e5 steps);
+   long the loop runs (tests/test_controller.py: 1e5 steps). A free foot point (`path.projection
+   = "free"`, `geometry.FreeFoot`) is not a projection: its own law is integrated by step 1
+   alone;
 3. the law's own state (the adaptive estimate) by one Euler step of the rate it had at the
    previous sample (as a discrete-time implementation updates it);
 4. the torque: `ClosedLoop.actuation` at (t, measured joints, the new foot point) - (36)
@@ -130,7 +132,7 @@ def controller_state(loop: ClosedLoop, t0, state: LoopState, u_start=None) -> Co
     conds = m.stop_conditions(u_start)
     g = tuple(_real(_values(m, conds, t0, m.kinematics(st), st)))
     law = state.controller
-    rates = tuple(m.velocities(m.kinematics(st), st))
+    rates = tuple(m.velocities(m.kinematics(st), st, jnp.asarray(t0, dtype=float)))
     return ControllerState(t=jnp.asarray(t0, dtype=float), theta=theta, dtheta=dtheta, s=jnp.asarray(state.s),
                            u=jnp.asarray(state.u), frame=state.frame, law=law,
                            law_rate=jax.tree.map(jnp.zeros_like, law), g=g, stopped=jnp.asarray(False),
@@ -160,7 +162,7 @@ def advance_foot_point(loop: ClosedLoop, c: ControllerState, t, theta, dtheta, p
     def rates(path, tau):
         s, u, frame = path
         st = LoopState(plant=_hermite(a, b, hs, tau), s=s, u=u, frame=frame)
-        return m.velocities(m.kinematics(st), st)
+        return m.velocities(m.kinematics(st), st, c.t + tau * h)  # the time: a free foot point's own law reads s_d
 
     dt = h / path_substeps
     path = (c.s, c.u, c.frame)
@@ -173,6 +175,8 @@ def advance_foot_point(loop: ClosedLoop, c: ControllerState, t, theta, dtheta, p
         k4 = rates(add(path, k3, dt), tau0 + dtau)
         path = jax.tree.map(lambda y, p, q, r, w: y + dt * (p + 2 * q + 2 * r + w) / 6, path, k1, k2, k3, k4)
     s, u, frame = path
+    if not type(loop.controller.kinematic.foot).tube_bounded:  # a free foot point: its own law, no projection
+        return s, u, frame
     # one Newton step of (7) at the measured p: the path rates of the displacement q1 T
     st = LoopState(plant=b, s=s, u=u, frame=frame)
     k = m.kinematics(st)
