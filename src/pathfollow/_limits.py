@@ -24,6 +24,8 @@ MAX_PATH_POINTS = 10_000
 MAX_PERIODS = 10_000_000
 #: RK4 steps of a sampled run (periods x substeps)
 MAX_RK4_STEPS = 100_000_000
+#: grid points of a time-optimal s_d (`[reference] grid`: TOPP-RA's stages, each a step point of the solver)
+MAX_TOPP_GRID = 20_000
 #: cases of a sweep (the product of the grids, or --samples)
 MAX_CASES = 10_000_000
 #: cases per compiled, vmapped solve (--chunk-size)

@@ -23,11 +23,14 @@ from ..control import (
     Expression,
     FreeOrientation,
     KinematicController,
+    Limits,
     PathOrientation,
     Profile,
     Quadratic,
     Reference,
+    TimeOptimalError,
     damping_gains,
+    time_optimal_reference,
     tool_rotation_from_rpy,
 )
 from ..geometry import (
@@ -232,9 +235,85 @@ def make_reference(ref, s0: float = 0.0, curve: AbstractCurve | None = None, lab
             raise ScenarioError(label, "[initial] s0", f"must lie on the path, in [0, {length:.6g}) m, for a profile")
         s_d = Profile(s0=_num(s0), s1=_num(length), v_max=_num(ref.v_max), a_max=_num(ref.a_max),
                       tolerance=_num(ref.tolerance))
+    elif ref.s_d == "time-optimal":
+        # a placeholder at rest at s0: `with_time_optimal` plans the real one on the built loop
+        time_optimal_span(ref, s0, curve, label)
+        s_d = Quadratic(c0=_num(s0), c1=_num(0.0), c2=_num(0.0))
     else:
         s_d = Expression(function=parse_expression(ref.s_d, "t"), text=ref.s_d)
     return Reference(s_d=s_d, q2d=_num(ref.q2d), q3d=_num(ref.q3d))
+
+
+def time_optimal_span(ref, s0: float, curve: AbstractCurve | None, label: str) -> tuple[float, float]:
+    """(s0, s1) of a time-optimal s_d: from the start to the end of an open path, or to [reference]
+    s_end where given (needed where the path has no end); a closed path is refused."""
+    length = None if curve is None else curve.length()
+    if curve is not None and curve.closed:
+        raise ScenarioError(label, "[reference] s_d", '"time-optimal" runs from rest to rest to the end of an open '
+                                                      "path; this path is closed (no end): use linear or an expression")
+    if ref.s_end is None and length is None:
+        raise ScenarioError(label, "[reference] s_end", '"time-optimal" on a path with no end needs s_end, the arc '
+                                                        "length [m] where the motion ends at rest")
+    s1 = float(length) if ref.s_end is None else float(ref.s_end)
+    if length is not None and s1 > float(length):
+        raise ScenarioError(label, "[reference] s_end", f"must lie on the path, <= its length {float(length):.6g} m")
+    if not (s1 > s0 and s0 >= 0.0):
+        raise ScenarioError(label, "[initial] s0" if ref.s_end is None else "[reference] s_end",
+                            f"the time-optimal motion needs 0 <= s0 < s_end: s0 = {s0:g} m, s_end = {s1:.6g} m")
+    return s0, s1
+
+
+def _file_limits(value, arm: AbstractArm, attribute: str, key: str, what: str, label: str):
+    """A per-joint limit of [reference] time-optimal: the arm file's ("model"), none ("none"), or
+    the numbers given (1 or n)."""
+    n = arm.n_joints
+    if value is None or value == "none":
+        return None
+    if value == "model":
+        limits = getattr(arm, attribute, None)
+        if limits is None:
+            raise ScenarioError(label, f"[reference] {key}", f'"model": {type(arm).__name__} gives no {what} limits; '
+                                                            'give one number per joint (or "none")')
+        names = getattr(arm, "joint_names", None) or [f"joint{i + 1}" for i in range(n)]
+        missing = [name for name, v in zip(names, np.asarray(limits)) if not (np.isfinite(v) and v > 0)]
+        if missing:
+            raise ScenarioError(label, f"[reference] {key}", f'"model": joint{"s" if len(missing) > 1 else ""} '
+                                f"{', '.join(missing)} (of {n}) {'have' if len(missing) > 1 else 'has'} no {what} limit "
+                                "in the arm's file; give one number per joint")
+        return np.asarray(limits, dtype=float)
+    return np.asarray(per_joint(value, n, f"[reference] {key}", label), dtype=float)
+
+
+def time_optimal_limits(ref, arm: AbstractArm, label: str) -> Limits:
+    """[reference] limits of a time-optimal s_d, resolved against the arm (its file's where "model")."""
+    return Limits(velocity=_file_limits(ref.velocity_limit, arm, "velocity_limits", "velocity_limit", "velocity", label),
+                  acceleration=_file_limits(ref.acceleration_limit, arm, "", "acceleration_limit", "acceleration", label),
+                  torque=_file_limits(ref.torque_limit, arm, "effort_limits", "torque_limit", "effort", label),
+                  v_max=ref.v_max, safety=ref.safety)
+
+
+def with_time_optimal(scenario: Scenario, loop: ClosedLoop, label: str) -> ClosedLoop:
+    """The loop with its time-optimal s_d planned (`control.time_optimal_reference`): the nominal
+    path from the start's posture on the path at s0 (the scenario's elbow and seed, offset 0), the
+    controller's model and kinematic law."""
+    ref, ini = scenario.reference, scenario.initial
+    model, kinematic = loop.controller.model, loop.controller.kinematic
+    s0, s1 = time_optimal_span(ref, ini.s0, kinematic.frame.curve, label)
+    limits = time_optimal_limits(ref, model, label)
+    start = dict(start_arguments(scenario), offset=(0.0, 0.0), theta=None, dtheta=None)
+    try:
+        on_path = initial_state(loop, **start)
+    except InitialStateError as err:
+        section, _, key = err.key.partition(".")
+        raise ScenarioError(label, f"[{section}]" + (f" {key}" if key else ""),
+                            f"the time-optimal plan's start on the path: {err}") from None
+    names = getattr(model, "joint_names", None)
+    try:
+        reference, _ = time_optimal_reference(kinematic, model, loop.plant.measure(on_path.plant)[0], on_path.u, s0, s1,
+                                              limits, points=ref.grid, tolerance=ref.tolerance, names=names)
+    except TimeOptimalError as err:
+        raise ScenarioError(label, f"[reference] {err.key}", str(err)) from None
+    return eqx.tree_at(lambda l: l.controller.kinematic.reference, loop, reference)
 
 
 def make_orientation(task, ctl, model: AbstractArm, label: str) -> AbstractOrientationTask:
@@ -407,7 +486,10 @@ def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
                                     **make_redundancy(ctl, arm.n_joints))
     controller = make_controller(ctl, model, kinematic, sim, label)
     plant = make_plant(scenario.plant, arm, label, robot=rb, control=scenario.control)
-    return scenario, ClosedLoop(plant=plant, controller=controller)
+    loop = ClosedLoop(plant=plant, controller=controller)
+    if scenario.reference.s_d == "time-optimal":
+        loop = with_time_optimal(scenario, loop, label)
+    return scenario, loop
 
 
 def make_controller(ctl, model: AbstractArm, kinematic, sim, label: str) -> AbstractDynamicController:

@@ -31,7 +31,8 @@ class ScenarioError(PathfollowError, ValueError):
 KIND_KEYS = {
     "path.type": ("radius", "rise", "x", "y", "z", "u0", "start", "end", "points", "closed", "move", "blend", "file",
                   "tolerance", "frame"),
-    "reference.s_d": ("rate", "c0", "c1", "c2", "v_max", "a_max", "tolerance"),
+    "reference.s_d": ("rate", "c0", "c1", "c2", "v_max", "a_max", "tolerance", "velocity_limit", "acceleration_limit",
+                      "torque_limit", "safety", "grid", "s_end"),
     "initial.theta": ("offset",),
     "initial.offset": ("theta",),
     "robot.model": ("variant", "l2", "l3", "m2", "m3", "g", "file", "end_effector", "tool_offset", "locked",

@@ -9,7 +9,7 @@ from typing import Annotated, Literal
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
 from .._kinds import ARMS, FRAMES, PLANTS
-from .._limits import MAX_SEED
+from .._limits import MAX_SEED, MAX_TOPP_GRID
 from .._registry import Registry, check_value
 from ._expressions import ExpressionError, parse_expression
 
@@ -258,7 +258,9 @@ class Path(Section):
 class Reference(Section):
     """[reference]: s_d = "linear" (rate), "quadratic" (c0 c1 c2), "profile" (from the start to the
     end of an open path at rest: v_max [m/s], a_max [m/s^2], trapezoidal; the run ends completed
-    once |e| < tolerance [m] after it) or an expression in t; q2d, q3d."""
+    once |e| < tolerance [m] after it), "time-optimal" (the same ends, as fast as velocity_limit,
+    acceleration_limit, torque_limit, v_max times safety allow, by TOPP-RA on grid points; s_end
+    where a path has no end) or an expression in t; q2d, q3d."""
 
     s_d: str = "linear"
     rate: float | None = None
@@ -268,6 +270,12 @@ class Reference(Section):
     v_max: float | None = None
     a_max: float | None = None
     tolerance: Positive | None = None
+    velocity_limit: PerJoint | Literal["model", "none"] | None = None
+    acceleration_limit: PerJoint | None = None
+    torque_limit: PerJoint | Literal["model", "none"] | None = None
+    safety: Annotated[float, Field(gt=0, le=1)] | None = None
+    grid: Annotated[int, Field(ge=10, le=MAX_TOPP_GRID)] | None = None
+    s_end: float | None = None
     q2d: float = 0.0
     q3d: float = 0.0
 
@@ -275,9 +283,37 @@ class Reference(Section):
         classmethod(lambda cls, v: _as_expression(v))
     )
 
+    @field_validator("velocity_limit", "acceleration_limit", "torque_limit", mode="before")
+    @classmethod
+    def _number_is_every_joint(cls, v):
+        return v if v is None or isinstance(v, str) else _gain(v, None)
+
+    @field_validator("velocity_limit", "acceleration_limit", "torque_limit")
+    @classmethod
+    def _positive(cls, v):
+        if isinstance(v, list) and not all(x > 0 for x in v):
+            raise ValueError("every entry must be > 0")
+        return v
+
     @model_validator(mode="after")
     def _by_kind(self):
         profile_keys = ("v_max", "a_max", "tolerance")
+        optimal_keys = ("velocity_limit", "acceleration_limit", "torque_limit", "safety", "grid", "s_end")
+        if self.s_d == "time-optimal":
+            _forbid(self, ("rate", "c0", "c1", "c2", "a_max"), 's_d = "time-optimal"')
+            if self.v_max is not None and not self.v_max > 0:
+                raise ValueError(f"v_max: must be > 0, got {self.v_max:g}")
+            self.velocity_limit = "model" if self.velocity_limit is None else self.velocity_limit
+            self.torque_limit = "model" if self.torque_limit is None else self.torque_limit
+            self.safety = 0.95 if self.safety is None else self.safety
+            self.grid = 400 if self.grid is None else self.grid
+            self.tolerance = 1e-6 if self.tolerance is None else self.tolerance
+            if self.torque_limit == "none" and self.acceleration_limit is None:
+                raise ValueError('acceleration_limit: s_d = "time-optimal" needs acceleration or torque limits '
+                                 '(torque_limit = "none" and no acceleration_limit)')
+            return self
+        _forbid(self, optimal_keys, f's_d = "{self.s_d}"' if self.s_d in ("linear", "quadratic", "profile")
+                else "an s_d expression")
         if self.s_d == "linear":
             _forbid(self, ("c0", "c1", "c2") + profile_keys, 's_d = "linear"')
             self.rate = 0.1 if self.rate is None else self.rate

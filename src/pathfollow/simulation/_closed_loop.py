@@ -13,7 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..control import AbstractDynamicController, FreeOrientation, Profile, stiffness
+from ..control import AbstractDynamicController, FreeOrientation, Profile, TimeOptimal, stiffness
 from ..geometry import AbstractPathFrame, PathPoint
 from ..plants import AbstractPlant
 from ._state import LoopState
@@ -166,11 +166,11 @@ class ClosedLoop(eqx.Module):
         return [g(t, k, state) for _, g, _ in conds]
 
     def _end_conditions(self) -> list[tuple[str, Callable, dict]]:
-        """The end of the path: with a `Profile` reference the run ends completed once s_d has come
+        """The end of the path: with a `Profile` or `TimeOptimal` reference the run ends completed once s_d has come
         to rest and |e| < its tolerance; any other s_d stops when it passes the reference's
         `s_end` (the end of an open path, where the foot point would leave it)."""
         reference = self.controller.kinematic.reference
-        if isinstance(reference.s_d, Profile):
+        if isinstance(reference.s_d, Profile | TimeOptimal):
             profile = reference.s_d
 
             def arrived(t, k, y):

@@ -16,7 +16,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
-from ..control import Profile
+from ..control import Profile, TimeOptimal
 from ..geometry import frame_range
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
@@ -49,7 +49,7 @@ def _numerics(solver, stepsize_controller, root_finder):
 
 def with_step_points(stepsize_controller, loops) -> diffrax.AbstractStepSizeController:
     """The controller, told to step exactly onto the times where a reference's s_d'' jumps (a
-    `Profile`'s switching times), so that no step straddles a jump of the torque."""
+    `Profile`'s switching times, a `TimeOptimal`'s grid times), so that no step straddles a jump of the torque."""
     times = sorted({t for l in loops for t in step_points(l)})
     if not times:
         return stepsize_controller
@@ -59,7 +59,7 @@ def with_step_points(stepsize_controller, loops) -> diffrax.AbstractStepSizeCont
 def step_points(loop: ClosedLoop) -> list[float]:
     """Times where the loop's vector field is discontinuous (host floats)."""
     s_d = loop.controller.kinematic.reference.s_d
-    return s_d.switching_times() if isinstance(s_d, Profile) else []
+    return s_d.switching_times() if isinstance(s_d, Profile | TimeOptimal) else []
 
 
 def describe_solver(solver, stepsize_controller) -> str:
