@@ -70,6 +70,7 @@ class TimeOptimal(eqx.Module):
     torque_limit: Float[Array, " n"]
     v_max: Float[Array, ""]
     safety: Float[Array, ""]
+    limit_curves: Float[Array, "4 N1"]
 
     @classmethod
     def from_grid(cls, s, x, *, tolerance=1e-6, **plan) -> TimeOptimal:
@@ -90,7 +91,7 @@ class TimeOptimal(eqx.Module):
                    velocity_limit=f(plan.get("velocity_limit", inf)),
                    acceleration_limit=f(plan.get("acceleration_limit", inf)),
                    torque_limit=f(plan.get("torque_limit", inf)), v_max=f(plan.get("v_max", np.inf)),
-                   safety=f(plan.get("safety", 1.0)))
+                   safety=f(plan.get("safety", 1.0)), limit_curves=f(plan.get("limit_curves", np.full((4, len(s)), np.inf))))
 
     @property
     def s0(self):
@@ -299,12 +300,50 @@ def plan(model: AbstractArm, path: NominalPath, limits: Limits, *, tolerance=1e-
     x = np.asarray(sd, dtype=float) ** 2
     x[0] = x[-1] = 0.0
     kind, joint = active_constraints(model, path, limits, x)
+    curves = limit_curves(model, path, limits)
     inf = np.full(n, np.inf)
     f = lambda v: inf if v is None else np.asarray(v, dtype=float)  # noqa: E731
     return TimeOptimal.from_grid(path.s, x, tolerance=tolerance, active_kind=kind, active_joint=joint,
                                  velocity_limit=f(limits.velocity), acceleration_limit=f(limits.acceleration),
                                  torque_limit=f(limits.torque), v_max=np.inf if limits.v_max is None else limits.v_max,
-                                 safety=limits.safety)
+                                 safety=limits.safety, limit_curves=curves)
+
+
+def limit_curves(model: AbstractArm, path: NominalPath, limits: Limits) -> np.ndarray:
+    """The largest s' each kind of (scaled) limit allows alone at each grid point, (4, N+1) in the
+    order velocity, acceleration, torque, path speed (inf: unconstrained): the joint velocities'
+    in closed form, the acceleration's and torque's by bisection on x = s'^2 for the largest x with
+    some s'' meeting every joint's bound (the maximum velocity curve of that kind), for the figure."""
+    n, k = path.dtheta.shape[1], limits.safety
+    d1 = np.abs(path.dtheta)
+    out = np.full((4, len(path.s)), np.inf)
+    if limits.velocity is not None:
+        with np.errstate(divide="ignore"):
+            out[0] = np.min(np.where(d1 > 0, k * np.asarray(limits.velocity) / np.where(d1 > 0, d1, 1), np.inf), axis=1)
+    rows = []
+    if limits.acceleration is not None:
+        rows.append((path.dtheta, path.ddtheta, np.zeros_like(d1), k * np.broadcast_to(limits.acceleration, d1.shape)))
+    if limits.torque is not None:
+        rows.append((*torque_coefficients(model, path), k * np.broadcast_to(limits.torque, d1.shape)))
+    for which, (a, b, c, h) in zip([1 if limits.acceleration is not None else 2, 2], rows):
+        def feasible(x):
+            lo_r, hi_r = -h - c - b * x[:, None], h - c - b * x[:, None]
+            tiny = np.abs(a) < 1e-12
+            with np.errstate(divide="ignore", invalid="ignore"):
+                lo = np.where(tiny, -np.inf, np.where(a > 0, lo_r / a, hi_r / a))
+                hi = np.where(tiny, np.inf, np.where(a > 0, hi_r / a, lo_r / a))
+            ok = np.all(~tiny | ((lo_r <= 0) & (hi_r >= 0)), axis=1)
+            return ok & (lo.max(axis=1) <= hi.min(axis=1))
+
+        lo_x, hi_x = np.zeros(len(path.s)), np.full(len(path.s), 1e8)
+        for _ in range(100):
+            mid = 0.5 * (lo_x + hi_x)
+            good = feasible(mid)
+            lo_x, hi_x = np.where(good, mid, lo_x), np.where(good, hi_x, mid)
+        out[which] = np.where(feasible(np.full(len(path.s), 1e8)), np.inf, np.sqrt(lo_x))
+    if limits.v_max is not None:
+        out[3] = k * limits.v_max
+    return out
 
 
 def active_constraints(model: AbstractArm, path: NominalPath, limits: Limits, x):

@@ -45,6 +45,19 @@ SUMMARY_DOCS: dict[str, str] = {
         'its numbers (linear: `rate`; quadratic: `c0`, `c1`, `c2`; a profile: `s0`, `s1`, `v_max`, `a_max`, '
         '`tolerance`, `t_final`) — written by the command line'
     ),
+    "time_optimal": (
+        's_d = "time-optimal" only (written by the command line): `{duration, s0, s1, safety, limits, segments}`: '
+        "the optimal duration in s (TOPP-RA's, on its grid), the span in m, the safety factor, the limits as given "
+        "(`{velocity, acceleration, torque}` per joint, `null` where not constrained, `v_max`), and `segments`: "
+        "`[{constraint, joint, s_from, s_to, t_from, t_to}]`, the constraint active on each stretch of the plan "
+        '(`velocity`, `acceleration`, `torque`, `path_speed` or `none`; joint 1-based)'
+    ),
+    "limit_fraction": (
+        's_d = "time-optimal" only (written by the command line): the closed loop\'s peak fraction of each limit '
+        "over the rows, `{velocity: {theta1, …}, acceleration: {…}, torque: {u1, …}, path_speed}` (`null` where not "
+        "constrained; the limits as given, not scaled by the safety factor; the acceleration by the controller "
+        "model's forward dynamics at each row's θ, θ̇, u)"
+    ),
     "law": '`"computed"` or `"adaptive"`: the dynamic law (`controller.law`) — written by the command line',
     "estimate": (
         'adaptive only: `{<parameter>: {initial, final}}`, the estimate π̂ at the start and the end (its '
@@ -91,6 +104,8 @@ def describe_path(loop, scenario=None) -> dict:
     else:
         numbers = {key: getattr(s_d, key, None)
                    for key in ("rate", "c0", "c1", "c2", "s0", "s1", "v_max", "a_max", "tolerance", "t_final")}
+    if is_time_optimal(s_d):
+        numbers = {"s0": s_d.s0, "s1": s_d.s1, "tolerance": s_d.tolerance, "t_final": s_d.t_final}
     for key, value in numbers.items():
         if value is not None and np.ndim(value) == 0:
             reference[key] = float(np.asarray(value))
@@ -140,6 +155,10 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
             for i in range(n)}
     if loop is not None:
         summary.update(describe_path(loop, scenario))
+        s_d = loop.controller.kinematic.reference.s_d
+        if is_time_optimal(s_d):
+            summary["time_optimal"] = describe_time_optimal(s_d)
+            summary["limit_fraction"] = limit_fractions(r, loop, s_d)
         summary["law"] = "adaptive" if hasattr(loop.controller, "parameter_names") else "computed"
         params = parameter_columns(r, loop)
         if params is not None:  # the adaptive law's estimate at the start and at the end
@@ -150,3 +169,54 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
     if program_cache is not None:
         summary["program_cache"] = dict(program_cache)
     return summary
+
+
+def is_time_optimal(s_d) -> bool:
+    """A `control.TimeOptimal` s_d (known by its plan's fields: io does not import control)."""
+    return hasattr(s_d, "active_kind") and hasattr(s_d, "segments")
+
+
+def _per_joint(values) -> list[float] | None:
+    values = np.asarray(values, dtype=float)
+    return None if not np.all(np.isfinite(values)) else [float(v) for v in values]
+
+
+def describe_time_optimal(s_d) -> dict:
+    """summary.json's `time_optimal`: the plan's duration, span, limits and active constraints."""
+    v_max = float(np.asarray(s_d.v_max))
+    return {"duration": float(np.asarray(s_d.t_final)), "s0": float(np.asarray(s_d.s0)),
+            "s1": float(np.asarray(s_d.s1)), "safety": float(np.asarray(s_d.safety)),
+            "limits": {"velocity": _per_joint(s_d.velocity_limit), "acceleration": _per_joint(s_d.acceleration_limit),
+                       "torque": _per_joint(s_d.torque_limit), "v_max": v_max if np.isfinite(v_max) else None},
+            "segments": s_d.segments()}
+
+
+def joint_accelerations(result: Result, loop) -> np.ndarray:
+    """theta'' at each row by the controller model's forward dynamics at the row's theta, theta', u."""
+    import equinox as eqx
+    import jax
+
+    model = loop.controller.model
+    theta, dtheta = (np.asarray(x) for x in loop.plant.measure(result.states.plant))
+    f = eqx.filter_jit(jax.vmap(model.forward_dynamics))
+    return np.asarray(f(theta, dtheta, np.asarray(result.signals.torque)))
+
+
+def limit_fractions(result: Result, loop, s_d) -> dict:
+    """summary.json's `limit_fraction`: the closed loop's peak |value| / limit over the rows."""
+    theta, dtheta = (np.asarray(x) for x in loop.plant.measure(result.states.plant))
+    n = dtheta.shape[1]
+
+    def peak(values, limits, prefix):
+        limits = np.asarray(limits, dtype=float)
+        if not np.all(np.isfinite(limits)):
+            return None
+        return {f"{prefix}{i + 1}": float(np.max(np.abs(values[:, i])) / limits[i]) for i in range(n)}
+
+    v_max = float(np.asarray(s_d.v_max))
+    acc = None
+    if np.all(np.isfinite(np.asarray(s_d.acceleration_limit))):
+        acc = peak(joint_accelerations(result, loop), s_d.acceleration_limit, "theta")
+    return {"velocity": peak(dtheta, s_d.velocity_limit, "theta"), "acceleration": acc,
+            "torque": peak(np.asarray(result.signals.torque), s_d.torque_limit, "u"),
+            "path_speed": float(np.max(np.abs(np.asarray(result.signals.ds))) / v_max) if np.isfinite(v_max) else None}

@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import NamedTuple
 
 from .._kinds import GRAVITY, PAPER_RTR
+from .._limits import MAX_TOPP_GRID
 
 
 class KeyDoc(NamedTuple):
@@ -190,11 +191,13 @@ KEY_DOCS: dict[str, KeyDoc] = {
     "path.z": KeyDoc('expression in u', '— (required)', 'm', 'z(u); parametric only'),
     "path.u0": KeyDoc('number', '0.0 (parametric)', 'unit of u', 'the curve parameter where s = 0; parametric only'),
     "reference.s_d": KeyDoc(
-        '`"linear"` | `"quadratic"` | `"profile"` | expression in t',
+        '`"linear"` | `"quadratic"` | `"profile"` | `"time-optimal"` | expression in t',
         '`"linear"`',
         'm',
-        'desired arc length s_d(t); on an open path a run stops (`path_end`) when s_d passes its end L, unless the '
-        'profile brings it there',
+        'desired arc length s_d(t); on an open path a run stops (`path_end`) when s_d passes its end L, unless a '
+        'profile or the time-optimal s_d brings it there. `"time-optimal"`: the fastest s_d from rest at `initial.s0` '
+        'to rest at the end (or `s_end`) under the joint limits below, by TOPP-RA on the nominal joint path '
+        '([time-optimal.md](../time-optimal.md))',
     ),
     "reference.rate": KeyDoc('number', '0.1 (linear)', 'm/s', "s_d = rate·t, the paper's (43); linear only"),
     "reference.c0": KeyDoc('number', '0.0 (quadratic)', 'm', 's_d = c0 + c1 t + c2 t²; quadratic only'),
@@ -202,10 +205,10 @@ KEY_DOCS: dict[str, KeyDoc] = {
     "reference.c2": KeyDoc('number', '−0.0001 (quadratic)', 'm/s²', 'see c0'),
     "reference.v_max": KeyDoc(
         'number > 0',
-        '— (required)',
+        '— (required for a profile)',
         'm/s',
         'profile: the cruise speed of the trapezoidal profile from `initial.s0` to the end L of an open path, '
-        'starting and ending at rest',
+        'starting and ending at rest; time-optimal (optional): the bound on the path speed ṡ',
     ),
     "reference.a_max": KeyDoc(
         'number > 0',
@@ -215,9 +218,48 @@ KEY_DOCS: dict[str, KeyDoc] = {
     ),
     "reference.tolerance": KeyDoc(
         'number > 0',
-        '1e-6 (profile)',
+        '1e-6 (profile, time-optimal)',
         'm',
         "profile: the run ends `completed` at the first step after the profile's end where |e_ξ| is below it",
+    ),
+    "reference.velocity_limit": KeyDoc(
+        '`"model"` | `"none"` | number or list (one per joint), > 0',
+        '`"model"` (time-optimal)',
+        'rad/s or m/s',
+        "time-optimal: |θ̇ᵢ| bound; `\"model\"` the arm file's (a URDF's velocity=), refused where a joint has none",
+    ),
+    "reference.acceleration_limit": KeyDoc(
+        'number or list (one per joint), > 0',
+        '— (none)',
+        'rad/s² or m/s²',
+        'time-optimal: |θ̈ᵢ| bound (no file gives one)',
+    ),
+    "reference.torque_limit": KeyDoc(
+        '`"model"` | `"none"` | number or list (one per joint), > 0',
+        '`"model"` (time-optimal)',
+        'N·m or N',
+        "time-optimal: |uᵢ| bound on M θ̈ + C θ̇ + D of the controller's model; `\"model\"` the arm file's effort "
+        'limits, refused where a joint has none; the plan needs acceleration or torque limits',
+    ),
+    "reference.safety": KeyDoc(
+        'number in (0, 1]',
+        '0.95 (time-optimal)',
+        '—',
+        'time-optimal: every limit (and v_max) is multiplied by it before planning: room for the grid, the '
+        'transient and model error',
+    ),
+    "reference.grid": KeyDoc(
+        f'integer in [10, {MAX_TOPP_GRID}]',
+        '400 (time-optimal)',
+        '—',
+        "time-optimal: TOPP-RA's grid points, equally spaced in s; each grid time is a step point of the solver",
+    ),
+    "reference.s_end": KeyDoc(
+        'number > initial.s0',
+        'the path\'s end (time-optimal)',
+        'm',
+        'time-optimal: the arc length where the motion ends at rest; required on a path with no end (helix, '
+        'parametric); a closed path is refused',
     ),
     "reference.q2d": KeyDoc('number', '0.0', 'm', 'desired offset q2d along N1 (Frenet: N)'),
     "reference.q3d": KeyDoc('number', '0.0', 'm', 'desired offset q3d along N2 (Frenet: B)'),
