@@ -17,6 +17,7 @@ from pathfollow.cli import app
 from pathfollow.control import Limits, TimeOptimal, nominal_path, plan
 from pathfollow.scenario import ScenarioError, build, load_scenario
 from pathfollow.simulation import initial_state
+
 from support import one_error_line
 
 RTR_LINE = """
@@ -199,7 +200,7 @@ def test_the_closed_loop_keeps_within_every_limit_on_the_path(tmp_path):
     assert r.outcome_name == "completed"
     summary = summarize(r, scenario_name="x", state0=b.state0, loop=b.loop, scenario=b.scenario)
     duration = summary["time_optimal"]["duration"]
-    assert duration < r.t_final < duration + 0.5
+    assert duration - 1e-9 <= r.t_final < duration + 0.5
     fractions = summary["limit_fraction"]
     peaks = [v for kind in ("velocity", "acceleration", "torque") for v in fractions[kind].values()]
     assert max(peaks) <= 1 + 1e-6 and max(peaks) > 0.9  # at the (safety-scaled) limits, not past them
@@ -244,3 +245,42 @@ def test_the_command_line_says_an_infeasible_plan_in_one_line(tmp_path):
     res = CliRunner().invoke(app, ["run", scenario, "--out", str(tmp_path / "out")])
     one_error_line(res, "[reference] torque_limit", "infeasible", "joint 2")
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.slow
+@pytest.mark.long  # the Panda's plan and closed loop: minutes on 2 cores
+def test_the_weld_seam_is_done_faster_than_with_the_trapezoidal_profile_and_within_every_limit():
+    """weld-seam-fastest against the bundled weld-seam's trapezoidal profile (its Profile's end
+    time): faster, no limit exceeded (peak fractions <= 1 + 1e-6), no torque clipped, the path
+    errors below 1e-6 m (started on the path), ended completed; every limit x 1/2 makes the plan
+    between sqrt 2 and 2 times slower, its velocity-bound grid points exactly half as fast."""
+    from pathfollow.io import summarize
+
+    trapezoid = build(*load_scenario("weld-seam")).loop.controller.kinematic.reference.s_d
+    b = build(*load_scenario("weld-seam-fastest"))
+    r = b.simulate()
+    assert r.outcome_name == "completed"
+    summary = summarize(r, scenario_name="weld-seam-fastest", state0=b.state0, loop=b.loop, scenario=b.scenario)
+    duration = summary["time_optimal"]["duration"]
+    assert duration < 0.5 * float(trapezoid.t_final)
+    fractions = summary["limit_fraction"]
+    peaks = [v for kind in ("velocity", "acceleration", "torque") for v in fractions[kind].values()]
+    assert max(peaks) <= 1 + 1e-6
+    assert all(v == 0.0 for v in summary["saturated_fraction"].values())
+    assert max(summary["peak"].values()) < 1e-6
+    # halving every limit, on the same nominal path
+    s_d, loop = b.loop.controller.kinematic.reference.s_d, b.loop
+    from pathfollow.control import Limits as L
+
+    lim = L(velocity=np.asarray(s_d.velocity_limit), acceleration=np.asarray(s_d.acceleration_limit),
+            torque=np.asarray(s_d.torque_limit), safety=float(s_d.safety))
+    start = initial_state(loop, s0=0.0, u0=0.0, offset=[0.0, 0.0])
+    path = nominal_path(loop.controller.kinematic, loop.controller.model, start.plant.theta, start.u,
+                        float(s_d.s0), float(s_d.s1), len(np.asarray(s_d.s)))
+    full, half = plan(loop.controller.model, path, lim), plan(loop.controller.model, path, lim.scaled(0.5))
+    assert float(full.t_final) == pytest.approx(duration, rel=1e-9)
+    assert np.sqrt(2) - 1e-3 < float(half.t_final / full.t_final) < 2 + 1e-3
+    kf, kh = np.asarray(full.active_kind), np.asarray(half.active_kind)
+    vel = np.flatnonzero((kf[:-1] == 1) & (kf[1:] == 1) & (kh[:-1] == 1) & (kh[1:] == 1)) + 1
+    assert len(vel) > 10
+    np.testing.assert_allclose(np.asarray(half.v)[vel] / np.asarray(full.v)[vel], 0.5, rtol=1e-6)

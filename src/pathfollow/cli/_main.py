@@ -212,7 +212,7 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     name = scenario.name or Path(source).stem
     summary = summarize(result, scenario_name=name, state0=built.state0, wall_s=wall, loop=built.loop,
                         program_cache=None if cache is None else cache.counts, scenario=built.scenario)
-    draws = [d for d, wanted in ((_figures(built, name), figures), (_view(built, name, result), view)) if wanted]
+    draws = [d for d, wanted in ((_figures(built, name, result), figures), (_view(built, name, result), view)) if wanted]
     write_run(out, result, summary, to_toml(built.scenario),
               extra=(lambda stage, columns: [d(stage, columns) for d in draws]) if draws else None,
               parameters=parameter_columns(result, built.loop))
@@ -223,13 +223,15 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
         raise typer.Exit(result.exit_code)
 
 
-def _figures(built, name: str):
-    """Writes run.png / run.svg of a run into the staging folder."""
+def _figures(built, name: str, result=None):
+    """Writes run.png / run.svg of a run into the staging folder (and time-optimal.png / .svg with a
+    time-optimal s_d)."""
 
     def draw(stage, columns):
         import matplotlib
         import numpy as np
 
+        from ..io import is_time_optimal, joint_accelerations
         from ..plots import run_figure, save
 
         matplotlib.use("Agg")
@@ -240,6 +242,12 @@ def _figures(built, name: str):
                         effort=None if effort is None else np.asarray(effort)), stage, "run")
         if built.loop.frame.name == "rotation-minimizing":
             save(_frames(built, columns, name), stage, "frames")
+        s_d = built.loop.controller.kinematic.reference.s_d
+        if result is not None and is_time_optimal(s_d):
+            from ..plots import time_optimal_figure
+
+            save(time_optimal_figure(columns, s_d, accelerations=joint_accelerations(result, built.loop),
+                                     title=f"{name}: time-optimal s_d"), stage, "time-optimal")
 
     return draw
 
@@ -291,7 +299,9 @@ def _report(summary: dict, out: Path, figures: bool = False, view: bool = False)
     sw = summary["t_switch"]
     out_console.print(f"peak torques: {torques}" + (f"; switched to the consistent law at t = {sw:.4g} s" if sw else ""))
     files = ("trajectory.csv, summary.json, scenario.toml" + (", parameters.csv" if "estimate" in summary else "")
-             + (", run.png, run.svg" if figures else "") + (", view.html" if view else ""))
+             + (", run.png, run.svg" if figures else "")
+             + (", time-optimal.png, time-optimal.svg" if figures and "time_optimal" in summary else "")
+             + (", view.html" if view else ""))
     out_console.print(f"{summary['solver']['num_steps']} solver steps, {summary['wall_s']:.2f} s (compilation included); "
                       f"wrote {one_line(out)}/{{{files}}}", markup=False)
 

@@ -184,6 +184,12 @@ def _nominal(kin, frame, model, theta0, u0, grid):
 def torque_coefficients(model: AbstractArm, path: NominalPath):
     """(a, b, c) with tau = a s'' + b s'^2 + c along the path, from the model's inverse dynamics
     (NumPy arrays, grid points x joints)."""
+    out = _torque_coefficients(model, *(jnp.asarray(x) for x in (path.theta, path.dtheta, path.ddtheta)))
+    return tuple(np.asarray(x) for x in out)
+
+
+@eqx.filter_jit
+def _torque_coefficients(model, theta, dtheta, ddtheta):
     def coeffs(theta, d1, d2):
         zero = jnp.zeros_like(theta)
         c = model.reference_torque(theta, zero, zero, zero)
@@ -191,8 +197,7 @@ def torque_coefficients(model: AbstractArm, path: NominalPath):
         b = model.reference_torque(theta, d1, d1, d2) - c
         return a, b, c
 
-    out = eqx.filter_jit(jax.vmap(coeffs))(*(jnp.asarray(x) for x in (path.theta, path.dtheta, path.ddtheta)))
-    return tuple(np.asarray(x) for x in out)
+    return jax.vmap(coeffs)(theta, dtheta, ddtheta)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -287,8 +292,8 @@ def plan(model: AbstractArm, path: NominalPath, limits: Limits, *, tolerance=1e-
         constraints.append(constraint.JointAccelerationConstraint(np.stack([-acc, acc], axis=1), scheme))
     if limits.torque is not None:
         tau = k * np.asarray(limits.torque, dtype=float)
-        inverse = jax.jit(lambda q, qd, qdd: model.reference_torque(q, qd, qd, qdd))
-        inv_dyn = lambda q, qd, qdd: np.asarray(inverse(q, qd, qdd))  # noqa: E731
+        inverse = eqx.filter_jit(lambda m, q, qd, qdd: m.reference_torque(q, qd, qd, qdd))
+        inv_dyn = lambda q, qd, qdd: np.asarray(inverse(model, q, qd, qdd))  # noqa: E731
         constraints.append(constraint.JointTorqueConstraint(inv_dyn, np.stack([-tau, tau], axis=1), np.zeros(n), scheme))
     solver = algo.TOPPRA(constraints, _HermitePath(path), gridpoints=np.asarray(path.s), solver_wrapper="seidel")
     _, sd, _, K = solver.compute_parameterization(0.0, 0.0, return_data=True)
@@ -314,7 +319,7 @@ def limit_curves(model: AbstractArm, path: NominalPath, limits: Limits) -> np.nd
     order velocity, acceleration, torque, path speed (inf: unconstrained): the joint velocities'
     in closed form, the acceleration's and torque's by bisection on x = s'^2 for the largest x with
     some s'' meeting every joint's bound (the maximum velocity curve of that kind), for the figure."""
-    n, k = path.dtheta.shape[1], limits.safety
+    k = limits.safety
     d1 = np.abs(path.dtheta)
     out = np.full((4, len(path.s)), np.inf)
     if limits.velocity is not None:

@@ -198,8 +198,8 @@ def joint_accelerations(result: Result, loop) -> np.ndarray:
 
     model = loop.controller.model
     theta, dtheta = (np.asarray(x) for x in loop.plant.measure(result.states.plant))
-    f = eqx.filter_jit(jax.vmap(model.forward_dynamics))
-    return np.asarray(f(theta, dtheta, np.asarray(result.signals.torque)))
+    f = eqx.filter_jit(lambda m, *args: jax.vmap(m.forward_dynamics)(*args))
+    return np.asarray(f(model, theta, dtheta, np.asarray(result.signals.torque)))
 
 
 def limit_fractions(result: Result, loop, s_d) -> dict:

@@ -3,5 +3,6 @@ left to the caller."""
 
 from ._run import frames_figure, run_figure
 from ._style import PANEL_COLOURS, PATH_COLOUR, RC, figure, save
+from ._time_optimal import time_optimal_figure
 
-__all__ = ["PANEL_COLOURS", "PATH_COLOUR", "RC", "figure", "frames_figure", "run_figure", "save"]
+__all__ = ["PANEL_COLOURS", "PATH_COLOUR", "RC", "figure", "frames_figure", "run_figure", "save", "time_optimal_figure"]
