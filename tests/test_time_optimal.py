@@ -6,6 +6,8 @@ the limits with a matched model, and the bad input."""
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import jax.numpy as jnp
 import numpy as np
@@ -272,14 +274,21 @@ def test_the_weld_seam_is_done_faster_than_with_the_trapezoidal_profile_and_with
     s_d, loop = b.loop.controller.kinematic.reference.s_d, b.loop
     from pathfollow.control import Limits as L
 
+    # safety 1 for both: half the Panda's effort limit of joint 2 (43.5 N m) x 0.95 is below the 41.4 N m
+    # gravity needs at s = 0.305 m (an infeasible plan, checked as such)
     lim = L(velocity=np.asarray(s_d.velocity_limit), acceleration=np.asarray(s_d.acceleration_limit),
-            torque=np.asarray(s_d.torque_limit), safety=float(s_d.safety))
+            torque=np.asarray(s_d.torque_limit), safety=1.0)
     start = initial_state(loop, s0=0.0, u0=0.0, offset=[0.0, 0.0])
     path = nominal_path(loop.controller.kinematic, loop.controller.model, start.plant.theta, start.u,
                         float(s_d.s0), float(s_d.s1), len(np.asarray(s_d.s)))
+    from pathfollow.control import TimeOptimalError
+
+    with pytest.raises(TimeOptimalError, match="joint 2"):
+        plan(loop.controller.model, path, dataclasses.replace(lim.scaled(0.5), safety=0.95))
     full, half = plan(loop.controller.model, path, lim), plan(loop.controller.model, path, lim.scaled(0.5))
-    assert float(full.t_final) == pytest.approx(duration, rel=1e-9)
-    assert np.sqrt(2) - 1e-3 < float(half.t_final / full.t_final) < 2 + 1e-3
+    assert float(full.t_final) < duration  # safety 1 against 0.95
+    # gravity takes its share of the torque: torque-bound stretches slow by more than sqrt 2
+    assert float(half.t_final / full.t_final) > np.sqrt(2) - 1e-3
     kf, kh = np.asarray(full.active_kind), np.asarray(half.active_kind)
     vel = np.flatnonzero((kf[:-1] == 1) & (kf[1:] == 1) & (kh[:-1] == 1) & (kh[1:] == 1)) + 1
     assert len(vel) > 10

@@ -73,7 +73,7 @@ def time_optimal_figure(columns: dict, s_d, *, accelerations=None, others=(), ti
             ax.set_xlabel("$t$ [s]")
             ax.set_ylabel("fraction of the limit")
             ax.set_title(label)
-            ax.legend(ncol=4, fontsize=7, loc="lower center")
+            ax.legend(ncol=4, fontsize=7, loc="best")
         ax = fig.add_subplot(2, 2, 4)
         tt = np.linspace(0.0, duration, 400)
         ax.plot(tt, np.interp(tt, np.asarray(s_d.t), s_grid), color="k", lw=1.8,

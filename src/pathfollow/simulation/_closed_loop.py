@@ -176,8 +176,11 @@ class ClosedLoop(eqx.Module):
             def arrived(t, k, y):
                 # a boolean condition: the run ends at the end of the first step where it holds
                 # (|e| ~ 1e-6 changes too slowly against rounding for a root-find to 1e-12 s)
+                # t_final is a step point: the step onto it may end a rounding before it (s_d is at
+                # rest there, so s_d is s1 to far below the tolerance)
                 e = jnp.stack([y.s, k.q[1], k.q[2]]) - reference.xi_d(t)
-                return (t >= profile.t_final) & (jnp.linalg.norm(e) < profile.tolerance)
+                end = profile.t_final * (1 - 1e-12)
+                return (t >= end) & (jnp.linalg.norm(e) < profile.tolerance)
 
             return [("completed", arrived, {})]
         if reference.s_end is None:
