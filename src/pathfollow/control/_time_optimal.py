@@ -29,6 +29,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float, Int
 
+from .._errors import PathfollowError
 from ..robots import AbstractArm
 from ._redundancy import NoSecondary
 from ._reference import Linear, Reference
@@ -39,13 +40,13 @@ CONSTRAINT_KINDS = ("none", "velocity", "acceleration", "torque", "path_speed")
 ACTIVE_FRACTION = 0.999
 
 
-class TimeOptimalError(ValueError):
-    """A time-optimal problem that cannot be solved; `key` names the limit to change (scenario
-    layer: `[reference] <key>`)."""
+class TimeOptimalError(PathfollowError, ValueError):
+    """A time-optimal problem that cannot be solved; `key` names the `[reference]` key to change
+    (the scenario layer says the file)."""
 
     def __init__(self, key: str, message: str):
         super().__init__(message)
-        self.key = key
+        self.key = f"[reference] {key}"
 
 
 class TimeOptimal(eqx.Module):

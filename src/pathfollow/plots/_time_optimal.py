@@ -80,8 +80,7 @@ def time_optimal_figure(columns: dict, s_d, *, accelerations=None, others=(), ti
                 label=f"time-optimal: {duration:.4g} s")
         for (label, t_other, s_other), colour in zip(others, PANEL_COLOURS[1:] + PANEL_COLOURS):
             ax.plot(t_other, s_other, color=colour, lw=1.3, label=label)
-        ax.set_xscale("symlog", linthresh=max(duration, 1e-3))
-        ax.set_xlabel("$t$ [s] (linear up to the optimal duration, then logarithmic)")
+        ax.set_xlabel("$t$ [s]")
         ax.set_ylabel("$s_d$ [m]")
         ax.set_title("d – $s_d(t)$ against other references")
         ax.legend(fontsize=8, loc="lower right")

@@ -312,7 +312,7 @@ def with_time_optimal(scenario: Scenario, loop: ClosedLoop, label: str) -> Close
         reference, _ = time_optimal_reference(kinematic, model, loop.plant.measure(on_path.plant)[0], on_path.u, s0, s1,
                                               limits, points=ref.grid, tolerance=ref.tolerance, names=names)
     except TimeOptimalError as err:
-        raise ScenarioError(label, f"[reference] {err.key}", str(err)) from None
+        raise ScenarioError(label, err.key, str(err)) from None
     return eqx.tree_at(lambda l: l.controller.kinematic.reference, loop, reference)
 
 
