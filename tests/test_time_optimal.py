@@ -270,26 +270,34 @@ def test_the_weld_seam_is_done_faster_than_with_the_trapezoidal_profile_and_with
     assert max(peaks) <= 1 + 1e-6
     assert all(v == 0.0 for v in summary["saturated_fraction"].values())
     assert max(summary["peak"].values()) < 1e-6
-    # halving every limit, on the same nominal path
+    # halving every limit, on the same nominal path: the torques cannot be halved (gravity needs
+    # 43.55 N m of joint 2 at s = 0.345 m, half its effort limit is 43.5), an infeasible plan naming
+    # the joint; with the velocities and accelerations halved (the plan never touches the torques),
+    # velocity-bound grid points are exactly half as fast and acceleration-bound ones 1/sqrt 2
     s_d, loop = b.loop.controller.kinematic.reference.s_d, b.loop
     from pathfollow.control import Limits as L
+    from pathfollow.control import TimeOptimalError
 
-    # safety 1 for both: half the Panda's effort limit of joint 2 (43.5 N m) x 0.95 is below the 41.4 N m
-    # gravity needs at s = 0.305 m (an infeasible plan, checked as such)
     lim = L(velocity=np.asarray(s_d.velocity_limit), acceleration=np.asarray(s_d.acceleration_limit),
-            torque=np.asarray(s_d.torque_limit), safety=1.0)
+            torque=np.asarray(s_d.torque_limit), safety=float(s_d.safety))
     start = initial_state(loop, s0=0.0, u0=0.0, offset=[0.0, 0.0])
     path = nominal_path(loop.controller.kinematic, loop.controller.model, start.plant.theta, start.u,
                         float(s_d.s0), float(s_d.s1), len(np.asarray(s_d.s)))
-    from pathfollow.control import TimeOptimalError
-
     with pytest.raises(TimeOptimalError, match="joint 2"):
-        plan(loop.controller.model, path, dataclasses.replace(lim.scaled(0.5), safety=0.95))
-    full, half = plan(loop.controller.model, path, lim), plan(loop.controller.model, path, lim.scaled(0.5))
-    assert float(full.t_final) < duration  # safety 1 against 0.95
-    # gravity takes its share of the torque: torque-bound stretches slow by more than sqrt 2
-    assert float(half.t_final / full.t_final) > np.sqrt(2) - 1e-3
+        plan(loop.controller.model, path, dataclasses.replace(lim.scaled(0.5), safety=1.0))
+    half_lim = dataclasses.replace(lim.scaled(0.5), torque=lim.torque)
+    full, half = plan(loop.controller.model, path, lim), plan(loop.controller.model, path, half_lim)
+    assert float(full.t_final) == pytest.approx(duration, rel=1e-9)
+    assert np.sqrt(2) - 1e-3 < float(half.t_final / full.t_final) < 2 + 1e-3
     kf, kh = np.asarray(full.active_kind), np.asarray(half.active_kind)
-    vel = np.flatnonzero((kf[:-1] == 1) & (kf[1:] == 1) & (kh[:-1] == 1) & (kh[1:] == 1)) + 1
-    assert len(vel) > 10
-    np.testing.assert_allclose(np.asarray(half.v)[vel] / np.asarray(full.v)[vel], 0.5, rtol=1e-6)
+    assert not np.any(kf == 3) and not np.any(kh == 3)
+    ratio = np.asarray(half.v)[1:-1] / np.asarray(full.v)[1:-1]  # at the interior grid points
+    both = lambda kind: (kf[:-1] == kind) & (kf[1:] == kind) & (kh[:-1] == kind) & (kh[1:] == kind)  # noqa: E731
+    assert both(1).sum() > 10 and both(2).sum() > 10
+    np.testing.assert_allclose(ratio[both(1)], 0.5, rtol=1e-5)  # toppra solves to about 1e-6
+    # acceleration-bound: between the two (a stretch that starts from a velocity-bound point starts
+    # from a quarter of x), and 1/sqrt 2 on the first stretch, from rest
+    assert np.all((ratio[both(2)] > 0.5 - 1e-6) & (ratio[both(2)] < 1 / np.sqrt(2) + 1e-3))
+    first = np.flatnonzero(~both(2))[0]
+    assert first > 5
+    np.testing.assert_allclose(ratio[:first], 1 / np.sqrt(2), rtol=1e-3)
