@@ -21,6 +21,7 @@ Three steps, on the host, once per built scenario:
 from __future__ import annotations
 
 import dataclasses
+import logging
 
 import diffrax
 import equinox as eqx
@@ -277,7 +278,8 @@ def plan(model: AbstractArm, path: NominalPath, limits: Limits, *, tolerance=1e-
     import toppra.algorithm as algo
     import toppra.constraint as constraint
 
-    toppra.setup_logging("CRITICAL") if hasattr(toppra, "setup_logging") else None
+    # toppra logs a failure as a warning to stderr; our error says it in one line instead (no handler added)
+    logging.getLogger(toppra.__name__).setLevel(logging.CRITICAL)
     n, k = path.theta.shape[1], limits.safety
     if limits.acceleration is None and limits.torque is None:
         raise TimeOptimalError("acceleration_limit", "a time-optimal plan needs acceleration or torque limits (with "
