@@ -13,7 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..control import AbstractDynamicController, FreeOrientation, Profile, stiffness
+from ..control import AbstractDynamicController, FreeOrientation, Profile, TimeOptimal, stiffness
 from ..geometry import AbstractPathFrame, PathPoint
 from ..plants import AbstractPlant
 from ._state import LoopState
@@ -168,18 +168,21 @@ class ClosedLoop(eqx.Module):
         return [g(t, k, state) for _, g, _ in conds]
 
     def _end_conditions(self) -> list[tuple[str, Callable, dict]]:
-        """The end of the path: with a `Profile` reference the run ends completed once s_d has come
+        """The end of the path: with a `Profile` or `TimeOptimal` reference the run ends completed once s_d has come
         to rest and |e| < its tolerance; any other s_d stops when it passes the reference's
         `s_end` (the end of an open path, where the foot point would leave it)."""
         reference = self.controller.kinematic.reference
-        if isinstance(reference.s_d, Profile):
+        if isinstance(reference.s_d, Profile | TimeOptimal):
             profile = reference.s_d
 
             def arrived(t, k, y):
                 # a boolean condition: the run ends at the end of the first step where it holds
                 # (|e| ~ 1e-6 changes too slowly against rounding for a root-find to 1e-12 s)
+                # t_final is a step point: the step onto it may end a rounding before it (s_d is at
+                # rest there, so s_d is s1 to far below the tolerance)
                 e = jnp.stack([y.s, k.q[1], k.q[2]]) - reference.xi_d(t)
-                return (t >= profile.t_final) & (self.controller.kinematic.foot.error_norm(e, k.q) < profile.tolerance)
+                end = profile.t_final * (1 - 1e-12)
+                return (t >= end) & (self.controller.kinematic.foot.error_norm(e, k.q) < profile.tolerance)
 
             return [("completed", arrived, {})]
         if reference.s_end is None:
