@@ -40,7 +40,7 @@ def tune_command(source, out: Path, params, objective, max_torque, max_error, it
                       max_error=max_error, iterations=iterations, time_limit=time_limit, weight=penalty,
                       on_iteration=lambda row: err_console.print(_line(row, keys), markup=False, emoji=False,
                                                                        highlight=False),
-                      exported=(cache := exported_solves()))
+                      exported=exported_solves())
     except (TuneError, ScenarioError) as err:
         fail(str(err))
     if figures:

@@ -8,6 +8,7 @@ import dataclasses
 import io
 
 import diffrax
+import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
