@@ -268,7 +268,9 @@ def written(names: str, n: int) -> list[str]:
     return out
 
 
-OPTIONAL_COLUMNS = ["saturated1..n", "e_rot"]  # only with a torque limit, an orientation task
+# only with a torque limit, a mobile base, an orientation task
+OPTIONAL_COLUMNS = ["saturated1..n", "x_base, y_base, phi_base", "v_base, omega_base", "psi_R, psi_L, dpsi_R, dpsi_L",
+                    "constraint_residual", "e_rot"]
 
 
 def test_column_words_are_the_columns():

@@ -42,7 +42,7 @@ class AbstractDynamicController(eqx.Module):
         return jax.jvp(
             lambda *a: self.kinematic.theta_dot_ref(self.model, *a),
             (t, theta, s, u, frame_state),
-            (jnp.ones_like(t), dtheta, ds, du, dframe),
+            (jnp.ones_like(t), self.model.configuration_rate(theta, dtheta), ds, du, dframe),
         )
 
     def init_state(self) -> PyTree:

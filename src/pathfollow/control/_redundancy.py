@@ -44,7 +44,7 @@ class AbstractSecondaryObjective(eqx.Module):
         """The objective w(theta) that z climbs."""
 
     def __call__(self, arm: AbstractArm, theta) -> Float[Array, " n"]:
-        return self.gain * jax.grad(lambda th: self.value(arm, th))(theta)
+        return self.gain * arm.pullback(theta, jax.grad(lambda th: self.value(arm, th))(theta))
 
 
 class NoSecondary(AbstractSecondaryObjective):
@@ -54,7 +54,7 @@ class NoSecondary(AbstractSecondaryObjective):
         return jnp.zeros((), dtype=theta.dtype)
 
     def __call__(self, arm, theta):
-        return jnp.zeros_like(theta)
+        return jnp.zeros(arm.n_joints, dtype=theta.dtype)
 
 
 class AwayFromLimits(AbstractSecondaryObjective):
@@ -74,7 +74,7 @@ class AwayFromLimits(AbstractSecondaryObjective):
 
     def __call__(self, arm, theta):
         finite, c, h = self._centre_and_half_width(arm)
-        return jnp.where(finite, -self.gain * (theta - c) / h**2, 0.0)
+        return arm.pullback(theta, jnp.where(finite, -self.gain * (theta - c) / h**2, 0.0))
 
 
 class TowardsPosture(AbstractSecondaryObjective):
@@ -91,7 +91,7 @@ class TowardsPosture(AbstractSecondaryObjective):
         return -0.5 * jnp.sum((theta - self._home(arm, theta)) ** 2)
 
     def __call__(self, arm, theta):
-        return -self.gain * (theta - self._home(arm, theta))
+        return -self.gain * arm.pullback(theta, theta - self._home(arm, theta))
 
 
 class Manipulability(AbstractSecondaryObjective):

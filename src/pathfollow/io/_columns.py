@@ -70,6 +70,19 @@ MORE_DOCS: tuple[ColumnDoc, ...] = (
         'columns are what the plant received, clipped)',
     ),
     ColumnDoc(
+        'x_base, y_base, phi_base',
+        'x, y, φ',
+        'm, rad',
+        'only with `[robot] base`: the base frame\'s pose on the floor (then `theta1..n`, `dtheta1..n`, `u1..n` are '
+        'the right and left wheels, then the arm\'s joints)',
+    ),
+    ColumnDoc('v_base, omega_base', 'v = r(ψ̇_R + ψ̇_L)/2, ω = r(ψ̇_R − ψ̇_L)/b', 'm/s, rad/s',
+              "only with `[robot] base`: the base's forward speed and yaw rate"),
+    ColumnDoc('psi_R, psi_L, dpsi_R, dpsi_L', 'ψ_R, ψ_L, ψ̇_R, ψ̇_L', 'rad, rad/s',
+              'only with `[robot] base`: the wheel angles and rates (= `theta1`, `theta2`, `dtheta1`, `dtheta2`)'),
+    ColumnDoc('constraint_residual', '|A(q) q̇|', 'm/s', 'only with `[robot] base`: the nonholonomic constraints '
+              '(no lateral slip, rolling) on the measured state; ≈ 1e−16 on the JAX plant'),
+    ColumnDoc(
         'e_rot',
         '|e_R| = |log(R R_dᵀ)^∨|',
         'rad',
@@ -94,9 +107,10 @@ def more_columns(n: int, frame_observables=("kappa", "det_P", "det_Pbar")) -> li
 def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     """One array per column, contract columns first (see `contract_columns`, `more_columns`)."""
     sig, k = result.signals, result.signals.kinematics
-    n = k.theta.shape[1]
+    n = k.dtheta.shape[1]  # the joints: velocities and torques (a mobile base: its wheels, then the arm's joints)
+    m = k.theta.shape[1] - n  # positions ahead of the joints' (a mobile base: x, y, phi; their columns follow)
     cols = {"t": result.t}
-    cols.update({f"theta{i + 1}": k.theta[:, i] for i in range(n)})
+    cols.update({f"theta{i + 1}": k.theta[:, m + i] for i in range(n)})
     cols.update({f"dtheta{i + 1}": k.dtheta[:, i] for i in range(n)})
     cols["s"] = result.states.s
     cols["s_d"] = sig.s_d
@@ -112,6 +126,7 @@ def trajectory_columns(result: Result) -> dict[str, np.ndarray]:
     cols.update(sig.frame_observables)
     cols["singularity_margin"] = sig.singularity_margin
     cols["w_nullspace"] = sig.w_nullspace
+    cols.update(zip(sig.model_observable_names, sig.model_observables, strict=True))  # a mobile base's x_base ...
     if sig.e_rot is not None:  # an orientation task
         cols["e_rot"] = sig.e_rot
     if sig.saturated is not None:  # a plant with torque limits: 1 where joint i received less than commanded

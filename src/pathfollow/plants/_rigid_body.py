@@ -47,4 +47,6 @@ class RigidBodyPlant(AbstractPlant):
     def vector_field(self, t, state: JointState, torque) -> JointState:
         if self.damping is not None:
             torque = torque - self.damping * state.dtheta
-        return JointState(theta=state.dtheta, dtheta=self.arm.forward_dynamics(state.theta, state.dtheta, torque))
+        # theta' = theta' for an arm; q' = G(q) eta on a mobile base (its constraints eliminated)
+        return JointState(theta=self.arm.configuration_rate(state.theta, state.dtheta),
+                          dtheta=self.arm.forward_dynamics(state.theta, state.dtheta, torque))

@@ -23,6 +23,7 @@ from ._load import (
     mujoco_spec,
     resolve_mesh,
 )
+from ._mobile import BASE_OBSERVABLES, BaseError, DifferentialDrive, differential_drive
 from ._registry import ARMS, register
 from ._rtr import RTR, RTR_MJCF, rtr_as_sticks
 from ._tree import TreeArm
@@ -30,6 +31,9 @@ from ._visual import MAX_FACES, LinkMesh, capsule, file_meshes, rtr_meshes, stic
 
 __all__ = [
     "ARMS",
+    "BASE_OBSERVABLES",
+    "BaseError",
+    "DifferentialDrive",
     "GRAVITY",
     "PAPER_RTR",
     "RTR_MJCF",
@@ -48,6 +52,7 @@ __all__ = [
     "christoffel_coriolis",
     "christoffel_coriolis_times",
     "damped_least_squares",
+    "differential_drive",
     "example_robot_data_file",
     "file_meshes",
     "from_dh",

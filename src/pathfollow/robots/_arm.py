@@ -40,6 +40,31 @@ class AbstractArm(eqx.Module):
     def n_joints(self) -> int: ...
 
     @property
+    def n_coordinates(self) -> int:
+        """The length of the position vector theta: `n_joints` for an arm; more for a model whose
+        velocities are auxiliary ones (a mobile base: q = (x, y, phi, wheels, joints), theta' = eta)."""
+        return self.n_joints
+
+    def configuration_rate(self, theta, dtheta):
+        """d(theta)/dt for the velocities dtheta: dtheta itself for an arm; G(q) eta for a model
+        with nonholonomic constraints (the tangent of the jvp that gives theta''_ref)."""
+        return dtheta
+
+    def advance(self, theta, delta):
+        """theta moved by a velocity step `delta` (to first order; inverse kinematics' step)."""
+        return theta + delta
+
+    def pullback(self, theta, gradient):
+        """A gradient with respect to theta as a direction of the velocities (G^T grad with
+        constraints): the null-space objectives' z."""
+        return gradient
+
+    def observables(self, theta, dtheta) -> dict:
+        """Signals of the model for trajectory.csv beyond the joints' (a mobile base's pose,
+        speeds and constraint residual): name -> scalar. None by default."""
+        return {}
+
+    @property
     def source(self) -> ArmSource | None:
         """The file this arm comes from (`ArmSource`), None for an arm without one (a DH table, a
         class of its own). An arm read from a file carries it as a static field."""

@@ -49,7 +49,7 @@ def damped_least_squares(arm: AbstractArm, p, seed, *, rotation=None, iterations
         J = jacobian(theta)
         d = J.T @ jnp.linalg.solve(J @ J.T + damping**2 * jnp.eye(J.shape[0]), residual(theta))
         d = d * jnp.minimum(1.0, max_step / jnp.maximum(jnp.max(jnp.abs(d)), 1e-300))
-        candidates = theta + fractions[:, None] * d
+        candidates = jax.vmap(lambda f: arm.advance(theta, f * d))(fractions)
         errors = jax.vmap(error)(candidates)
         best = jnp.argmin(errors)
         return jnp.where(errors[best] < error(theta), candidates[best], theta), None
@@ -58,7 +58,7 @@ def damped_least_squares(arm: AbstractArm, p, seed, *, rotation=None, iterations
     # a few undamped Gauss-Newton steps finish to machine precision where the solution is regular
     def polish(theta, _):
         J = jacobian(theta)
-        return theta + J.T @ jnp.linalg.solve(J @ J.T, residual(theta)), None
+        return arm.advance(theta, J.T @ jnp.linalg.solve(J @ J.T, residual(theta))), None
 
     theta, _ = jax.lax.scan(polish, theta, None, length=3)
     r = residual(theta)

@@ -42,7 +42,7 @@ from ..geometry import (
     Waypoints,
 )
 from ..plants import PLANTS, AbstractPlant, NoisyMeasurement
-from ..robots import ARMS, RTR, AbstractArm, ArmFileError
+from ..robots import ARMS, RTR, AbstractArm, ArmFileError, BaseError, differential_drive
 from ..simulation import (
     AbstractMethod,
     ClosedLoop,
@@ -119,6 +119,22 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
     """[robot] as an arm model: the factory `robots.ARMS[model]` registers, called with the
     [robot] keys its kind takes; `variant` overrides the RTR's (the controller's model_variant).
     A file that cannot be read as an arm is a ScenarioError naming the key and the element."""
+    arm = _make_fixed_arm(robot, variant, label)
+    if getattr(robot, "base", None) is None:
+        return arm
+    mount = robot.mount
+    given = {k: getattr(robot, k) for k in ("base_mass", "base_inertia", "base_com", "wheel_mass", "wheel_inertia",
+                                            "wheel_rate_limit") if getattr(robot, k) is not None}
+    try:
+        return differential_drive(arm, wheel_radius=robot.wheel_radius, track=robot.track,
+                                  mount_xyz=(0.0, 0.0, 0.0) if mount is None else mount.xyz,
+                                  mount_rpy=(0.0, 0.0, 0.0) if mount is None else mount.rpy,
+                                  start=robot.base_start or (0.0, 0.0, 0.0), **given)
+    except BaseError as err:
+        raise ScenarioError(label, f"[robot] {err.key}", str(err).partition(": ")[2]) from None
+
+
+def _make_fixed_arm(robot, variant: str | None, label: str) -> AbstractArm:
     kind = ARMS[robot.model]
     keys = kind_keys(robot, ARMS, "model")
     if variant is not None:
@@ -372,8 +388,10 @@ def resolve(scenario: Scenario, n: int, label: str, arm: AbstractArm | None = No
     dtheta = [0.0] * n if ini.dtheta is None else ini.dtheta
     if len(dtheta) != n:
         raise ScenarioError(label, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
-    if ini.theta is not None and len(ini.theta) != n:
-        raise ScenarioError(label, "[initial] theta", f"needs {n} joint values (the arm has {n} joints), got {len(ini.theta)}")
+    m = n if arm is None else arm.n_coordinates  # a mobile base: x, y, phi, the wheels, the joints
+    if ini.theta is not None and len(ini.theta) != m:
+        raise ScenarioError(label, "[initial] theta", f"needs {m} joint values (the arm has {m} coordinates), got "
+                                                      f"{len(ini.theta)}")
     plant, control = scenario.plant, scenario.control
     if plant.engine == "mujoco" and plant.timestep is None and control.period is not None:
         plant = plant.model_copy(update={"timestep": control.period / control.substeps})

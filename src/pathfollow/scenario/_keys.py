@@ -99,6 +99,31 @@ KEY_DOCS: dict[str, KeyDoc] = {
         "urdf, mjcf: positions of the joints that are not on the chain from the base to the end effector (a gripper's "
         "fingers), locked with their links' inertia kept",
     ),
+    "robot.base": KeyDoc(
+        '`"differential-drive"`',
+        'none: a fixed base',
+        '—',
+        "the arm on a wheeled base of class (2,0): two driven wheels on one axle, rolling without slipping, no lateral "
+        "slip (docs/mobile-manipulator.md); the joints are then the two wheels and the arm's, `initial.theta` is "
+        "(x, y, φ, ψ_R, ψ_L, θ). Any arm with a kinematic tree (a file, a DH table, a bundled arm), not the RTR",
+    ),
+    "robot.wheel_radius": KeyDoc('number > 0', 'required with `base`', 'm', "the driven wheels' radius r"),
+    "robot.track": KeyDoc('number > 0', 'required with `base`', 'm', 'the distance between the driven wheels'),
+    "robot.base_mass": KeyDoc('number ≥ 0', '0', 'kg', "the base body's mass (with the arm's root link, which moves "
+                              "with it)"),
+    "robot.base_inertia": KeyDoc('3 principal moments or 3×3', '0', 'kg·m²', "the base body's inertia about its "
+                                 "centre of mass, base axes"),
+    "robot.base_com": KeyDoc('[x, y, z]', '[0, 0, 0]', 'm', "the base body's centre of mass in the base frame (origin "
+                             "on the floor under the middle of the axle, x forward, z up)"),
+    "robot.wheel_mass": KeyDoc('number ≥ 0', '0', 'kg', 'each driven wheel\'s mass'),
+    "robot.wheel_inertia": KeyDoc('3 principal moments or 3×3', '0', 'kg·m²', "each wheel's inertia about its centre, "
+                                  "its axle along y"),
+    "robot.mount": KeyDoc('table `{xyz, rpy}`', 'at the base frame', 'm, rad', "the arm's base frame in the base "
+                          "frame: at `xyz`, turned by `rpy` (R = Rz(yaw) Ry(pitch) Rx(roll)); finite"),
+    "robot.base_start": KeyDoc('[x, y, φ]', '[0, 0, 0]', 'm, rad', "the base's pose in the home posture (the seed "
+                               "of the start's inverse kinematics)"),
+    "robot.wheel_rate_limit": KeyDoc('number > 0', 'none', 'rad/s', "|ψ̇| of each wheel: a run stops at it "
+                                     "(`velocity_limit`)"),
     "robot.convention": KeyDoc(
         '`"standard"` | `"modified"`',
         '`"standard"` (dh)',

@@ -120,6 +120,20 @@ class DHRow(Section):
     inertia: Annotated[list[Triple], Field(min_length=3, max_length=3)] = [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]
 
 
+class Mount(Section):
+    """[robot] mount: the arm's base frame on a mobile base, at xyz [m], turned by rpy [rad]."""
+
+    xyz: Triple = [0.0, 0.0, 0.0]
+    rpy: Triple = [0.0, 0.0, 0.0]
+
+
+#: the [robot] keys of a mobile base (`base = "differential-drive"`), any arm kind
+BASE_KEYS = ("wheel_radius", "track", "base_mass", "base_inertia", "base_com", "wheel_mass", "wheel_inertia", "mount",
+             "base_start", "wheel_rate_limit")
+Inertia = Triple | Annotated[list[Triple], Field(min_length=3, max_length=3)]
+NonNegative = Annotated[float, Field(ge=0)]
+
+
 class Robot(Section):
     """[robot]: model "rtr" (the paper's RTR, section 5; variant "physical" (default) or "paper"
     ((41) as printed), l2, l3, m2, m3, g); "urdf" or "mjcf" (file relative to the scenario file,
@@ -150,12 +164,34 @@ class Robot(Section):
     joints: list[DHRow] | None = None
     balance_inertia: bool | None = None
     tool_rotation: Triple | Annotated[list[Triple], Field(min_length=3, max_length=3)] | None = None
+    base: Literal["differential-drive"] | None = None
+    wheel_radius: Positive | None = None
+    track: Positive | None = None
+    base_mass: NonNegative | None = None
+    base_inertia: Inertia | None = None
+    base_com: Triple | None = None
+    wheel_mass: NonNegative | None = None
+    wheel_inertia: Inertia | None = None
+    mount: Mount | None = None
+    base_start: Triple | None = None
+    wheel_rate_limit: Positive | None = None
 
     _model = field_validator("model")(classmethod(lambda cls, v: _registered(ARMS, v)))
 
     @model_validator(mode="after")
     def _by_model(self):
-        _by_kind(self, ARMS, "model", [k for k in type(self).model_fields if k != "model"])
+        _by_kind(self, ARMS, "model", [k for k in type(self).model_fields if k not in ("model", "base", *BASE_KEYS)])
+        if self.base is None:
+            given = [k for k in BASE_KEYS if getattr(self, k) is not None]
+            if given:
+                raise ValueError(f'{given[0]}: a key of a mobile base; set base = "differential-drive"')
+        else:
+            missing = [k for k in ("wheel_radius", "track") if getattr(self, k) is None]
+            if missing:
+                raise ValueError(f'{missing[0]}: base = "differential-drive" needs wheel_radius and track [m]')
+            if self.model == "rtr":
+                raise ValueError('base: the RTR has no kinematic tree to put on a base; use a file, a DH table or a '
+                                 'bundled arm')
         return self
 
 

@@ -52,6 +52,9 @@ class Signals(eqx.Module):
     frame_observables: dict
     e_rot: Float[Array, ""] | None  # the tool's orientation error |e_R| [rad] (None: no orientation task)
     saturated: Array | None  # per joint: the plant received less than commanded (None: no torque limit)
+    # the model's own signals (a mobile base's pose, speeds, constraint residual): values in the order of the names
+    model_observables: tuple = ()
+    model_observable_names: tuple[str, ...] = eqx.field(static=True, default=())
 
 
 class ClosedLoop(eqx.Module):
@@ -100,6 +103,7 @@ class ClosedLoop(eqx.Module):
         """Stages 1-4: `actuation`, then energy (39), (40) and the margins."""
         k, (ds, du, dframe), ref, dref, torque = self.actuation(t, state)
         ctrl, frame = self.controller, self.frame
+        observed = ctrl.model.observables(k.theta, k.dtheta)
         limit = getattr(self.plant, "torque_limit", None)
         saturated = None if limit is None else jnp.abs(ctrl.law(k.theta, k.dtheta, ref, dref, state.controller)) > limit
         de = k.dtheta - ref
@@ -124,6 +128,8 @@ class ClosedLoop(eqx.Module):
             e_rot=None if isinstance(ctrl.kinematic.orientation, FreeOrientation) else jnp.linalg.norm(
                 ctrl.kinematic.orientation.error(ctrl.model, k.theta, k.point)),
             saturated=saturated,
+            model_observables=tuple(observed.values()),
+            model_observable_names=tuple(observed),
         )
 
     def __call__(self, t, state: LoopState, args=None) -> LoopState:

@@ -80,7 +80,7 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
             th, reachable = model.inverse_kinematics(p, elbow)
         else:
             home = getattr(model, "home", None)
-            start = seed if seed is not None else (jnp.zeros(loop.n) if home is None else home)
+            start = seed if seed is not None else (jnp.zeros(model.n_coordinates) if home is None else home)
             orientation = ctrl.kinematic.orientation
             # with an orientation task the tool also starts at its desired rotation there
             rotation = None if isinstance(orientation, FreeOrientation) else orientation.desired(start_point)
@@ -101,7 +101,7 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     measure = frame.tube_measure(point, frame.offsets(point, p))
     margin = model.singularity_margin(th)
     lo, hi = model.joint_limits()
-    dth = jnp.zeros_like(th) if dtheta is None else jnp.asarray(dtheta, dtype=float)
+    dth = jnp.zeros(loop.n, dtype=th.dtype) if dtheta is None else jnp.asarray(dtheta, dtype=float)
     state = LoopState(plant=loop.plant.init(th, dth), s=jnp.asarray(s, dtype=float), u=jnp.asarray(u, dtype=float),
                       frame=frame_state, controller=ctrl.init_state())
     return StartCheck(
@@ -126,12 +126,14 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
     if (offset is None) == (theta is None):
         raise InitialStateError("initial", "give one of offset and theta")
     key = "initial.offset" if theta is None else "initial.theta"
-    if theta is not None and np.shape(theta) != (n,):
-        raise InitialStateError("initial.theta", f"needs {n} joint values (the arm has {n} joints), got {np.size(theta)}")
+    m = loop.controller.model.n_coordinates  # n, or more where the velocities are auxiliary ones (a mobile base)
+    what = f"the arm has {n} joints" if m == n else f"the mobile manipulator has {m} coordinates: x, y, phi, 2 wheels, {m - 5} joints"
+    if theta is not None and np.shape(theta) != (m,):
+        raise InitialStateError("initial.theta", f"needs {m} joint values ({what}), got {np.size(theta)}")
     if dtheta is not None and np.shape(dtheta) != (n,):
         raise InitialStateError("initial.dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {np.size(dtheta)}")
-    if seed is not None and np.shape(seed) != (n,):
-        raise InitialStateError("initial.seed", f"needs {n} joint values (the arm has {n} joints), got {np.size(seed)}")
+    if seed is not None and np.shape(seed) != (m,):
+        raise InitialStateError("initial.seed", f"needs {m} joint values ({what}), got {np.size(seed)}")
     arr = lambda x: None if x is None else jnp.asarray(x, dtype=float)  # noqa: E731  (numbers traced, not static)
     c = _check_start(loop, s0=arr(s0), u0=arr(u0), offset=arr(offset), theta=arr(theta), dtheta=arr(dtheta),
                      elbow=elbow, seed=arr(seed), search_window=arr(search_window))

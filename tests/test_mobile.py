@@ -1,0 +1,311 @@
+"""Issue 22: a nonholonomic mobile manipulator - a differential-drive base of class (2,0) carrying
+an arm, its constraints eliminated (Lagrange-d'Alembert; docs/mobile-manipulator.md).
+
+The reduced model's identities by automatic differentiation; an independent check of M_r and the
+bias against Pinocchio (the Panda's URDF on a planar base built in Pinocchio, G and G' written
+here by hand from the constraint equations); a closed-loop run (the path errors decay at K_p
+while the base moves, the constraint residual, V never increasing); bad input."""
+
+from __future__ import annotations
+
+import math
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+from hostile import one_line
+from typer.testing import CliRunner
+
+from pathfollow.cli import app
+from pathfollow.robots import BaseError, DifferentialDrive, differential_drive, from_dh
+
+runner = CliRunner()
+I3 = [[0.01, 0, 0], [0, 0.01, 0], [0, 0, 0.01]]
+BASE = dict(wheel_radius=0.1, track=0.5, base_mass=20.0, base_inertia=(0.5, 0.6, 0.8), base_com=(-0.05, 0.01, 0.2),
+            wheel_mass=1.0, wheel_inertia=(0.002, 0.005, 0.002), mount_xyz=(0.1, 0.02, 0.3), mount_rpy=(0.0, 0.0, 0.3))
+
+
+def small_arm():
+    """An elbow arm of three revolute joints (a DH table), its links with mass and inertia."""
+    return from_dh([dict(type="revolute", d=0.3, alpha=math.pi / 2, mass=1.0, com=[0, -0.1, 0], inertia=I3),
+                    dict(type="revolute", a=0.4, mass=1.0, com=[-0.2, 0, 0], inertia=I3),
+                    dict(type="revolute", a=0.3, mass=0.5, com=[-0.15, 0, 0], inertia=I3)])
+
+
+@pytest.fixture(scope="module")
+def mobile() -> DifferentialDrive:
+    return differential_drive(small_arm(), **BASE)
+
+
+def random_states(model, count, seed=0):
+    rng = np.random.default_rng(seed)
+    Q = rng.uniform(-2.0, 2.0, (count, model.n_coordinates))
+    ETA = rng.uniform(-1.5, 1.5, (count, model.n_joints))
+    return jnp.asarray(Q), jnp.asarray(ETA)
+
+
+def test_sizes_and_the_constraints(mobile):
+    assert (mobile.n_joints, mobile.n_coordinates, mobile.n_arm) == (5, 8, 3)
+    for q, eta in zip(*(np.asarray(x) for x in random_states(mobile, 5))):
+        A, G = np.asarray(mobile.constraint_matrix(q)), np.asarray(mobile.G(q))
+        assert A.shape == (3, 8) and G.shape == (8, 5)
+        assert np.abs(A @ G).max() < 1e-15  # G spans the null space of A ...
+        assert np.linalg.matrix_rank(np.vstack([A, G.T])) == 8  # ... all of it
+        obs = mobile.observables(q, eta)
+        # the base's rates by the textbook formulas
+        r, b = 0.1, 0.5
+        assert float(obs["v_base"]) == pytest.approx(r * (eta[0] + eta[1]) / 2, abs=1e-15)
+        assert float(obs["omega_base"]) == pytest.approx(r * (eta[0] - eta[1]) / b, abs=1e-15)
+        assert float(obs["constraint_residual"]) < 1e-15
+
+
+def test_the_jacobian_is_the_tool_velocity_along_the_constraints(mobile):
+    for q, eta in zip(*random_states(mobile, 4, seed=1)):
+        _, p_dot = jax.jvp(mobile.fk, (q,), (mobile.configuration_rate(q, eta),))
+        np.testing.assert_allclose(mobile.jacobian(q) @ eta, p_dot, atol=1e-14)
+
+
+def test_reduced_model_identities(mobile):
+    """M_r symmetric positive definite; M_r' - 2 C_r skew-symmetric (M_r' by a jvp of M_r along
+    q' = G eta); C_r eta + D_r the bias; the reference torque linear in the inertial parameters."""
+    for q, eta in zip(*random_states(mobile, 5, seed=2)):
+        M = np.asarray(mobile.mass_matrix(q))
+        np.testing.assert_allclose(M, M.T, atol=1e-15)
+        assert np.linalg.eigvalsh(M).min() > 0
+        M_dot = np.asarray(jax.jvp(mobile.mass_matrix, (q,), (mobile.configuration_rate(q, eta),))[1])
+        C = np.asarray(mobile.coriolis(q, eta))
+        S = M_dot - 2 * C
+        assert np.abs(S + S.T).max() < 1e-13 * max(1.0, np.abs(M_dot).max())
+        np.testing.assert_allclose(mobile.bias(q, eta), C @ eta + mobile.gravity(q), atol=1e-13)
+        v, a = eta[::-1], jnp.sin(eta)
+        pi = mobile.inertial_parameters()
+        Y = jax.jacfwd(lambda p: mobile.reference_torque(q, eta, v, a, p))(pi)
+        np.testing.assert_allclose(Y @ pi, mobile.reference_torque(q, eta, v, a), atol=1e-12)
+        np.testing.assert_allclose(mobile.reference_torque(q, eta, v, a), M @ a + C @ v + mobile.gravity(q), atol=1e-12)
+    # the floor is level: no gravity on the base or the wheels, whatever the pose
+    assert np.abs(np.asarray(mobile.gravity(q))[:2]).max() < 1e-14
+
+
+def test_the_energy_balances_with_no_torque(mobile):
+    """Lagrange-d'Alembert: the constraint forces do no work, so with tau = 0 the total energy
+    (kinetic 1/2 eta^T M_r eta plus the arm's potential) is constant along the reduced dynamics."""
+    tree = mobile.tree
+    g = tree.gravity_vector
+
+    def energy(q, eta):
+        R, p = tree.body_poses(q)
+        com = p + jnp.einsum("nij,nj->ni", R, tree.com)
+        return 0.5 * eta @ mobile.mass_matrix(q) @ eta - jnp.sum(tree.mass * (com @ g))
+
+    def f(y):
+        q, eta = y
+        return mobile.configuration_rate(q, eta), mobile.forward_dynamics(q, eta, jnp.zeros(mobile.n_joints))
+
+    q, eta = (x[0] for x in random_states(mobile, 1, seed=3))
+    y, h, e0 = (q, eta), 1e-3, float(energy(q, eta))
+
+    @jax.jit
+    def rk4(y):
+        add = lambda y, k, c: jax.tree.map(lambda a, b: a + c * b, y, k)  # noqa: E731
+        k1 = f(y)
+        k2 = f(add(y, k1, h / 2))
+        k3 = f(add(y, k2, h / 2))
+        k4 = f(add(y, k3, h))
+        return jax.tree.map(lambda a, b, c, d, e: a + h / 6 * (b + 2 * c + 2 * d + e), y, k1, k2, k3, k4)
+
+    for _ in range(300):
+        y = rk4(y)
+    assert abs(float(energy(*y)) - e0) < 1e-9 * max(1.0, abs(e0))
+    assert np.abs(np.asarray(mobile.constraint_matrix(y[0]) @ mobile.configuration_rate(*y))).max() < 1e-14
+
+
+# -- against Pinocchio: the Panda's URDF on a planar base, the platform by hand ----------------------
+pin = pytest.importorskip("pinocchio")
+
+
+def pinocchio_mobile(arm, path, base):
+    """Pinocchio's model of the unconstrained system: prismatic x, prismatic y, revolute z (the base
+    body), two revolute wheels on it, the arm's URDF (fingers locked) appended at the mount."""
+    full = pin.buildModelFromUrdf(str(path))
+    lock = [full.getJointId(n) for n in full.names[1:] if n not in arm.joint_names]
+    arm_model = pin.buildReducedModel(full, lock, pin.neutral(full))
+    # the arm's root link (fixed to the base) is not part of a TreeArm; its mass belongs in base_mass
+    arm_model.inertias[0] = pin.Inertia.Zero()
+    model = pin.Model()
+    jx = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
+    jy = model.addJoint(jx, pin.JointModelPY(), pin.SE3.Identity(), "y")
+    jz = model.addJoint(jy, pin.JointModelRZ(), pin.SE3.Identity(), "phi")
+    model.appendBodyToJoint(jz, pin.Inertia(base["base_mass"], np.asarray(base["base_com"]),
+                                            np.diag(base["base_inertia"])), pin.SE3.Identity())
+    r, b = base["wheel_radius"], base["track"]
+    for name, y in (("wheel_right", -b / 2), ("wheel_left", b / 2)):
+        j = model.addJoint(jz, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0.0, y, r])), name)
+        model.appendBodyToJoint(j, pin.Inertia(base["wheel_mass"], np.zeros(3), np.diag(base["wheel_inertia"])),
+                                pin.SE3.Identity())
+    mount_frame = model.addFrame(pin.Frame("mount", jz, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    yaw = base["mount_rpy"][2]
+    Rm = np.array([[math.cos(yaw), -math.sin(yaw), 0], [math.sin(yaw), math.cos(yaw), 0], [0, 0, 1.0]])
+    model = pin.appendModel(model, arm_model, mount_frame, pin.SE3(Rm, np.asarray(base["mount_xyz"])))
+    assert tuple(model.names[1:]) == ("x", "y", "phi", "wheel_right", "wheel_left", *arm.joint_names)
+    fid = model.getFrameId(arm.tool_body)
+    frame = model.frames[fid]
+    tool = model.addFrame(pin.Frame("tool", frame.parentJoint, fid,
+                                    frame.placement * pin.SE3(np.eye(3), np.asarray(arm.tool_offset)), pin.FrameType.OP_FRAME))
+    return model, tool
+
+
+def by_hand(q, r, b, n):
+    """G(q) and G'(q, q') from the constraints -sin(phi) x' + cos(phi) y' = 0,
+    cos(phi) x' + sin(phi) y' +- (b/2) phi' = r psi'_R,L (numpy, not the package's)."""
+    phi = q[2]
+    G = np.zeros((5 + n, 2 + n))
+    G[0, :2] = r / 2 * math.cos(phi)
+    G[1, :2] = r / 2 * math.sin(phi)
+    G[2, :2] = r / b, -r / b
+    G[3:, :] = np.eye(2 + n)
+
+    def G_dot(phi_dot):
+        D = np.zeros_like(G)
+        D[0, :2] = -r / 2 * math.sin(phi) * phi_dot
+        D[1, :2] = r / 2 * math.cos(phi) * phi_dot
+        return D
+
+    return G, G_dot
+
+
+def test_reduced_dynamics_agree_with_pinocchio():
+    from pathfollow.robots import bundled_file, panda
+
+    arm = panda()
+    mobile = differential_drive(arm, **BASE)
+    model, tool = pinocchio_mobile(arm, bundled_file("panda"), BASE)
+    data = model.createData()
+    Q, ETA = random_states(mobile, 5, seed=4)
+    ours = jax.jit(lambda q, e: (mobile.mass_matrix(q), mobile.bias(q, e), mobile.fk(q), mobile.jacobian(q)))
+    for q, eta in zip(np.asarray(Q), np.asarray(ETA)):
+        G, G_dot = by_hand(q, BASE["wheel_radius"], BASE["track"], arm.n_joints)
+        dq = G @ eta
+        M = pin.crba(model, data, q)
+        M = np.triu(M) + np.triu(M, 1).T
+        M_r = G.T @ M @ G
+        bias_r = G.T @ (M @ G_dot(dq[2]) @ eta + pin.rnea(model, data, q, dq, np.zeros_like(q)))
+        pin.framesForwardKinematics(model, data, q)
+        J = pin.computeFrameJacobian(model, data, q, tool, pin.LOCAL_WORLD_ALIGNED)[:3] @ G
+        M_o, b_o, p_o, J_o = (np.asarray(x) for x in ours(jnp.asarray(q), jnp.asarray(eta)))
+        assert np.abs(M_o - M_r).max() < 1e-9 * max(1.0, np.abs(M_r).max())
+        assert np.abs(b_o - bias_r).max() < 1e-9 * max(1.0, np.abs(bias_r).max())
+        np.testing.assert_allclose(p_o, data.oMf[tool].translation, atol=1e-12)
+        np.testing.assert_allclose(J_o, J, atol=1e-12)
+
+
+# -- bad input ----------------------------------------------------------------------------------------
+@pytest.mark.parametrize("key, value, words", [
+    ("wheel_radius", 0.0, ["wheel_radius", "greater than 0"]),
+    ("track", -0.5, ["track", "greater than 0"]),
+    ("wheel_rate_limit", 0.0, ["wheel_rate_limit", "greater than 0"]),
+])
+def test_a_bad_base_number_is_refused(key, value, words):
+    def build(**numbers):
+        return differential_drive(small_arm(), **{**BASE, **numbers})
+
+    with pytest.raises(BaseError, match=key):
+        build(**{key: value})
+
+
+def test_a_mount_that_is_not_finite_is_refused():
+    with pytest.raises(BaseError, match="mount"):
+        differential_drive(small_arm(), **{**BASE, "mount_xyz": (0.0, math.nan, 0.3)})
+    with pytest.raises(BaseError, match="mount"):
+        differential_drive(small_arm(), **{**BASE, "mount_rpy": (math.inf, 0.0, 0.0)})
+
+
+DH_ROWS = "".join(
+    f'[[robot.joints]]\ntype = "revolute"\n{geometry}\nmass = 1.0\ninertia = {I3}\n'
+    for geometry in ("d = 0.3\nalpha = 1.5707963267948966\ncom = [0, -0.1, 0]", "a = 0.4\ncom = [-0.2, 0, 0]",
+                     "a = 0.3\ncom = [-0.15, 0, 0]"))
+LINE = """
+[path]
+type = "line"
+start = [0.7, 0.2, 0.7]
+end = [3.7, 1.2, 0.7]
+
+[reference]
+s_d = "linear"
+rate = 0.3
+
+[controller]
+kp = 1.0
+nullspace = "posture"
+
+[initial]
+s0 = 0.0
+offset = [0.02, 0.02]
+seed = [0, 0, 0, 0, 0, 0.0, 0.6, -1.2]
+"""
+
+
+def mobile_scenario(base: str, t_end: float = 2.0) -> str:
+    return (f'name = "mobile-line"\n[robot]\nmodel = "dh"\n{base}\n' + DH_ROWS + LINE
+            + f"\n[simulation]\nt_end = {t_end}\noutput_dt = 0.02\n")
+
+
+GOOD_BASE = ('base = "differential-drive"\nwheel_radius = 0.1\ntrack = 0.5\nbase_mass = 20.0\n'
+             'base_inertia = [0.5, 0.6, 0.8]\nbase_com = [-0.05, 0.0, 0.2]\nwheel_mass = 1.0\n'
+             'wheel_inertia = [0.002, 0.005, 0.002]\nmount = { xyz = [0.1, 0.0, 0.3] }')
+
+
+@pytest.mark.parametrize("base, words", [
+    (GOOD_BASE.replace("wheel_radius = 0.1", "wheel_radius = 0.0"), ["[robot] wheel_radius", "greater than 0"]),
+    (GOOD_BASE.replace("track = 0.5", "track = -1.0"), ["[robot] track", "greater than 0"]),
+    (GOOD_BASE.replace("[0.1, 0.0, 0.3]", "[0.1, nan, 0.3]"), ["[robot] mount"]),
+    (GOOD_BASE + "\nwheel_rate_limit = 0.0", ["[robot] wheel_rate_limit", "greater than 0"]),
+    ("wheel_radius = 0.1\ntrack = 0.5", ["[robot] wheel_radius", 'base = "differential-drive"']),
+    ('base = "differential-drive"\nwheel_radius = 0.1', ["[robot] track", "needs wheel_radius and track"]),
+    ('base = "omni"\nwheel_radius = 0.1\ntrack = 0.5', ["[robot] base"]),
+])
+def test_bad_base_input_is_one_error_line(tmp_path, base, words):
+    f = tmp_path / "bad.toml"
+    f.write_text(mobile_scenario(base))
+    one_line(runner.invoke(app, ["run", str(f), "--out", str(tmp_path / "out")]), *words)
+    assert not (tmp_path / "out").exists()
+
+
+# -- a closed-loop run ----------------------------------------------------------------------------------
+@pytest.mark.slow
+@pytest.mark.long  # about 40 s of CPU, mostly compiling the loop of an 8-coordinate tree
+def test_the_path_errors_decay_at_kp_while_the_base_moves(tmp_path):
+    from pathfollow.scenario import build, load_scenario
+
+    from support import Columns
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE, t_end=3.0))
+    built = build(*load_scenario(str(f), []))
+    r = Columns(built.simulate())
+    assert r.status == "done", r.status
+    t = r.t
+    # the base drives: the tool point travels 0.9 m along a line no fixed arm of 0.7 m reach follows
+    assert np.hypot(r["x_base"][-1] - r["x_base"][0], r["y_base"][-1] - r["y_base"][0]) > 0.6
+    assert r.peak("v_base") > 0.2
+    # the constraints hold along the run (the JAX plant integrates q' = G(q) eta)
+    assert r.peak("constraint_residual") <= 1e-10
+    # and the base's pose is the integral of v (cos phi, sin phi): checked on the rows (trapezoids)
+    v, phi = r["v_base"], r["phi_base"]
+    x = r["x_base"][0] + np.concatenate([[0.0], np.cumsum(np.diff(t) * 0.5 * (v[1:] * np.cos(phi[1:]) + v[:-1] * np.cos(phi[:-1])))])
+    assert np.abs(x - r["x_base"]).max() < 1e-4
+    # V = 1/2 e'^T M_r e' never increases (a matched model)
+    assert np.all(np.diff(r["V"]) <= 1e-12 * max(1.0, r["V"][0]))
+    # once the velocity errors have died out (K_d), |e_xi| decays as exp(-K_p t), K_p = 1
+    late = t >= 1.0
+    e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)[late]
+    rate = -np.polyfit(t[late], np.log(e), 1)[0]
+    assert rate == pytest.approx(1.0, rel=0.05)
+
+
+def test_the_base_columns_are_documented():
+    from pathfollow.io import MORE_DOCS
+    from pathfollow.robots import BASE_OBSERVABLES
+
+    documented = [c for d in MORE_DOCS for c in d.names.split(", ")]
+    assert all(name in documented for name in BASE_OBSERVABLES)
