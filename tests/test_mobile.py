@@ -282,7 +282,8 @@ def test_the_path_errors_decay_at_kp_while_the_base_moves(tmp_path):
     f = tmp_path / "mobile.toml"
     f.write_text(mobile_scenario(GOOD_BASE, t_end=3.0))
     built = build(*load_scenario(str(f), []))
-    r = Columns(built.simulate())
+    result = built.simulate()
+    r = Columns(result)
     assert r.status == "done", r.status
     t = r.t
     # the base drives: the tool point travels 0.9 m along a line no fixed arm of 0.7 m reach follows
@@ -301,6 +302,12 @@ def test_the_path_errors_decay_at_kp_while_the_base_moves(tmp_path):
     e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)[late]
     rate = -np.polyfit(t[late], np.log(e), 1)[0]
     assert rate == pytest.approx(1.0, rel=0.05)
+    # summary.json: the base's trace and its peaks, from the same columns
+    from pathfollow.io import summarize
+
+    base = summarize(result, scenario_name="mobile", state0=built.state0)["base"]
+    assert base["distance"] == pytest.approx(float(np.sum(np.hypot(np.diff(r["x_base"]), np.diff(r["y_base"])))))
+    assert base["peak_v"] == pytest.approx(r.peak("v_base")) and base["peak_constraint_residual"] <= 1e-10
 
 
 def test_the_base_columns_are_documented():

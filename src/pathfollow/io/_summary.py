@@ -46,6 +46,11 @@ SUMMARY_DOCS: dict[str, str] = {
         '`tolerance`, `t_final`) — written by the command line'
     ),
     "law": '`"computed"` or `"adaptive"`: the dynamic law (`controller.law`) — written by the command line',
+    "base": (
+        "only with `[robot] base`: `{distance, peak_v, peak_omega, peak_wheel_rate, peak_constraint_residual}`: the "
+        "length of the base's trace on the floor (m), its peak forward speed |v| (m/s), yaw rate |ω| (rad/s), wheel "
+        "rate |ψ̇| (rad/s) and the peak |A(q) q̇| (m/s)"
+    ),
     "estimate": (
         'adaptive only: `{<parameter>: {initial, final}}`, the estimate π̂ at the start and the end (its '
         'history: parameters.csv)'
@@ -138,6 +143,13 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
         summary["saturated_fraction"] = {
             f"u{i + 1}": float(np.sum(0.5 * (sat[1:, i] + sat[:-1, i]) * np.diff(t)) / span) if span > 0 else 0.0
             for i in range(n)}
+    if "x_base" in cols:  # a mobile base: its trace's length and its peak rates
+        summary["base"] = {
+            "distance": float(np.sum(np.hypot(np.diff(cols["x_base"]), np.diff(cols["y_base"])))),
+            "peak_v": peak("v_base"), "peak_omega": peak("omega_base"),
+            "peak_wheel_rate": max(peak("dpsi_R"), peak("dpsi_L")),
+            "peak_constraint_residual": peak("constraint_residual"),
+        }
     if loop is not None:
         summary.update(describe_path(loop, scenario))
         summary["law"] = "adaptive" if hasattr(loop.controller, "parameter_names") else "computed"
