@@ -316,3 +316,43 @@ def test_the_base_columns_are_documented():
 
     documented = [c for d in MORE_DOCS for c in d.names.split(", ")]
     assert all(name in documented for name in BASE_OBSERVABLES)
+
+
+def test_the_run_figure_has_a_top_view_of_the_base():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from pathfollow.plots import run_figure
+
+    t = np.linspace(0.0, 3.0, 31)
+    cols = {"t": t, "e_s": 1e-2 * np.exp(-t), "e_2": 2e-2 * np.exp(-t), "e_3": 3e-2 * np.exp(-t), "w_nullspace": 0 * t,
+            "x": np.cos(t), "y": np.sin(t), "z": 0.6 + 0 * t, "r_x": np.cos(t), "r_y": np.sin(t), "r_z": 0.6 + 0 * t,
+            "x_base": 0.5 * np.cos(t), "y_base": 0.5 * np.sin(t), "phi_base": t + np.pi / 2}
+    cols.update({f"theta{i}": np.sin(i * t) for i in range(1, 6)})
+    cols.update({f"u{i}": np.cos(i * t) for i in range(1, 6)})
+    lower = np.concatenate([np.full(5, -np.inf), [-1.0, -2.0, -3.0]])  # q's limits: 8 coordinates, 5 joints
+    fig = run_figure(cols, lower=lower, upper=-lower)
+    titles = [ax.get_title() for ax in fig.axes]
+    assert any(title.startswith("f – top view") for title in titles), titles
+    top = next(ax for ax in fig.axes if ax.get_title().startswith("f – top view"))
+    base = next(line for line in top.get_lines() if line.get_label() == "base $(x, y)$")
+    np.testing.assert_allclose(base.get_xdata(), cols["x_base"])
+
+
+@pytest.mark.slow
+@pytest.mark.long  # about a minute of CPU: the bundled mobile-helix, shortened
+def test_the_bundled_mobile_helix_goes_beyond_the_arms_reach():
+    from support import Columns, run_scenario
+
+    built, result = run_scenario("mobile-helix", ["simulation.t_end=8.0"])
+    r = Columns(result)
+    assert r.status == "done"
+    # the arm reaches 0.3 + 0.4 + 0.3 m from its mount; the tool point ends farther than that from
+    # where the mount started, so the base carried it
+    mount0 = np.array([0.55, 0.1, 0.3])  # the mount (0.1 m ahead of the base) at the start, facing +y
+    p_end = np.array([r.final("x"), r.final("y"), r.final("z")])
+    assert np.linalg.norm(p_end - mount0) > 1.0
+    assert r.peak("constraint_residual") <= 1e-10
+    e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
+    late = r.t >= 2.0
+    assert -np.polyfit(r.t[late], np.log(e[late]), 1)[0] == pytest.approx(1.0, rel=0.05)

@@ -129,7 +129,7 @@ def run(
         str,
         typer.Argument(
             help="A scenario file (TOML) or a bundled name: paper-linear, paper-quadratic, overshoot, "
-            "erratum, panda-helix, ur5-circle, line, inflection, waypoints, weld-seam (see `pathfollow scenarios`).",
+            "erratum, panda-helix, ur5-circle, line, inflection, waypoints, weld-seam, mobile-helix (see `pathfollow scenarios`).",
             show_default=False,
         ),
     ],

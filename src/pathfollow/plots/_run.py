@@ -32,6 +32,8 @@ def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort
     t = columns["t"]
     n = sum(1 for k in columns if k.startswith("theta") and k[5:].isdigit())
     colours = [plt.get_cmap("tab10")(i % 10) for i in range(n)]
+    if lower is not None and upper is not None and len(lower) > n:  # a mobile base: q's limits, the joints' last
+        lower, upper = lower[-n:], upper[-n:]
     with plt.rc_context(RC):
         fig = figure(figsize=(17, 8))
         ax = fig.add_subplot(2, 3, 1)
@@ -84,10 +86,30 @@ def run_figure(columns: dict, *, title: str = "", lower=None, upper=None, effort
         ax.set_xlabel("$t$ [s]")
         ax.set_ylabel("$w(\\theta)$")
         ax.set_title("e – null-space objective (0 without redundancy)")
+        if "x_base" in columns:  # a mobile base: its trace under the end effector's, seen from above
+            _top_view(fig.add_subplot(2, 3, 6), columns)
         if title:
             fig.suptitle(title)
         fig.tight_layout()
     return fig
+
+
+def _top_view(ax, columns):
+    """f - the floor seen from above: the path, the end-effector's trace and the base's (x_base,
+    y_base), with the base's heading phi_base drawn at a dozen instants."""
+    if "r_x" in columns:
+        ax.plot(columns["r_x"], columns["r_y"], color="k", lw=1.0, ls="--", label="path $r(s)$")
+    ax.plot(columns["x"], columns["y"], color=PANEL_COLOURS[0], lw=1.3, label="end-effector $p$")
+    xb, yb, phi = (np.asarray(columns[k], dtype=float) for k in ("x_base", "y_base", "phi_base"))
+    ax.plot(xb, yb, color=PANEL_COLOURS[1], lw=1.3, label="base $(x, y)$")
+    every = max(1, len(xb) // 12)
+    ax.quiver(xb[::every], yb[::every], np.cos(phi[::every]), np.sin(phi[::every]), color=PANEL_COLOURS[1],
+              angles="xy", scale_units="xy", scale=8.0, width=0.004)
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("$x$ [m]")
+    ax.set_ylabel("$y$ [m]")
+    ax.set_title("f – top view: the base under the end effector (arrows: heading)")
+    ax.legend(fontsize=8, loc="best")
 
 
 def frames_figure(frenet_points, transported_points, u, *, title: str = ""):
