@@ -262,6 +262,7 @@ GOOD_BASE = ('base = "differential-drive"\nwheel_radius = 0.1\ntrack = 0.5\nbase
     (GOOD_BASE + "\nwheel_rate_limit = 0.0", ["[robot] wheel_rate_limit", "greater than 0"]),
     ("wheel_radius = 0.1\ntrack = 0.5", ["[robot] wheel_radius", 'base = "differential-drive"']),
     ('base = "differential-drive"\nwheel_radius = 0.1', ["[robot] track", "needs wheel_radius and track"]),
+    ('base = "differential-drive"', ["[robot] wheel_radius", "needs wheel_radius and track"]),  # a DH table: no wheels
     ('base = "omni"\nwheel_radius = 0.1\ntrack = 0.5', ["[robot] base"]),
 ])
 def test_bad_base_input_is_one_error_line(tmp_path, base, words):
@@ -356,3 +357,99 @@ def test_the_bundled_mobile_helix_goes_beyond_the_arms_reach():
     e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
     late = r.t >= 2.0
     assert -np.polyfit(r.t[late], np.log(e[late]), 1)[0] == pytest.approx(1.0, rel=0.05)
+
+
+# -- TIAGo: the platform read from its URDF --------------------------------------------------------------
+def tiago_pinocchio():
+    """Pinocchio's reading of the bundled TIAGo's URDF: the wheels, the torso and the arm free, the
+    rest locked at 0 (head and hand merged into their parents, the links fixed to the root into the
+    universe's inertia)."""
+    from pathfollow.robots import tiago_file
+
+    full = pin.buildModelFromUrdf(str(tiago_file()))
+    keep = {"wheel_right_joint", "wheel_left_joint", "torso_lift_joint", *(f"arm_{i}_joint" for i in range(1, 8))}
+    lock = [full.getJointId(n) for n in full.names[1:] if n not in keep]
+    return pin.buildReducedModel(full, lock, pin.neutral(full))
+
+
+def test_tiagos_platform_is_read_from_its_urdf():
+    """Wheel radius, track, the wheels' and the base's inertia as `platform_from_urdf` reads them,
+    against Pinocchio's reading of the same file (the wheel joints' placements, the wheel bodies'
+    inertia, the universe's inertia: every link fixed to the root)."""
+    from pathfollow.robots import platform_from_urdf, tiago, tiago_file
+
+    arm = tiago()
+    assert arm.joint_names == ("torso_lift_joint", *(f"arm_{i}_joint" for i in range(1, 8)))
+    got = platform_from_urdf(tiago_file(), arm.joint_names)
+    model = tiago_pinocchio()
+    right, left = (model.getJointId(n) for n in ("wheel_right_joint", "wheel_left_joint"))
+    pr, pl = model.jointPlacements[right].translation, model.jointPlacements[left].translation
+    assert got["track"] == pytest.approx(pl[1] - pr[1], abs=1e-12) and got["track"] == pytest.approx(0.4044)
+    assert got["wheel_radius"] == pytest.approx(0.0985) and pr[2] == pytest.approx(got["wheel_radius"])  # on the floor
+    Rw = model.jointPlacements[right].rotation
+    wheel = model.inertias[right]
+    assert got["wheel_mass"] == pytest.approx(wheel.mass, rel=1e-12)
+    np.testing.assert_allclose(got["wheel_com"], Rw @ wheel.lever, atol=1e-12)
+    np.testing.assert_allclose(got["wheel_inertia"], Rw @ wheel.inertia @ Rw.T, atol=1e-12)
+    base = model.inertias[0]
+    assert got["base_mass"] == pytest.approx(base.mass, rel=1e-12)
+    np.testing.assert_allclose(got["base_com"], base.lever, atol=1e-12)
+    np.testing.assert_allclose(got["base_inertia"], base.inertia, atol=1e-9)
+
+
+@pytest.mark.long  # compiling TIAGo's 13-coordinate reduced model
+def test_tiago_on_its_wheels_agrees_with_pinocchio():
+    """TIAGo as a scenario builds it (the platform from the URDF) against Pinocchio's whole URDF on
+    a PX-PY-RZ base (its continuous wheel joints as (cos, sin)), G and G' by hand."""
+    from pathfollow.robots import platform_from_urdf, tiago, tiago_file
+
+    arm = tiago()
+    mobile = differential_drive(arm, **platform_from_urdf(tiago_file(), arm.joint_names))
+    robot = tiago_pinocchio()
+    model = pin.Model()
+    jx = model.addJoint(0, pin.JointModelPX(), pin.SE3.Identity(), "x")
+    jy = model.addJoint(jx, pin.JointModelPY(), pin.SE3.Identity(), "y")
+    jz = model.addJoint(jy, pin.JointModelRZ(), pin.SE3.Identity(), "phi")
+    frame = model.addFrame(pin.Frame("mount", jz, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
+    model = pin.appendModel(model, robot, frame, pin.SE3.Identity())
+    assert tuple(model.names[4:]) == ("wheel_right_joint", "wheel_left_joint", *arm.joint_names)
+    data = model.createData()
+    r, b = float(mobile.wheel_radius), float(mobile.track)
+    Q, ETA = random_states(mobile, 4, seed=5)
+    ours = jax.jit(lambda q, e: (mobile.mass_matrix(q), mobile.bias(q, e), mobile.fk(q)))
+    tool = model.getFrameId("arm_tool_link")
+    for q, eta in zip(np.asarray(Q), np.asarray(ETA)):
+        lo, hi = np.asarray(mobile.tree.lower), np.asarray(mobile.tree.upper)
+        q = np.where(np.isfinite(lo), lo + (hi - lo) * (0.5 + 0.4 * np.sin(q)), q)  # inside the limits
+        q_pin = []
+        for j in range(1, model.njoints):
+            value = q[j - 1]
+            q_pin += [math.cos(value), math.sin(value)] if model.joints[j].nq == 2 else [value]
+        q_pin = np.asarray(q_pin)
+        G, G_dot = by_hand(q, r, b, arm.n_joints)
+        dq = G @ eta
+        M = pin.crba(model, data, q_pin)
+        M = np.triu(M) + np.triu(M, 1).T
+        M_r = G.T @ M @ G
+        bias_r = G.T @ (M @ G_dot(dq[2]) @ eta + pin.rnea(model, data, q_pin, dq, np.zeros(model.nv)))
+        pin.framesForwardKinematics(model, data, q_pin)
+        M_o, b_o, p_o = (np.asarray(x) for x in ours(jnp.asarray(q), jnp.asarray(eta)))
+        assert np.abs(M_o - M_r).max() < 1e-9 * max(1.0, np.abs(M_r).max())
+        assert np.abs(b_o - bias_r).max() < 1e-9 * max(1.0, np.abs(bias_r).max())
+        np.testing.assert_allclose(p_o, data.oMf[tool].translation, atol=1e-12)
+
+
+FLOATING = """<mujoco><worldbody><body name="base"><freejoint name="float"/><geom size="0.1" mass="5"/>
+<body name="l1"><joint name="j1" type="hinge" axis="0 0 1"/><geom size="0.05" mass="1"/>
+<body name="l2" pos="0 0 0.3"><joint name="j2" type="hinge" axis="0 1 0"/><geom size="0.05" mass="1"/>
+<body name="l3" pos="0.3 0 0"><joint name="j3" type="hinge" axis="0 1 0"/><geom size="0.05" mass="1"/>
+<site name="tool" pos="0.3 0 0"/></body></body></body></body></worldbody></mujoco>"""
+
+
+def test_a_base_on_an_arm_that_already_floats_is_refused(tmp_path):
+    (tmp_path / "floating.xml").write_text(FLOATING)
+    f = tmp_path / "bad.toml"
+    f.write_text(mobile_scenario(GOOD_BASE).replace('model = "dh"', 'model = "mjcf"\nfile = "floating.xml"\n'
+                                                     'end_effector = "tool"').replace(DH_ROWS, ""))
+    one_line(runner.invoke(app, ["run", str(f), "--out", str(tmp_path / "out")]), "[robot] base", "floating base",
+             "'float'")

@@ -56,6 +56,8 @@ ARMS.register("dh", Lazy(_ARM, "_dh"), keys=("tool_offset", "tool_rotation"),
               doc="an arm from a Denavit-Hartenberg table")
 for _name in ("panda", "ur5", "xarm7"):
     ARMS.register(_name, Lazy(_ARM, f"_{_name}"), keys=("tool_offset",), doc=f"the bundled {_name}")
+ARMS.register("tiago", Lazy(_ARM, "_tiago"), keys=("tool_offset",),
+              doc='the bundled TIAGo\'s torso and arm (8 joints); on its wheels with base = "differential-drive"')
 
 _FRAME = "pathfollow.geometry._registry"
 FRAMES.register("frenet", Lazy(_FRAME, "_frenet"), doc="the Serret-Frenet frame (3)-(6), the paper's")

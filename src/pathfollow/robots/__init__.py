@@ -8,7 +8,7 @@ scenario's `[robot] model` can name."""
 from .. import _jax  # noqa: F401  (JAX with 64-bit floats, before any module of this layer)
 from .._kinds import GRAVITY, PAPER_RTR
 from ._arm import AbstractArm, ArmSource
-from ._bundled import bundled_file, example_robot_data_file, panda, ur5, xarm7
+from ._bundled import TIAGO_HOME, bundled_file, example_robot_data_file, panda, tiago, tiago_file, ur5, xarm7
 from ._dh import DHRow, from_dh
 from ._energy import EnergyArm, christoffel_coriolis, christoffel_coriolis_times, stick_kinetic_energy
 from ._ik import damped_least_squares
@@ -23,7 +23,7 @@ from ._load import (
     mujoco_spec,
     resolve_mesh,
 )
-from ._mobile import BASE_OBSERVABLES, BaseError, DifferentialDrive, differential_drive
+from ._mobile import BASE_OBSERVABLES, BaseError, DifferentialDrive, differential_drive, platform_from_urdf
 from ._registry import ARMS, register
 from ._rtr import RTR, RTR_MJCF, rtr_as_sticks
 from ._tree import TreeArm
@@ -37,6 +37,7 @@ __all__ = [
     "GRAVITY",
     "PAPER_RTR",
     "RTR_MJCF",
+    "TIAGO_HOME",
     "AbstractArm",
     "ArmSource",
     "LinkMesh",
@@ -63,12 +64,15 @@ __all__ = [
     "mujoco_model",
     "mujoco_spec",
     "panda",
+    "platform_from_urdf",
     "register",
     "resolve_mesh",
     "rtr_as_sticks",
     "rtr_meshes",
     "stick_kinetic_energy",
     "stick_meshes",
+    "tiago",
+    "tiago_file",
     "tool_meshes",
     "ur5",
     "xarm7",

@@ -32,12 +32,40 @@ BUNDLED_FILES = {
     "panda": "panda_description/urdf/panda.urdf",
     "ur5": "ur_description/urdf/ur5_robot.urdf",
     "xarm7": "xarm_description/urdf/xarm7.urdf",
+    "tiago": "tiago_description/robots/tiago.urdf",
 }
 
 
 def bundled_file(name: str) -> Path:
-    """The URDF that the bundled arm `name` ("panda", "ur5", "xarm7") is read from."""
+    """The URDF that the bundled arm `name` ("panda", "ur5", "xarm7", "tiago") is read from (TIAGo:
+    example-robot-data's file; the arm is read from `tiago_file`, a corrected copy)."""
     return example_robot_data_file(BUNDLED_FILES[name])
+
+
+def tiago_file() -> Path:
+    """example-robot-data's tiago.urdf with the two antenna links' inertias (1e-6 kg bodies whose
+    printed inertia is not positive definite, which MuJoCo refuses) replaced by 1e-9 kg m^2 on the
+    diagonal; written once into pathfollow's cache folder (PATHFOLLOW_CACHE_DIR's parent or the
+    user cache), atomically. Its meshes stay in example-robot-data (a view of the copy lacks them)."""
+    import os
+    import re
+
+    import platformdirs
+
+    source = example_robot_data_file(BUNDLED_FILES["tiago"])
+    text = source.read_text(encoding="utf-8")
+    fixed = re.sub(r'<link name="base_antenna_(left|right)_link">.*?</link>',
+                   lambda m: re.sub(r"<inertia [^>]*/>", '<inertia ixx="1e-9" ixy="0" ixz="0" iyy="1e-9" iyz="0" izz="1e-9"/>',
+                                    m.group(0)), text, flags=re.S)
+    env = os.environ.get("PATHFOLLOW_CACHE_DIR")
+    folder = (Path(env).parent if env else Path(platformdirs.user_cache_dir("pathfollow"))) / "robots"
+    target = folder / f"tiago-{importlib.metadata.version('example-robot-data')}.urdf"
+    if not (target.is_file() and target.read_text(encoding="utf-8") == fixed):
+        folder.mkdir(parents=True, exist_ok=True)
+        part = target.with_suffix(f".{os.getpid()}.part")
+        part.write_text(fixed, encoding="utf-8")
+        os.replace(part, target)
+    return target
 
 
 PANDA_HOME = (0.0, -math.pi / 4, 0.0, -3 * math.pi / 4, 0.0, math.pi / 2, math.pi / 4)
@@ -62,6 +90,26 @@ def ur5() -> TreeArm:
     tool pointing down, clear of the shoulder, elbow and wrist singularities and of the limits."""
     path = bundled_file("ur5")
     return from_urdf(path, "tool0", home=UR5_HOME)
+
+
+#: TIAGo's torso 0.2 m up, the tool 0.58 m ahead of the axle at table height (0.76 m), clear of the limits
+TIAGO_HOME = (0.2, 1.0, -0.5, -1.5, 1.8, 0.0, 0.0, 0.0)
+
+
+def tiago() -> TreeArm:
+    """PAL Robotics' TIAGo: the prismatic torso (torso_lift_joint) and the 7-joint arm
+    (arm_1..7_joint), 8 joints; head, hand and wheels locked at 0 (their links' inertia kept on
+    the torso, the arm's last link, the fixed base). Tool point: arm_tool_link. The base frame is
+    base_footprint, on the floor under the wheels' axle: put it on its wheels with `[robot] base =
+    "differential-drive"` (wheel radius, track and the base's inertia then read from the URDF,
+    `robots.platform_from_urdf`). Home: `TIAGO_HOME`."""
+    import warnings
+
+    from ._load import MissingMeshWarning
+
+    with warnings.catch_warnings():  # the copy's package:// meshes: not needed for the dynamics
+        warnings.simplefilter("ignore", MissingMeshWarning)
+        return from_urdf(tiago_file(), "arm_tool_link", home=TIAGO_HOME)
 
 
 def xarm7() -> TreeArm:

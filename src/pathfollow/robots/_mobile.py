@@ -16,6 +16,7 @@ Newton-Euler, the same code as for a fixed arm."""
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import ClassVar
 
 import equinox as eqx
@@ -252,13 +253,14 @@ class DifferentialDrive(AbstractArm):
 
 
 def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base_inertia=(0.0, 0.0, 0.0),
-                       base_com=(0.0, 0.0, 0.0), wheel_mass=0.0, wheel_inertia=(0.0, 0.0, 0.0),
+                       base_com=(0.0, 0.0, 0.0), wheel_mass=0.0, wheel_inertia=(0.0, 0.0, 0.0), wheel_com=(0.0, 0.0, 0.0),
                        mount_xyz=(0.0, 0.0, 0.0), mount_rpy=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0),
                        wheel_rate_limit=math.inf) -> DifferentialDrive:
     """`arm` on a differential-drive base. Lengths in m, masses in kg, inertias in kg m^2 about the
     body's centre of mass in its own axes (3 principal moments or a 3 x 3 matrix): the base body
     (`base_mass`, `base_inertia`, `base_com` in the base frame), each wheel (`wheel_mass`,
-    `wheel_inertia`; its axle along its y). The arm's base frame is at `mount_xyz`, turned by
+    `wheel_inertia`, its axle along y, centre of mass `wheel_com` from the wheel's centre - the right
+    wheel's, the left one its mirror image in the base's x-z plane). The arm's base frame is at `mount_xyz`, turned by
     `mount_rpy` (roll, pitch, yaw, or a 3 x 3 matrix), in the base frame; `start` = (x, y, phi) is
     the base's pose in `home`; `wheel_rate_limit` (rad/s, > 0) bounds |psi'| of each wheel. Bad
     numbers raise `BaseError` naming the key."""
@@ -269,7 +271,10 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     b = _positive(track, "track")
     mb, mw = _nonnegative(base_mass, "base_mass"), _nonnegative(wheel_mass, "wheel_mass")
     Ib, Iw = _inertia(base_inertia, "base_inertia"), _inertia(wheel_inertia, "wheel_inertia")
-    cb = np.asarray(base_com, dtype=float)
+    cb, cw = np.asarray(base_com, dtype=float), np.asarray(wheel_com, dtype=float)
+    if cw.shape != (3,) or not np.all(np.isfinite(cw)):
+        raise BaseError("wheel_com", "must be 3 finite numbers (m)")
+    mirror = np.diag([1.0, -1.0, 1.0])
     pm = np.asarray(mount_xyz, dtype=float)
     if cb.shape != (3,) or not np.all(np.isfinite(cb)):
         raise BaseError("base_com", "must be 3 finite numbers (m)")
@@ -304,8 +309,8 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
         joint_axis=cat([ex, ey, ez, ey, ey], arm.joint_axis),
         joint_anchor=cat([zero3] * 5, arm.joint_anchor),
         mass=cat([0.0, 0.0, mb, mw, mw], arm.mass),
-        com=cat([zero3, zero3, cb, zero3, zero3], arm.com),
-        inertia=cat([np.zeros((3, 3)), np.zeros((3, 3)), Ib, Iw, Iw], arm.inertia),
+        com=cat([zero3, zero3, cb, cw, mirror @ cw], arm.com),
+        inertia=cat([np.zeros((3, 3)), np.zeros((3, 3)), Ib, Iw, mirror @ Iw @ mirror], arm.inertia),
         armature=cat(np.zeros(5), arm.armature),
         tool_pos=arm.tool_pos, tool_rot=arm.tool_rot, tool_offset=arm.tool_offset,
         gravity_vector=arm.gravity_vector,
@@ -317,3 +322,89 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     )
     return DifferentialDrive(tree=tree, wheel_radius=jnp.asarray(r), track=jnp.asarray(b),
                              wheel_rate_limit=jnp.asarray(limit), arm_velocity_limits=jnp.asarray(f(arm.velocity_limits)))
+
+
+# -- the platform from a URDF: its wheels and the links fixed to its root ------------------------------
+
+def _rpy(text) -> np.ndarray:
+    return _rotation([float(v) for v in (text or "0 0 0").split()], "mount")
+
+
+def _xyz(text) -> np.ndarray:
+    return np.array([float(v) for v in (text or "0 0 0").split()])
+
+
+def platform_from_urdf(path, chain_joints) -> dict:
+    """The differential drive of a URDF whose root link is on the floor (a base_footprint):
+    `wheel_radius`, `track`, `wheel_mass`, `wheel_inertia`, `wheel_com` from its two wheels (the right one's) - the revolute or
+    continuous joints off the arm's chain (`chain_joints`), attached to the root's rigid group, with
+    their axes along the root's y, one each side (radius: the wheel link's collision cylinder,
+    else the axle's height) - and `base_mass`, `base_inertia`, `base_com`: every link rigidly attached
+    to the root (fixed joints, and the other joints off the chain locked at 0), composed in the root
+    frame. A file without two such wheels is a BaseError naming wheel_radius."""
+    from ._load import parse_xml
+
+    root_el = parse_xml(Path(path), label=str(path))
+    if root_el is None:
+        raise BaseError("wheel_radius", f"{path}: not readable as URDF to find its wheels")
+    links = {}
+    for link in root_el.findall("link"):
+        inertial = link.find("inertial")
+        mass, com, inertia = 0.0, np.zeros(3), np.zeros((3, 3))
+        if inertial is not None:
+            origin = inertial.find("origin")
+            R = _rpy(None if origin is None else origin.get("rpy"))
+            com = _xyz(None if origin is None else origin.get("xyz"))
+            m = inertial.find("mass")
+            mass = float(m.get("value", 0.0)) if m is not None else 0.0
+            i = inertial.find("inertia")
+            if i is not None:
+                g = lambda k: float(i.get(k, 0.0))  # noqa: E731
+                inertia = R @ np.array([[g("ixx"), g("ixy"), g("ixz")], [g("ixy"), g("iyy"), g("iyz")],
+                                        [g("ixz"), g("iyz"), g("izz")]]) @ R.T
+        radius = None
+        for cyl in link.findall("collision/geometry/cylinder"):
+            radius = float(cyl.get("radius"))
+        links[link.get("name")] = (mass, com, inertia, radius)
+    joints = []
+    for j in root_el.findall("joint"):
+        origin, axis = j.find("origin"), j.find("axis")
+        joints.append((j.get("name"), j.get("type"), j.find("parent").get("link"), j.find("child").get("link"),
+                       _xyz(None if origin is None else origin.get("xyz")), _rpy(None if origin is None else origin.get("rpy")),
+                       _xyz("1 0 0" if axis is None else axis.get("xyz"))))
+    children = {c for _, _, _, c, _, _, _ in joints}
+    roots = [name for name in links if name not in children]
+    if len(roots) != 1:
+        raise BaseError("wheel_radius", f"{path}: no single root link to put on wheels")
+    chain = set(chain_joints)
+    pose = {roots[0]: (np.eye(3), np.zeros(3))}
+    wheels, frontier = [], [roots[0]]
+    while frontier:  # the root's rigid group: everything but the chain's joints and the wheels' subtrees
+        parent = frontier.pop()
+        Rp, pp = pose[parent]
+        for name, kind, par, child, xyz, R, axis in joints:
+            if par != parent or name in chain:
+                continue
+            Rc, pc = Rp @ R, pp + Rp @ xyz
+            a = Rc @ (axis / max(float(np.linalg.norm(axis)), 1e-300))
+            if kind in ("revolute", "continuous") and abs(abs(a[1]) - 1.0) < 1e-6:
+                wheels.append((name, child, Rc, pc, np.sign(a[1])))
+                continue
+            pose[child] = (Rc, pc)
+            frontier.append(child)
+    if len(wheels) != 2 or np.sign(wheels[0][3][1]) == np.sign(wheels[1][3][1]):
+        raise BaseError("wheel_radius", f"{path} has no two wheels to read it from (revolute joints off the arm's chain, "
+                                        "axes along the base's y, one each side): give wheel_radius and track")
+    right, left = sorted(wheels, key=lambda w: w[3][1])
+    radius = links[right[1]][3] if links[right[1]][3] is not None else float(right[3][2])
+    track = float(left[3][1] - right[3][1])
+    # the wheel's inertia in the base's axes (axle along y: a wheel whose axis is -y is the same body)
+    m_w, c_w, I_w, _ = links[right[1]]
+    I_w, c_w = right[2] @ I_w @ right[2].T, right[2] @ c_w
+    parts = [(links[name][0], pose[name][1] + pose[name][0] @ links[name][1], pose[name][0] @ links[name][2] @ pose[name][0].T)
+             for name in pose]
+    mass = sum(m for m, _, _ in parts)
+    com = sum(m * c for m, c, _ in parts) / mass if mass > 0 else np.zeros(3)
+    inertia = sum(I + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com)) for m, c, I in parts)
+    return dict(wheel_radius=float(radius), track=track, wheel_mass=float(m_w), wheel_inertia=I_w, wheel_com=c_w,
+                base_mass=float(mass), base_com=com, base_inertia=np.asarray(inertia))

@@ -17,7 +17,7 @@ import jax.numpy as jnp
 from .._kinds import ARMS
 from .._registry import Kind
 from ._arm import AbstractArm
-from ._bundled import panda, ur5, xarm7
+from ._bundled import panda, tiago, ur5, xarm7
 from ._dh import from_dh
 from ._load import from_mjcf, from_urdf
 from ._rtr import RTR
@@ -64,6 +64,6 @@ def _bundled(make):
 
 
 _urdf, _mjcf = _file(from_urdf), _file(from_mjcf)
-_panda, _ur5, _xarm7 = _bundled(panda), _bundled(ur5), _bundled(xarm7)
+_panda, _ur5, _xarm7, _tiago = _bundled(panda), _bundled(ur5), _bundled(xarm7), _bundled(tiago)
 # the built-in kinds are declared, with these factories by name, in pathfollow/_kinds.py (a leaf:
 # the schema validates a scenario without JAX)

@@ -42,7 +42,7 @@ from ..geometry import (
     Waypoints,
 )
 from ..plants import PLANTS, AbstractPlant, NoisyMeasurement
-from ..robots import ARMS, RTR, AbstractArm, ArmFileError, BaseError, differential_drive
+from ..robots import ARMS, RTR, AbstractArm, ArmFileError, BaseError, differential_drive, platform_from_urdf
 from ..simulation import (
     AbstractMethod,
     ClosedLoop,
@@ -123,11 +123,17 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
     if getattr(robot, "base", None) is None:
         return arm
     mount = robot.mount
-    given = {k: getattr(robot, k) for k in ("base_mass", "base_inertia", "base_com", "wheel_mass", "wheel_inertia",
-                                            "wheel_rate_limit") if getattr(robot, k) is not None}
+    keys = ("wheel_radius", "track", "base_mass", "base_inertia", "base_com", "wheel_mass", "wheel_inertia",
+            "wheel_rate_limit")
+    given = {k: getattr(robot, k) for k in keys if getattr(robot, k) is not None}
     try:
-        return differential_drive(arm, wheel_radius=robot.wheel_radius, track=robot.track,
-                                  mount_xyz=(0.0, 0.0, 0.0) if mount is None else mount.xyz,
+        if "wheel_radius" not in given:  # the platform from the arm's URDF: its wheels, the links fixed to its root
+            source = getattr(arm, "source", None)
+            if source is None or source.kind != "urdf":
+                raise BaseError("wheel_radius", 'base = "differential-drive" needs wheel_radius and track [m] (only an '
+                                                "arm from a URDF with two wheels gives them)")
+            given = {**platform_from_urdf(source.file, arm.joint_names), **given}
+        return differential_drive(arm, mount_xyz=(0.0, 0.0, 0.0) if mount is None else mount.xyz,
                                   mount_rpy=(0.0, 0.0, 0.0) if mount is None else mount.rpy,
                                   start=robot.base_start or (0.0, 0.0, 0.0), **given)
     except BaseError as err:
@@ -149,6 +155,9 @@ def _make_fixed_arm(robot, variant: str | None, label: str) -> AbstractArm:
         key = key or next((k for k in ("file", "joints") if k in kind.keys), "model")
         if element == "tool_rotation" and "tool_rotation" in kind.keys:
             key = "tool_rotation"
+        if getattr(robot, "base", None) is not None and "floating base" in str(err):
+            raise ScenarioError(label, "[robot] base", f"the arm's file already has a floating base ({element}): "
+                                                       "remove its free joint to put the arm on wheels") from None
         raise ScenarioError(label, f"[robot] {key}", str(err)) from None
     except ValueError as err:
         raise ScenarioError(label, *_keyed(err, "robot", kind.keys, "model")) from None

@@ -18,6 +18,9 @@ class KeyDoc(NamedTuple):
     meaning: str
 
 
+#: a mobile base's inertial numbers left out: those of the arm's URDF (its root's links, its wheels), else 0
+URDF_OR_0 = "the arm's URDF's, or 0"
+
 #: one entry per scenario key, `section.key` (or a top-level key), in the order of the file's sections
 KEY_DOCS: dict[str, KeyDoc] = {
     "name": KeyDoc(
@@ -28,11 +31,12 @@ KEY_DOCS: dict[str, KeyDoc] = {
     ),
     "description": KeyDoc('string', '`""`', '—', 'free text, carried into scenario.toml'),
     "robot.model": KeyDoc(
-        '`"rtr"` | `"urdf"` | `"mjcf"` | `"dh"` | `"panda"` | `"ur5"` | `"xarm7"`',
+        '`"rtr"` | `"urdf"` | `"mjcf"` | `"dh"` | `"panda"` | `"ur5"` | `"xarm7"` | `"tiago"`',
         '`"rtr"`',
         '—',
         "the arm: the paper's RTR (section 5), an arm from a URDF or MJCF file, a DH table, or a bundled arm (from "
-        'example-robot-data: `pip install pathfollow[robots]`)',
+        'example-robot-data: `pip install pathfollow[robots]`; `"tiago"`: its torso and arm, on its wheels with '
+        '`base`)',
     ),
     "robot.variant": KeyDoc(
         '`"physical"` | `"paper"`',
@@ -107,16 +111,19 @@ KEY_DOCS: dict[str, KeyDoc] = {
         "slip (docs/mobile-manipulator.md); the joints are then the two wheels and the arm's, `initial.theta` is "
         "(x, y, φ, ψ_R, ψ_L, θ). Any arm with a kinematic tree (a file, a DH table, a bundled arm), not the RTR",
     ),
-    "robot.wheel_radius": KeyDoc('number > 0', 'required with `base`', 'm', "the driven wheels' radius r"),
-    "robot.track": KeyDoc('number > 0', 'required with `base`', 'm', 'the distance between the driven wheels'),
-    "robot.base_mass": KeyDoc('number ≥ 0', '0', 'kg', "the base body's mass (with the arm's root link, which moves "
+    "robot.wheel_radius": KeyDoc('number > 0', "with `base`: the arm's URDF's wheels", 'm',
+                                 "the driven wheels' radius r (a URDF's: the wheel's collision cylinder)"),
+    "robot.track": KeyDoc('number > 0', "with `base`: the arm's URDF's wheels", 'm',
+                          'the distance between the driven wheels'),
+    "robot.base_mass": KeyDoc('number ≥ 0', URDF_OR_0, 'kg', "the base body's mass (with the arm's root link, which moves "
                               "with it)"),
-    "robot.base_inertia": KeyDoc('3 principal moments or 3×3', '0', 'kg·m²', "the base body's inertia about its "
+    "robot.base_inertia": KeyDoc('3 principal moments or 3×3', URDF_OR_0, 'kg·m²', "the base body's inertia about its "
                                  "centre of mass, base axes"),
-    "robot.base_com": KeyDoc('[x, y, z]', '[0, 0, 0]', 'm', "the base body's centre of mass in the base frame (origin "
-                             "on the floor under the middle of the axle, x forward, z up)"),
-    "robot.wheel_mass": KeyDoc('number ≥ 0', '0', 'kg', 'each driven wheel\'s mass'),
-    "robot.wheel_inertia": KeyDoc('3 principal moments or 3×3', '0', 'kg·m²', "each wheel's inertia about its centre, "
+    "robot.base_com": KeyDoc('[x, y, z]', '[0, 0, 0] (from the URDF, as base_mass)', 'm',
+                             "the base body's centre of mass in the base frame (origin on the floor under the middle "
+                             "of the axle, x forward, z up)"),
+    "robot.wheel_mass": KeyDoc('number ≥ 0', URDF_OR_0, 'kg', 'each driven wheel\'s mass'),
+    "robot.wheel_inertia": KeyDoc('3 principal moments or 3×3', URDF_OR_0, 'kg·m²', "each wheel's inertia about its centre, "
                                   "its axle along y"),
     "robot.mount": KeyDoc('table `{xyz, rpy}`', 'at the base frame', 'm, rad', "the arm's base frame in the base "
                           "frame: at `xyz`, turned by `rpy` (R = Rz(yaw) Ry(pitch) Rx(roll)); finite"),

@@ -187,8 +187,9 @@ class Robot(Section):
                 raise ValueError(f'{given[0]}: a key of a mobile base; set base = "differential-drive"')
         else:
             missing = [k for k in ("wheel_radius", "track") if getattr(self, k) is None]
-            if missing:
-                raise ValueError(f'{missing[0]}: base = "differential-drive" needs wheel_radius and track [m]')
+            if len(missing) == 1:  # both left out: read from the arm's URDF (its wheels), where it has them
+                raise ValueError(f'{missing[0]}: base = "differential-drive" needs wheel_radius and track [m] (or '
+                                 "neither, to read them from the arm's URDF)")
             if self.model == "rtr":
                 raise ValueError('base: the RTR has no kinematic tree to put on a base; use a file, a DH table or a '
                                  'bundled arm')
