@@ -453,3 +453,53 @@ def test_a_base_on_an_arm_that_already_floats_is_refused(tmp_path):
                                                      'end_effector = "tool"').replace(DH_ROWS, ""))
     one_line(runner.invoke(app, ["run", str(f), "--out", str(tmp_path / "out")]), "[robot] base", "floating base",
              "'float'")
+
+
+def test_the_weighted_minimum_norm_still_meets_the_task(mobile):
+    """With velocity weights w (a wheel rate limit), (36)'s eta_ref = W (A_w^+ v + null space) still
+    gives A eta_ref = v exactly; with w = 1 it is the unweighted solution; the weighting moves the
+    motion towards the inputs with the larger w."""
+    import equinox as eqx
+
+    from pathfollow.control import KinematicController, Linear, Reference, TowardsPosture
+    from pathfollow.geometry import FrenetFrame, Helix
+
+    ctrl = KinematicController(frame=FrenetFrame(Helix(radius=jnp.asarray(1.0), rise=jnp.asarray(0.5))),
+                               reference=Reference(s_d=Linear(rate=jnp.asarray(0.2))), kp=jnp.full(3, 1.0),
+                               secondary=TowardsPosture(gain=jnp.asarray(0.5)))
+    q = mobile.home.at[5:].set(jnp.array([0.3, 0.6, -1.2]))
+    args = (jnp.asarray(0.3), q, jnp.asarray(0.1), jnp.asarray(0.1))
+    point, _, off, _, v = ctrl.path_state(mobile, *args)
+    A = ctrl.frame.coordinate_matrix(point, off) @ mobile.jacobian(q)
+    plain = ctrl.theta_dot_ref(mobile, *args)
+    assert mobile.velocity_weights() is not None and np.allclose(mobile.velocity_weights(), 1.0)
+    fast = eqx.tree_at(lambda m: m.wheel_rate_limit, mobile, jnp.asarray(50.0))
+    weighted = ctrl.theta_dot_ref(fast, *args)
+    np.testing.assert_allclose(A @ plain, v, atol=1e-13)
+    np.testing.assert_allclose(A @ weighted, v, atol=1e-13)
+    # w = 1 is the unweighted formula
+    A_pinv = ctrl.inverse(A)
+    z = ctrl.secondary(mobile, q)
+    np.testing.assert_allclose(plain, A_pinv @ v + z - A_pinv @ (A @ z), atol=1e-13)
+    # cheap wheels: they carry a larger share of the motion
+    J = mobile.jacobian(q)
+    share = lambda eta: float(jnp.linalg.norm(J[:, :2] @ eta[:2]) / jnp.linalg.norm(J[:, 2:] @ eta[2:]))  # noqa: E731
+    assert share(weighted) > share(plain)
+
+
+def test_the_view_moves_the_base(mobile):
+    """The 3-D view of a mobile run: every body posed from (x_base, y_base, phi_base, the joints),
+    the base body where the columns put it, the tool where fk puts it."""
+    from pathfollow.geometry import FrenetFrame, Helix
+    from pathfollow.view import scene
+
+    t = np.linspace(0.0, 2.0, 21)
+    q = np.stack([0.5 * t, 0.1 * t, 0.3 * t, t, 2 * t, 0.2 + 0 * t, 0.6 + 0 * t, -1.2 + 0 * t], 1)
+    p = np.asarray(jax.vmap(mobile.fk)(jnp.asarray(q)))
+    cols = {"t": t, "x": p[:, 0], "y": p[:, 1], "z": p[:, 2], "u_path": 0.1 * t, "q2": 0 * t, "q3": 0 * t,
+            "e_s": 0 * t, "e_2": 0 * t, "e_3": 0 * t, "x_base": q[:, 0], "y_base": q[:, 1], "phi_base": q[:, 2]}
+    cols.update({f"theta{i + 1}": q[:, 3 + i] for i in range(5)})
+    s = scene(mobile, FrenetFrame(curve=Helix(radius=jnp.asarray(1.0), rise=jnp.asarray(1.0))), cols)
+    base = mobile.tree.body_names.index("base")
+    np.testing.assert_allclose(s["position"][:, base, :2], q[:, :2], atol=1e-12)
+    assert s["meshes"]  # sticks between the tree's bodies, the wheels' among them

@@ -30,7 +30,9 @@ class KinematicController(eqx.Module):
 
     With n > 3 joints (redundant for the position task) the consistent form is
     theta'_ref = A^+ v + (I - A^+ A) z, A = Pbar J, with the damped pseudo-inverse `inverse` and the
-    secondary objective z = `secondary`(arm, theta); with n = 3 it is the exact solve above.
+    secondary objective z = `secondary`(arm, theta); with n = 3 it is the exact solve above. Where the
+    arm gives `velocity_weights` w (a mobile base: each input's velocity limit), the minimum norm is
+    of theta' / w: theta'_ref = W (A_w^+ v + (I - A_w^+ A_w) W^-1 z), A_w = A W - still A theta'_ref = v.
 
     `orientation` adds rows to the task (consistent form only): `FreeOrientation()` (default) none,
     `PathOrientation(tool_rotation, ko)` the tool's angular velocity, A = [Pbar J; J_omega] (6 x n),
@@ -84,8 +86,14 @@ class KinematicController(eqx.Module):
                 A, v = jnp.concatenate([A, J_o]), jnp.concatenate([v, v_o])
             if J.shape[1] == A.shape[0]:
                 return solve_small(A, v)
-            A_pinv = self.inverse(A)
             z = self.secondary(arm, theta)
+            w = arm.velocity_weights()
+            if w is not None:  # the weighted minimum norm: theta' = W zeta, |zeta| least (a mobile base)
+                A_w = A * w[None, :]
+                A_pinv = self.inverse(A_w)
+                zeta = z / w
+                return w * (A_pinv @ v + zeta - A_pinv @ (A_w @ zeta))
+            A_pinv = self.inverse(A)
             return A_pinv @ v + z - A_pinv @ (A @ z)
         if J.shape[1] != 3:
             raise ValueError("formulation 'paper' needs a non-redundant arm (3 joints); use 'consistent'")

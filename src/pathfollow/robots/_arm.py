@@ -59,6 +59,12 @@ class AbstractArm(eqx.Module):
         constraints): the null-space objectives' z."""
         return gradient
 
+    def velocity_weights(self):
+        """w (n_joints,) or None: redundancy resolution minimises |theta' / w| instead of |theta'|
+        (None: unweighted, every arm from a file; a mobile base weights each input by its velocity
+        limit, so that the wheels and the joints share the motion by their ranges)."""
+        return None
+
     def observables(self, theta, dtheta) -> dict:
         """Signals of the model for trajectory.csv beyond the joints' (a mobile base's pose,
         speeds and constraint residual): name -> scalar. None by default."""

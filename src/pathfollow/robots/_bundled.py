@@ -92,8 +92,8 @@ def ur5() -> TreeArm:
     return from_urdf(path, "tool0", home=UR5_HOME)
 
 
-#: TIAGo's torso 0.2 m up, the tool 0.58 m ahead of the axle at table height (0.76 m), clear of the limits
-TIAGO_HOME = (0.2, 1.0, -0.5, -1.5, 1.8, 0.0, 0.0, 0.0)
+#: TIAGo's torso in the middle of its 0.35 m, the tool 0.58 m ahead of the axle at table height, clear of the limits
+TIAGO_HOME = (0.175, 1.0, -0.5, -1.5, 1.8, 0.0, 0.0, 0.0)
 
 
 def tiago() -> TreeArm:

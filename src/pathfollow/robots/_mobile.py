@@ -195,6 +195,13 @@ class DifferentialDrive(AbstractArm):
     def home(self):
         return self.tree.home
 
+    def velocity_weights(self):
+        """Each input's velocity limit where it is finite, else 1: the minimum-norm eta of (36)
+        spreads the motion over the wheels and the joints by their limits (a torso that moves at
+        0.07 m/s is used little, wheels of 10 rad/s much)."""
+        vmax = self.velocity_limits
+        return jnp.where(jnp.isfinite(vmax), vmax, 1.0)
+
     def observables(self, q, eta) -> dict:
         """The base's signals: pose, forward speed v, yaw rate omega, wheel angles and rates, and
         |A(q) q'| with q' = G(q) eta (the constraint residual)."""
@@ -341,7 +348,8 @@ def platform_from_urdf(path, chain_joints) -> dict:
     their axes along the root's y, one each side (radius: the wheel link's collision cylinder,
     else the axle's height) - and `base_mass`, `base_inertia`, `base_com`: every link rigidly attached
     to the root (fixed joints, and the other joints off the chain locked at 0), composed in the root
-    frame. A file without two such wheels is a BaseError naming wheel_radius."""
+    frame; `wheel_rate_limit` the wheels' velocity limits (the smaller; inf where none). A file
+    without two such wheels is a BaseError naming wheel_radius."""
     from ._load import parse_xml
 
     root_el = parse_xml(Path(path), label=str(path))
@@ -366,8 +374,11 @@ def platform_from_urdf(path, chain_joints) -> dict:
         for cyl in link.findall("collision/geometry/cylinder"):
             radius = float(cyl.get("radius"))
         links[link.get("name")] = (mass, com, inertia, radius)
-    joints = []
+    joints, rate = [], {}
     for j in root_el.findall("joint"):
+        limit = j.find("limit")
+        velocity = float(limit.get("velocity", "inf")) if limit is not None else math.inf
+        rate[j.get("name")] = velocity if math.isfinite(velocity) and velocity > 0 else math.inf
         origin, axis = j.find("origin"), j.find("axis")
         joints.append((j.get("name"), j.get("type"), j.find("parent").get("link"), j.find("child").get("link"),
                        _xyz(None if origin is None else origin.get("xyz")), _rpy(None if origin is None else origin.get("rpy")),
@@ -407,4 +418,5 @@ def platform_from_urdf(path, chain_joints) -> dict:
     com = sum(m * c for m, c, _ in parts) / mass if mass > 0 else np.zeros(3)
     inertia = sum(I + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com)) for m, c, I in parts)
     return dict(wheel_radius=float(radius), track=track, wheel_mass=float(m_w), wheel_inertia=I_w, wheel_com=c_w,
+                wheel_rate_limit=min(rate[right[0]], rate[left[0]]),
                 base_mass=float(mass), base_com=com, base_inertia=np.asarray(inertia))

@@ -97,7 +97,8 @@ def scene_of_folder(out: Path) -> dict:
     columns = read("trajectory.csv", read_csv)
     title, status, reason = read("summary.json", _summary_fields)
     needed = ["t", "u_path", "q2", "q3", "x", "y", "z", "e_s", "e_2", "e_3",
-              *(f"theta{i}" for i in range(1, arm.n_joints + 1))]
+              *(f"theta{i}" for i in range(1, arm.n_joints + 1)),
+              *(("x_base", "y_base", "phi_base") if arm.n_coordinates > arm.n_joints else ())]
     absent = [c for c in needed if c not in columns]
     if absent or len(columns.get("t", ())) == 0:
         raise ViewError(f"{out / 'trajectory.csv'}: no rows or no columns {', '.join(absent)}")

@@ -12,7 +12,7 @@ import jax.numpy as jnp
 import numpy as np
 
 from ..geometry import TRANSPORT_POINTS, RotationMinimizingFrame
-from ..robots import RTR, LinkMesh, TreeArm, file_meshes, rtr_meshes, stick_meshes, tool_meshes
+from ..robots import RTR, DifferentialDrive, LinkMesh, TreeArm, file_meshes, rtr_meshes, stick_meshes, tool_meshes
 
 #: a page shows at most this many samples of a run (first and last kept; 300 s at 0.1 s is 3001 rows)
 MAX_SAMPLES = 1000
@@ -61,6 +61,8 @@ def arm_meshes(arm, robot=None, theta=None) -> list[LinkMesh]:
         heights = np.asarray(theta)[:, 1] if theta is not None else np.zeros(1)
         reach = float(arm.l2 + arm.l3)
         return rtr_meshes(arm, (min(0.0, float(heights.min())) - 0.3 * reach, float(heights.max()) + 0.3 * reach))
+    if isinstance(arm, DifferentialDrive):  # a mobile base: sticks between the bodies of its tree, base and wheels too
+        return stick_meshes(arm.tree)
     if arm.source is not None:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # a missing mesh was reported when the arm was read
@@ -113,12 +115,13 @@ def scene(arm, frame, columns: dict[str, np.ndarray], *, robot=None, title: str 
     end-effector's trace with its distance to the path |(q2, q3)|, and the errors."""
     rows = len(columns["t"])
     n = arm.n_joints
-    shown = ["t", "x", "y", "z", "u_path", *(f"theta{i}" for i in range(1, n + 1))]
+    base = ["x_base", "y_base", "phi_base"] if arm.n_coordinates > n else []  # a mobile base's pose, ahead of q's joints
+    shown = ["t", "x", "y", "z", "u_path", *base, *(f"theta{i}" for i in range(1, n + 1))]
     finite = np.flatnonzero(np.all([np.isfinite(np.asarray(columns[k], dtype=float)) for k in shown], axis=0))
     if len(finite) == 0:
         raise ValueError("the run has no row with finite joint positions to show")
     idx = finite[sample_indices(len(finite), max_samples)]  # a failed solve's non-finite rows left out
-    theta = np.stack([np.asarray(columns[f"theta{i}"], dtype=float)[idx] for i in range(1, n + 1)], 1)
+    theta = np.stack([np.asarray(columns[k], dtype=float)[idx] for k in (*base, *(f"theta{i}" for i in range(1, n + 1)))], 1)
     R, p = _poses(arm, theta)
     meshes = arm_meshes(arm, robot, theta)
     col = {k: np.asarray(v, dtype=float)[idx] for k, v in columns.items()}
