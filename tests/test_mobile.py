@@ -503,3 +503,21 @@ def test_the_view_moves_the_base(mobile):
     base = mobile.tree.body_names.index("base")
     np.testing.assert_allclose(s["position"][:, base, :2], q[:, :2], atol=1e-12)
     assert s["meshes"]  # sticks between the tree's bodies, the wheels' among them
+
+
+@pytest.mark.slow
+@pytest.mark.long  # TIAGo's 13-coordinate loop: minutes of CPU
+def test_tiago_drives_the_corridor():
+    """The bundled tiago-corridor, its first 6 s: the path errors decay at K_p = 1 while the base
+    drives off (the platform read from the URDF), the torso within its 0.07 m/s."""
+    from support import Columns, run_scenario
+
+    built, result = run_scenario("tiago-corridor", ["simulation.t_end=6.0"])
+    r = Columns(result)
+    assert r.status == "done", r.reason
+    assert float(built.loop.controller.model.wheel_radius) == pytest.approx(0.0985)
+    assert r.final("x_base") > 0.8 and r.peak("constraint_residual") <= 1e-10
+    assert r.peak("dtheta3") < 0.07  # the torso
+    e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
+    late = r.t >= 2.0
+    assert -np.polyfit(r.t[late], np.log(e[late]), 1)[0] == pytest.approx(1.0, rel=0.05)
