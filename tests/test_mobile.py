@@ -521,3 +521,26 @@ def test_tiago_drives_the_corridor():
     e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
     late = r.t >= 2.0
     assert -np.polyfit(r.t[late], np.log(e[late]), 1)[0] == pytest.approx(1.0, rel=0.05)
+
+
+def test_the_base_numbers_are_sweepable(tmp_path):
+    """robot.wheel_radius, robot.track, robot.base_mass set in a case: the plant's arm and the
+    controller's model alike, the wheels' centres moved with them (G and M_r change)."""
+    from pathfollow.scenario import build_loop, load_scenario
+    from pathfollow.sweep import sweepable_keys
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE))
+    _, loop = build_loop(*load_scenario(str(f), []))
+    keys = sweepable_keys(loop.n)
+    case = {"loop": loop, "arm": loop.controller.model}
+    for key, value in (("robot.wheel_radius", 0.15), ("robot.track", 0.6), ("robot.base_mass", 30.0)):
+        assert keys[key].needs == "base"
+        keys[key].apply(case, jnp.asarray(value))
+    for m in (case["loop"].plant.arm, case["loop"].controller.model, case["arm"]):
+        assert (float(m.wheel_radius), float(m.track), float(m.tree.mass[2])) == (0.15, 0.6, 30.0)
+        np.testing.assert_allclose(m.tree.body_pos[3:5], [[0, -0.3, 0.15], [0, 0.3, 0.15]])
+    _, again = build_loop(*load_scenario(str(f), ["robot.wheel_radius=0.15", "robot.track=0.6", "robot.base_mass=30.0"]))
+    fresh = again.controller.model  # the scenario built with those numbers
+    q = jnp.linspace(-1.0, 1.0, 8)
+    np.testing.assert_allclose(case["loop"].controller.model.mass_matrix(q), fresh.mass_matrix(q), atol=1e-14)

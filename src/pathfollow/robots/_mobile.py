@@ -255,6 +255,17 @@ class DifferentialDrive(AbstractArm):
     def with_inertial_parameters(self, pi):
         return eqx.tree_at(lambda m: m.tree, self, self.tree.with_inertial_parameters(pi))
 
+    def with_platform(self, wheel_radius=None, track=None, base_mass=None) -> DifferentialDrive:
+        """This mobile manipulator with another wheel radius, track or base mass (traceable: a
+        sweep's numbers; the wheels' centres move with them)."""
+        r = self.wheel_radius if wheel_radius is None else jnp.asarray(wheel_radius, dtype=float)
+        b = self.track if track is None else jnp.asarray(track, dtype=float)
+        tree = self.tree
+        pos = tree.body_pos.at[3].set(jnp.stack([0.0 * r, -0.5 * b, r])).at[4].set(jnp.stack([0.0 * r, 0.5 * b, r]))
+        mass = tree.mass if base_mass is None else tree.mass.at[2].set(jnp.asarray(base_mass, dtype=float))
+        tree = eqx.tree_at(lambda t: (t.body_pos, t.mass), tree, (pos, mass))
+        return eqx.tree_at(lambda m: (m.tree, m.wheel_radius, m.track), self, (tree, r, b))
+
     def with_payload(self, mass, com=(0.0, 0.0, 0.0)):
         return eqx.tree_at(lambda m: m.tree, self, self.tree.with_payload(mass, com))
 

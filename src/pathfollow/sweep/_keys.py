@@ -39,6 +39,23 @@ def _arm(field: str) -> Callable:
     return set_
 
 
+def _platform(field: str) -> Callable:
+    """A mobile base's number (`robots.DifferentialDrive.with_platform`): in the plant's arm, the
+    controller's model and the robot's arm that a plant key rebuilds the plant from."""
+
+    def set_(case, v):
+        import equinox as eqx
+
+        loop = case["loop"]
+        plant = (lambda l: l.plant.plant.arm) if hasattr(loop.plant, "plant") else (lambda l: l.plant.arm)
+        new = lambda m: m.with_platform(**{field: v})  # noqa: E731
+        case["loop"] = eqx.tree_at(lambda l: (plant(l), l.controller.model), loop,
+                                   (new(plant(loop)), new(loop.controller.model)))
+        if case.get("arm") is not None:
+            case["arm"] = new(case["arm"])
+    return set_
+
+
 def _at(get) -> Callable:
     def set_(case, v):
         import equinox as eqx
@@ -121,6 +138,7 @@ NEEDS = {
     "payload": "an arm that carries a payload (not the RTR)",
     "noise": "measurement noise (`plant.noise_theta` / `noise_dtheta`)",
     "adaptive": 'controller.law = "adaptive"',
+    "base": 'robot.base = "differential-drive"',
 }
 
 
@@ -148,6 +166,10 @@ SWEEPABLE: tuple[Sweepable, ...] = (
     *(Sweepable(f"robot.{k}", "rtr", f"{what}; set in the plant's arm and the controller's model alike",
                 _fixed(_arm(k)))
       for k, what in zip(ARM_KEYS, ("link length", "link length", "link mass", "link mass", "gravity"))),
+    *(Sweepable(f"robot.{k}", "base", f"{what}; in the plant's arm and the controller's model alike",
+                _fixed(_platform(k)))
+      for k, what in (("wheel_radius", "m, the driven wheels' radius"), ("track", "m, the distance between them"),
+                      ("base_mass", "kg, the base body's mass"))),
     Sweepable("path.radius", "helix", "helix radius", _fixed(_at(lambda l: _frame(l).curve.radius))),
     Sweepable("path.rise", "helix", "helix rise", _fixed(_at(lambda l: _frame(l).curve.rise))),
     Sweepable("reference.rate", "linear", "rate of s_d", _fixed(_at(lambda l: _ref(l).s_d.c1))),

@@ -200,6 +200,8 @@ def prepare(source: str, specs: list[GridSpec], overrides=(), samples=None, seed
             raise GridError(f"--grid {spec.key}: needs measurement noise (plant.noise_theta or plant.noise_dtheta)")
         if needs == "adaptive" and scenario.controller.law != "adaptive":
             raise GridError(f"--grid {spec.key}: needs controller.law = \"adaptive\"")
+        if needs == "base" and getattr(scenario.robot, "base", None) is None:
+            raise GridError(f"--grid {spec.key}: needs robot.base = \"differential-drive\"")
         if needs == "rtr" and scenario.robot.model != "rtr":
             raise GridError(f"--grid {spec.key}: needs robot.model = \"rtr\" (the scenario has {scenario.robot.model!r})")
         if spec.key.startswith("initial.offset") and scenario.initial.theta is not None:
