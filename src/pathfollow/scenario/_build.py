@@ -399,8 +399,8 @@ def resolve(scenario: Scenario, n: int, label: str, arm: AbstractArm | None = No
         raise ScenarioError(label, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
     m = n if arm is None else arm.n_coordinates  # a mobile base: x, y, phi, the wheels, the joints
     if ini.theta is not None and len(ini.theta) != m:
-        raise ScenarioError(label, "[initial] theta", f"needs {m} joint values (the arm has {m} coordinates), got "
-                                                      f"{len(ini.theta)}")
+        has = f"the arm has {n} joints" if m == n else f"x, y, phi, 2 wheels and {m - 5} joints"
+        raise ScenarioError(label, "[initial] theta", f"needs {m} joint values ({has}), got {len(ini.theta)}")
     plant, control = scenario.plant, scenario.control
     if plant.engine == "mujoco" and plant.timestep is None and control.period is not None:
         plant = plant.model_copy(update={"timestep": control.period / control.substeps})
