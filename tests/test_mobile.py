@@ -412,7 +412,10 @@ def test_tiago_on_its_wheels_agrees_with_pinocchio():
     jz = model.addJoint(jy, pin.JointModelRZ(), pin.SE3.Identity(), "phi")
     frame = model.addFrame(pin.Frame("mount", jz, 0, pin.SE3.Identity(), pin.FrameType.OP_FRAME))
     model = pin.appendModel(model, robot, frame, pin.SE3.Identity())
-    assert tuple(model.names[4:]) == ("wheel_right_joint", "wheel_left_joint", *arm.joint_names)
+    ours_names = ("x", "y", "phi", "wheel_right_joint", "wheel_left_joint", *arm.joint_names)
+    assert sorted(model.names[1:]) == sorted(ours_names)
+    ids = [model.getJointId(n) for n in ours_names]  # Pinocchio's joints in our order (it may order them otherwise)
+    perm = [model.joints[j].idx_v for j in ids]
     data = model.createData()
     r, b = float(mobile.wheel_radius), float(mobile.track)
     Q, ETA = random_states(mobile, 4, seed=5)
@@ -420,18 +423,23 @@ def test_tiago_on_its_wheels_agrees_with_pinocchio():
     tool = model.getFrameId("arm_tool_link")
     for q, eta in zip(np.asarray(Q), np.asarray(ETA)):
         lo, hi = np.asarray(mobile.tree.lower), np.asarray(mobile.tree.upper)
-        q = np.where(np.isfinite(lo), lo + (hi - lo) * (0.5 + 0.4 * np.sin(q)), q)  # inside the limits
-        q_pin = []
-        for j in range(1, model.njoints):
-            value = q[j - 1]
-            q_pin += [math.cos(value), math.sin(value)] if model.joints[j].nq == 2 else [value]
-        q_pin = np.asarray(q_pin)
+        finite = np.isfinite(lo)
+        q = np.where(finite, np.where(finite, lo, 0.0) + np.where(finite, hi - lo, 0.0) * (0.5 + 0.4 * np.sin(q)), q)
+        q_pin = np.zeros(model.nq)
+        for k, j in enumerate(ids):
+            a, value = model.joints[j].idx_q, q[k]
+            if model.joints[j].nq == 2:  # a continuous joint: (cos, sin)
+                q_pin[a:a + 2] = math.cos(value), math.sin(value)
+            else:
+                q_pin[a] = value
         G, G_dot = by_hand(q, r, b, arm.n_joints)
         dq = G @ eta
+        dq_pin = np.zeros(model.nv)
+        dq_pin[perm] = dq
         M = pin.crba(model, data, q_pin)
-        M = np.triu(M) + np.triu(M, 1).T
+        M = (np.triu(M) + np.triu(M, 1).T)[np.ix_(perm, perm)]
         M_r = G.T @ M @ G
-        bias_r = G.T @ (M @ G_dot(dq[2]) @ eta + pin.rnea(model, data, q_pin, dq, np.zeros(model.nv)))
+        bias_r = G.T @ (M @ G_dot(dq[2]) @ eta + pin.rnea(model, data, q_pin, dq_pin, np.zeros(model.nv))[perm])
         pin.framesForwardKinematics(model, data, q_pin)
         M_o, b_o, p_o = (np.asarray(x) for x in ours(jnp.asarray(q), jnp.asarray(eta)))
         assert np.abs(M_o - M_r).max() < 1e-9 * max(1.0, np.abs(M_r).max())

@@ -272,13 +272,15 @@ class DifferentialDrive(AbstractArm):
 
 def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base_inertia=(0.0, 0.0, 0.0),
                        base_com=(0.0, 0.0, 0.0), wheel_mass=0.0, wheel_inertia=(0.0, 0.0, 0.0), wheel_com=(0.0, 0.0, 0.0),
+                       left_wheel_inertia=None, left_wheel_com=None,
                        mount_xyz=(0.0, 0.0, 0.0), mount_rpy=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0),
                        wheel_rate_limit=math.inf) -> DifferentialDrive:
     """`arm` on a differential-drive base. Lengths in m, masses in kg, inertias in kg m^2 about the
     body's centre of mass in its own axes (3 principal moments or a 3 x 3 matrix): the base body
     (`base_mass`, `base_inertia`, `base_com` in the base frame), each wheel (`wheel_mass`,
     `wheel_inertia`, its axle along y, centre of mass `wheel_com` from the wheel's centre - the right
-    wheel's, the left one its mirror image in the base's x-z plane). The arm's base frame is at `mount_xyz`, turned by
+    wheel's, the left one its mirror image in the base's x-z plane unless `left_wheel_inertia`,
+    `left_wheel_com` give its own). The arm's base frame is at `mount_xyz`, turned by
     `mount_rpy` (roll, pitch, yaw, or a 3 x 3 matrix), in the base frame; `start` = (x, y, phi) is
     the base's pose in `home`; `wheel_rate_limit` (rad/s, > 0) bounds |psi'| of each wheel. Bad
     numbers raise `BaseError` naming the key."""
@@ -293,6 +295,10 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     if cw.shape != (3,) or not np.all(np.isfinite(cw)):
         raise BaseError("wheel_com", "must be 3 finite numbers (m)")
     mirror = np.diag([1.0, -1.0, 1.0])
+    Iw_left = mirror @ Iw @ mirror if left_wheel_inertia is None else _inertia(left_wheel_inertia, "wheel_inertia")
+    cw_left = mirror @ cw if left_wheel_com is None else np.asarray(left_wheel_com, dtype=float)
+    if cw_left.shape != (3,) or not np.all(np.isfinite(cw_left)):
+        raise BaseError("wheel_com", "must be 3 finite numbers (m)")
     pm = np.asarray(mount_xyz, dtype=float)
     if cb.shape != (3,) or not np.all(np.isfinite(cb)):
         raise BaseError("base_com", "must be 3 finite numbers (m)")
@@ -327,8 +333,8 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
         joint_axis=cat([ex, ey, ez, ey, ey], arm.joint_axis),
         joint_anchor=cat([zero3] * 5, arm.joint_anchor),
         mass=cat([0.0, 0.0, mb, mw, mw], arm.mass),
-        com=cat([zero3, zero3, cb, cw, mirror @ cw], arm.com),
-        inertia=cat([np.zeros((3, 3)), np.zeros((3, 3)), Ib, Iw, mirror @ Iw @ mirror], arm.inertia),
+        com=cat([zero3, zero3, cb, cw, cw_left], arm.com),
+        inertia=cat([np.zeros((3, 3)), np.zeros((3, 3)), Ib, Iw, Iw_left], arm.inertia),
         armature=cat(np.zeros(5), arm.armature),
         tool_pos=arm.tool_pos, tool_rot=arm.tool_rot, tool_offset=arm.tool_offset,
         gravity_vector=arm.gravity_vector,
@@ -354,7 +360,8 @@ def _xyz(text) -> np.ndarray:
 
 def platform_from_urdf(path, chain_joints) -> dict:
     """The differential drive of a URDF whose root link is on the floor (a base_footprint):
-    `wheel_radius`, `track`, `wheel_mass`, `wheel_inertia`, `wheel_com` from its two wheels (the right one's) - the revolute or
+    `wheel_radius`, `track`, `wheel_mass`, `wheel_inertia`, `wheel_com` (the right wheel's; the left
+    one's `left_wheel_inertia`, `left_wheel_com`) from its two wheels - the revolute or
     continuous joints off the arm's chain (`chain_joints`), attached to the root's rigid group, with
     their axes along the root's y, one each side (radius: the wheel link's collision cylinder,
     else the axle's height) - and `base_mass`, `base_inertia`, `base_com`: every link rigidly attached
@@ -423,11 +430,13 @@ def platform_from_urdf(path, chain_joints) -> dict:
     # the wheel's inertia in the base's axes (axle along y: a wheel whose axis is -y is the same body)
     m_w, c_w, I_w, _ = links[right[1]]
     I_w, c_w = right[2] @ I_w @ right[2].T, right[2] @ c_w
+    _, c_l, I_l, _ = links[left[1]]
+    I_l, c_l = left[2] @ I_l @ left[2].T, left[2] @ c_l
     parts = [(links[name][0], pose[name][1] + pose[name][0] @ links[name][1], pose[name][0] @ links[name][2] @ pose[name][0].T)
              for name in pose]
     mass = sum(m for m, _, _ in parts)
     com = sum(m * c for m, c, _ in parts) / mass if mass > 0 else np.zeros(3)
     inertia = sum(I + m * (np.dot(c - com, c - com) * np.eye(3) - np.outer(c - com, c - com)) for m, c, I in parts)
     return dict(wheel_radius=float(radius), track=track, wheel_mass=float(m_w), wheel_inertia=I_w, wheel_com=c_w,
-                wheel_rate_limit=min(rate[right[0]], rate[left[0]]),
+                left_wheel_inertia=I_l, left_wheel_com=c_l, wheel_rate_limit=min(rate[right[0]], rate[left[0]]),
                 base_mass=float(mass), base_com=com, base_inertia=np.asarray(inertia))

@@ -132,7 +132,10 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
             if source is None or source.kind != "urdf":
                 raise BaseError("wheel_radius", 'base = "differential-drive" needs wheel_radius and track [m] (only an '
                                                 "arm from a URDF with two wheels gives them)")
-            given = {**platform_from_urdf(source.file, arm.joint_names), **given}
+            platform = platform_from_urdf(source.file, arm.joint_names)
+            if "wheel_inertia" in given:  # the wheels given by hand: the left one mirrors the right one
+                platform.pop("left_wheel_inertia"), platform.pop("left_wheel_com")
+            given = {**platform, **given}
         return differential_drive(arm, mount_xyz=(0.0, 0.0, 0.0) if mount is None else mount.xyz,
                                   mount_rpy=(0.0, 0.0, 0.0) if mount is None else mount.rpy,
                                   start=robot.base_start or (0.0, 0.0, 0.0), **given)
