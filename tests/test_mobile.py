@@ -552,3 +552,15 @@ def test_the_base_numbers_are_sweepable(tmp_path):
     fresh = again.controller.model  # the scenario built with those numbers
     q = jnp.linspace(-1.0, 1.0, 8)
     np.testing.assert_allclose(case["loop"].controller.model.mass_matrix(q), fresh.mass_matrix(q), atol=1e-14)
+
+
+def test_noisy_measurement_of_a_mobile_base(mobile):
+    """Sensor noise on the joints (wheels and arm); the base's pose ahead of them unchanged."""
+    from pathfollow.plants import NoisyMeasurement, RigidBodyPlant
+
+    plant = NoisyMeasurement.seeded(RigidBodyPlant(mobile), 1e-3, 1e-2, seed=3)
+    state = plant.sample(plant.init(mobile.home, jnp.zeros(mobile.n_joints)), 1)
+    theta, dtheta = plant.measure(state)
+    assert theta.shape == (8,) and dtheta.shape == (5,)
+    np.testing.assert_array_equal(theta[:3], mobile.home[:3])
+    assert np.all(np.asarray(theta[3:]) != np.asarray(mobile.home[3:])) and np.all(np.asarray(dtheta) != 0)

@@ -55,7 +55,8 @@ class NoisyMeasurement(AbstractPlant):
     def measure(self, state: NoisyState):
         theta, dtheta = self.plant.measure(state.inner)
         n = self.n_joints
-        return theta + state.noise[:n], dtheta + state.noise[n:]
+        # on the joints (a mobile base: the wheels' and the arm's; its pose x, y, phi ahead of them exact)
+        return theta.at[theta.shape[0] - n:].add(state.noise[:n]), dtheta + state.noise[n:]
 
     def actuate(self, torque):
         return self.plant.actuate(torque)
