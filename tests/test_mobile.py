@@ -564,3 +564,10 @@ def test_noisy_measurement_of_a_mobile_base(mobile):
     assert theta.shape == (8,) and dtheta.shape == (5,)
     np.testing.assert_array_equal(theta[:3], mobile.home[:3])
     assert np.all(np.asarray(theta[3:]) != np.asarray(mobile.home[3:])) and np.all(np.asarray(dtheta) != 0)
+
+
+def test_the_mujoco_plant_refuses_a_mobile_base_in_one_line(tmp_path):
+    """Not built yet (wheels in contact with a floor): the MuJoCo plant says so, exit 2."""
+    res = runner.invoke(app, ["run", "mobile-helix", "--out", str(tmp_path / "out"), "--no-view", "--set",
+                              "plant.engine=mujoco", "--set", "control.period=0.001"])
+    one_line(res, "[plant] engine", "no file for MuJoCo")
