@@ -260,6 +260,7 @@ GOOD_BASE = ('base = "differential-drive"\nwheel_radius = 0.1\ntrack = 0.5\nbase
     (GOOD_BASE.replace("track = 0.5", "track = -1.0"), ["[robot] track", "greater than 0"]),
     (GOOD_BASE.replace("[0.1, 0.0, 0.3]", "[0.1, nan, 0.3]"), ["[robot] mount"]),
     (GOOD_BASE + "\nwheel_rate_limit = 0.0", ["[robot] wheel_rate_limit", "greater than 0"]),
+    (GOOD_BASE + "\nbase_speed_limit = -1.0", ["[robot] base_speed_limit", "greater than 0"]),
     ("wheel_radius = 0.1\ntrack = 0.5", ["[robot] wheel_radius", 'base = "differential-drive"']),
     ('base = "differential-drive"\nwheel_radius = 0.1', ["[robot] track", "needs wheel_radius and track"]),
     ('base = "differential-drive"', ["[robot] wheel_radius", "needs wheel_radius and track"]),  # a DH table: no wheels
@@ -571,3 +572,19 @@ def test_the_mujoco_plant_refuses_a_mobile_base_in_one_line(tmp_path):
     res = runner.invoke(app, ["run", "mobile-helix", "--out", str(tmp_path / "out"), "--no-view", "--set",
                               "plant.engine=mujoco", "--set", "control.period=0.001"])
     one_line(res, "[plant] engine", "no file for MuJoCo")
+
+
+def test_the_platform_velocity_limits_stop_a_run(tmp_path):
+    """base_speed_limit, base_yaw_rate_limit: the margin min(v_max - |v|, omega_max - |omega|) is one of
+    the loop's velocity_limit stop conditions."""
+    from pathfollow.scenario import build_loop, load_scenario
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE + "\nbase_speed_limit = 0.5\nbase_yaw_rate_limit = 0.4"))
+    _, loop = build_loop(*load_scenario(str(f), []))
+    model = loop.controller.model
+    eta = jnp.array([3.0, 1.0, 0.0, 0.0, 0.0])  # v = 0.2 m/s, omega = 0.4 rad/s (r = 0.1, b = 0.5)
+    assert float(model.base_velocity_margin(model.home, eta)) == pytest.approx(0.0, abs=1e-15)
+    assert float(model.base_velocity_margin(model.home, 2 * eta)) == pytest.approx(-0.4)
+    names = [name for name, _, _ in loop.stop_conditions(0.0)]
+    assert names.count("velocity_limit") == 2  # the wheels' and the arm's rates, the base's v and omega

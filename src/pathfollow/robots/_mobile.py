@@ -110,6 +110,8 @@ class DifferentialDrive(AbstractArm):
     track: Float[Array, ""]
     wheel_rate_limit: Float[Array, ""]
     arm_velocity_limits: Float[Array, " n"]
+    speed_limit: Float[Array, ""] = eqx.field(default_factory=lambda: jnp.asarray(jnp.inf))
+    yaw_rate_limit: Float[Array, ""] = eqx.field(default_factory=lambda: jnp.asarray(jnp.inf))
 
     # -- sizes ----------------------------------------------------------------------------------
 
@@ -195,6 +197,13 @@ class DifferentialDrive(AbstractArm):
     def home(self):
         return self.tree.home
 
+    def base_velocity_margin(self, q, eta):
+        """min(v_max - |v|, omega_max - |omega|) of the base: a run stops where it is negative
+        (`velocity_limit`; +inf without limits)."""
+        r = self.wheel_radius
+        v, omega = 0.5 * r * (eta[0] + eta[1]), r * (eta[0] - eta[1]) / self.track
+        return jnp.minimum(self.speed_limit - jnp.abs(v), self.yaw_rate_limit - jnp.abs(omega))
+
     def velocity_weights(self):
         """Each input's velocity limit where it is finite, else 1: the minimum-norm eta of (36)
         spreads the motion over the wheels and the joints by their limits (a torso that moves at
@@ -274,7 +283,7 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
                        base_com=(0.0, 0.0, 0.0), wheel_mass=0.0, wheel_inertia=(0.0, 0.0, 0.0), wheel_com=(0.0, 0.0, 0.0),
                        left_wheel_inertia=None, left_wheel_com=None,
                        mount_xyz=(0.0, 0.0, 0.0), mount_rpy=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0),
-                       wheel_rate_limit=math.inf) -> DifferentialDrive:
+                       wheel_rate_limit=math.inf, speed_limit=math.inf, yaw_rate_limit=math.inf) -> DifferentialDrive:
     """`arm` on a differential-drive base. Lengths in m, masses in kg, inertias in kg m^2 about the
     body's centre of mass in its own axes (3 principal moments or a 3 x 3 matrix): the base body
     (`base_mass`, `base_inertia`, `base_com` in the base frame), each wheel (`wheel_mass`,
@@ -282,7 +291,8 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     wheel's, the left one its mirror image in the base's x-z plane unless `left_wheel_inertia`,
     `left_wheel_com` give its own). The arm's base frame is at `mount_xyz`, turned by
     `mount_rpy` (roll, pitch, yaw, or a 3 x 3 matrix), in the base frame; `start` = (x, y, phi) is
-    the base's pose in `home`; `wheel_rate_limit` (rad/s, > 0) bounds |psi'| of each wheel. Bad
+    the base's pose in `home`; `wheel_rate_limit` (rad/s, > 0) bounds |psi'| of each wheel,
+    `speed_limit` (m/s) |v| and `yaw_rate_limit` (rad/s) |omega| of the base (a run stops there). Bad
     numbers raise `BaseError` naming the key."""
     if not isinstance(arm, TreeArm):
         raise BaseError("model", f"a mobile base carries an arm with a kinematic tree (a file, a DH table or a bundled "
@@ -311,6 +321,9 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     limit = float(wheel_rate_limit)
     if not limit > 0:
         raise BaseError("wheel_rate_limit", f"must be > 0, got {limit!r}")
+    for key, value in (("base_speed_limit", speed_limit), ("base_yaw_rate_limit", yaw_rate_limit)):
+        if not float(value) > 0:
+            raise BaseError(key, f"must be > 0, got {float(value)!r}")
     n = arm.n_joints
     f = lambda x: np.asarray(x, dtype=float)  # noqa: E731
     eye, zero3 = np.eye(3), np.zeros(3)
@@ -345,7 +358,8 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
         source=None,
     )
     return DifferentialDrive(tree=tree, wheel_radius=jnp.asarray(r), track=jnp.asarray(b),
-                             wheel_rate_limit=jnp.asarray(limit), arm_velocity_limits=jnp.asarray(f(arm.velocity_limits)))
+                             wheel_rate_limit=jnp.asarray(limit), arm_velocity_limits=jnp.asarray(f(arm.velocity_limits)),
+                             speed_limit=jnp.asarray(float(speed_limit)), yaw_rate_limit=jnp.asarray(float(yaw_rate_limit)))
 
 
 # -- the platform from a URDF: its wheels and the links fixed to its root ------------------------------

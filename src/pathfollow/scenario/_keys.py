@@ -129,6 +129,10 @@ KEY_DOCS: dict[str, KeyDoc] = {
                           "frame: at `xyz`, turned by `rpy` (R = Rz(yaw) Ry(pitch) Rx(roll)); finite"),
     "robot.base_start": KeyDoc('[x, y, φ]', '[0, 0, 0]', 'm, rad', "the base's pose in the home posture (the seed "
                                "of the start's inverse kinematics)"),
+    "robot.base_speed_limit": KeyDoc('number > 0', 'none', 'm/s', "|v| of the base: a run stops at it "
+                                     "(`velocity_limit`)"),
+    "robot.base_yaw_rate_limit": KeyDoc('number > 0', 'none', 'rad/s', "|ω| of the base: a run stops at it "
+                                        "(`velocity_limit`)"),
     "robot.wheel_rate_limit": KeyDoc('number > 0', 'none', 'rad/s', "|ψ̇| of each wheel: a run stops at it "
                                      "(`velocity_limit`)"),
     "robot.convention": KeyDoc(

@@ -158,6 +158,9 @@ class ClosedLoop(eqx.Module):
             vmax = getattr(ctrl.model, "velocity_limits", None)
             if vmax is not None:
                 conds.append(("velocity_limit", lambda t, k, s: jnp.min(vmax - jnp.abs(k.dtheta)), {}))
+            base = getattr(ctrl.model, "base_velocity_margin", None)  # a mobile base's speed and yaw-rate limits
+            if base is not None:
+                conds.append(("velocity_limit", lambda t, k, s: base(k.theta, k.dtheta), {}))
         conds += self._end_conditions()
         for name, g, values in frame.stop_conditions(u_start):
             conds.append((name, lambda t, k, s, g=g: g(k.point, s.u), values))
