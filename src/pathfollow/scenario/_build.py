@@ -47,7 +47,7 @@ from ..geometry import (
     make_foot,
 )
 from ..plants import PLANTS, AbstractPlant, NoisyMeasurement
-from ..robots import ARMS, AbstractArm, ArmFileError
+from ..robots import ARMS, AbstractArm, ArmFileError, BaseError, differential_drive, platform_from_urdf
 from ..simulation import (
     AbstractMethod,
     ClosedLoop,
@@ -125,6 +125,33 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
     """[robot] as an arm model: the factory `robots.ARMS[model]` registers, called with the
     [robot] keys its kind takes; `variant` overrides the RTR's (the controller's model_variant).
     A file that cannot be read as an arm is a ScenarioError naming the key and the element."""
+    arm = _make_fixed_arm(robot, variant, label)
+    if getattr(robot, "base", None) is None:
+        return arm
+    mount = robot.mount
+    keys = ("wheel_radius", "track", "base_mass", "base_inertia", "base_com", "wheel_mass", "wheel_inertia",
+            "wheel_rate_limit")
+    given = {k: getattr(robot, k) for k in keys if getattr(robot, k) is not None}
+    given.update({k[5:]: getattr(robot, k) for k in ("base_speed_limit", "base_yaw_rate_limit")
+                  if getattr(robot, k) is not None})
+    try:
+        if "wheel_radius" not in given:  # the platform from the arm's URDF: its wheels, the links fixed to its root
+            source = getattr(arm, "source", None)
+            if source is None or source.kind != "urdf":
+                raise BaseError("wheel_radius", 'base = "differential-drive" needs wheel_radius and track [m] (only an '
+                                                "arm from a URDF with two wheels gives them)")
+            platform = platform_from_urdf(source.file, arm.joint_names)
+            if "wheel_inertia" in given:  # the wheels given by hand: the left one mirrors the right one
+                platform.pop("left_wheel_inertia"), platform.pop("left_wheel_com")
+            given = {**platform, **given}
+        return differential_drive(arm, mount_xyz=(0.0, 0.0, 0.0) if mount is None else mount.xyz,
+                                  mount_rpy=(0.0, 0.0, 0.0) if mount is None else mount.rpy,
+                                  start=robot.base_start or (0.0, 0.0, 0.0), **given)
+    except BaseError as err:
+        raise ScenarioError(label, f"[robot] {err.key}", str(err).partition(": ")[2]) from None
+
+
+def _make_fixed_arm(robot, variant: str | None, label: str) -> AbstractArm:
     kind = ARMS[robot.model]
     keys = kind_keys(robot, ARMS, "model")
     if variant is not None:
@@ -139,6 +166,9 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
         key = key or next((k for k in ("file", "joints") if k in kind.keys), "model")
         if element == "tool_rotation" and "tool_rotation" in kind.keys:
             key = "tool_rotation"
+        if getattr(robot, "base", None) is not None and "floating base" in str(err):
+            raise ScenarioError(label, "[robot] base", f"the arm's file already has a floating base ({element}): "
+                                                       "remove its free joint to put the arm on wheels") from None
         raise ScenarioError(label, f"[robot] {key}", str(err)) from None
     except ValueError as err:
         raise ScenarioError(label, *_keyed(err, "robot", kind.keys, "model")) from None
@@ -456,8 +486,10 @@ def resolve(scenario: Scenario, n: int, label: str, arm: AbstractArm | None = No
     dtheta = [0.0] * n if ini.dtheta is None else ini.dtheta
     if len(dtheta) != n:
         raise ScenarioError(label, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
-    if ini.theta is not None and len(ini.theta) != n:
-        raise ScenarioError(label, "[initial] theta", f"needs {n} joint values (the arm has {n} joints), got {len(ini.theta)}")
+    m = n if arm is None else arm.n_coordinates  # a mobile base: x, y, phi, the wheels, the joints
+    if ini.theta is not None and len(ini.theta) != m:
+        has = f"the arm has {n} joints" if m == n else f"x, y, phi, 2 wheels and {m - 5} joints"
+        raise ScenarioError(label, "[initial] theta", f"needs {m} joint values ({has}), got {len(ini.theta)}")
     plant, control = scenario.plant, scenario.control
     if plant.engine == "mujoco" and plant.timestep is None and control.period is not None:
         plant = plant.model_copy(update={"timestep": control.period / control.substeps})

@@ -84,6 +84,25 @@ def _rtr_number(field: str) -> Callable[[Case, object], None]:
         plant = (lambda l: l.plant.plant.arm) if noisy else (lambda l: l.plant.arm)
         case["loop"] = eqx.tree_at(lambda l: (getattr(plant(l), field), getattr(l.controller.model, field)),
                                    case["loop"], (v, v))
+        case["arm"] = eqx.tree_at(lambda a: getattr(a, field), case["arm"], v)  # a plant key starts from it
+    return place
+
+
+def _platform_number(field: str) -> Callable[[Case, object, int | None], None]:
+    """A mobile base's number (`robots.DifferentialDrive.with_platform`): in the plant's arm, the
+    controller's model and the robot's arm that a plant key makes the plant's arm from."""
+
+    def place(case, v, i=None):
+        import equinox as eqx
+
+        from ..plants import NoisyMeasurement
+
+        loop = case["loop"]
+        plant = (lambda l: l.plant.plant.arm) if isinstance(loop.plant, NoisyMeasurement) else (lambda l: l.plant.arm)
+        new = lambda m: m.with_platform(**{field: v})  # noqa: E731
+        case["loop"] = eqx.tree_at(lambda l: (plant(l), l.controller.model), loop,
+                                   (new(plant(loop)), new(loop.controller.model)))
+        case["arm"] = new(case["arm"])
     return place
 
 
@@ -139,6 +158,10 @@ def _rtr(scenario, loop) -> bool:
     return scenario.robot.model == "rtr"
 
 
+def _base(scenario, loop) -> bool:
+    return scenario.robot.base is not None
+
+
 def _helix(scenario, loop) -> bool:
     return scenario.path.type == "helix"
 
@@ -182,6 +205,10 @@ NUMBERS: tuple[Number, ...] = (
     *(Number(f"robot.{k}", f"{what}; set in the plant's arm and the controller's model alike", _rtr_number(k),
              _rtr, 'robot.model = "rtr"')
       for k, what in zip(ARM_NUMBERS, ("link length", "link length", "link mass", "link mass", "gravity"))),
+    *(Number(f"robot.{k}", f"{what}; in the plant's arm and the controller's model alike", _platform_number(k),
+             _base, 'robot.base = "differential-drive"')
+      for k, what in (("wheel_radius", "m, the driven wheels' radius"), ("track", "m, the distance between them"),
+                      ("base_mass", "kg, the base body's mass"))),
     Number("path.radius", "helix radius", _loop_leaf(lambda l: _frame(l).curve.radius), _helix, 'path.type = "helix"'),
     Number("path.rise", "helix rise", _loop_leaf(lambda l: _frame(l).curve.rise), _helix, 'path.type = "helix"'),
     Number("path.projection_gain", "the free foot point's pull towards the end effector",

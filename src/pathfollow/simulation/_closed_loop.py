@@ -52,6 +52,9 @@ class Signals(eqx.Module):
     frame_observables: dict
     e_rot: Float[Array, ""] | None  # the tool's orientation error |e_R| [rad] (None: no orientation task)
     saturated: Array | None  # per joint: the plant received less than commanded (None: no torque limit)
+    # the model's own signals (a mobile base's pose, speeds, constraint residual): values in the order of the names
+    model_observables: tuple = ()
+    model_observable_names: tuple[str, ...] = eqx.field(static=True, default=())
 
 
 class ClosedLoop(eqx.Module):
@@ -101,6 +104,7 @@ class ClosedLoop(eqx.Module):
         """Stages 1-4: `actuation`, then energy (39), (40) and the margins."""
         k, (ds, du, dframe), ref, dref, torque = self.actuation(t, state)
         ctrl, frame = self.controller, self.frame
+        observed = ctrl.model.observables(k.theta, k.dtheta)
         limit = getattr(self.plant, "torque_limit", None)
         saturated = None if limit is None else jnp.abs(ctrl.law(k.theta, k.dtheta, ref, dref, state.controller)) > limit
         de = k.dtheta - ref
@@ -125,6 +129,8 @@ class ClosedLoop(eqx.Module):
             e_rot=None if isinstance(ctrl.kinematic.orientation, FreeOrientation) else jnp.linalg.norm(
                 ctrl.kinematic.orientation.error(ctrl.model, k.theta, k.point)),
             saturated=saturated,
+            model_observables=tuple(observed.values()),
+            model_observable_names=tuple(observed),
         )
 
     def __call__(self, t, state: LoopState, args=None) -> LoopState:
@@ -154,6 +160,9 @@ class ClosedLoop(eqx.Module):
             vmax = getattr(ctrl.model, "velocity_limits", None)
             if vmax is not None:
                 conds.append(("velocity_limit", lambda t, k, s: jnp.min(vmax - jnp.abs(k.dtheta)), {}))
+            base = getattr(ctrl.model, "base_velocity_margin", None)  # a mobile base's speed and yaw-rate limits
+            if base is not None:
+                conds.append(("velocity_limit", lambda t, k, s: base(k.theta, k.dtheta), {}))
         conds += self._end_conditions()
         for name, g, values in frame.stop_conditions(u_start):
             conds.append((name, lambda t, k, s, g=g: g(k.point, s.u), values))

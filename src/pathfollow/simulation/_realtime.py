@@ -22,6 +22,7 @@ import time
 import jax
 import numpy as np
 
+from ..plants import NoisyState
 from ._controller import Controller
 from ._mujoco import _engine, _with_joints
 from ._sampled import DEFAULT_SUBSTEPS
@@ -76,6 +77,9 @@ class _JaxRobot:
     def sync(self):
         pass
 
+    def close(self):
+        pass
+
 
 class _MuJoCoRobot:
     """MuJoCo as the robot (`plants.MuJoCoPlant`, or one in `NoisyMeasurement`)."""
@@ -84,7 +88,7 @@ class _MuJoCoRobot:
         self.loop_plant, self.engine = plant, _engine(plant)
         self.steps = self.engine.steps(period, DEFAULT_SUBSTEPS)
         self.sim = self.engine.simulator(period / self.steps)
-        joints = state0.inner if hasattr(state0, "inner") else state0
+        joints = state0.inner if isinstance(state0, NoisyState) else state0
         self.sim.reset(np.asarray(joints.theta), np.asarray(joints.dtheta))
         # a noisy plant draws its noise in JAX; MuJoCo's own state is read as it is (no JAX call)
         self._read = None if plant is self.engine else jax.jit(lambda s, th, dth, k: (lambda r: (r, *plant.measure(r)))(
@@ -171,8 +175,7 @@ def realtime_loop(ctrl: Controller, loop, state0, duration: float, *, engine: st
             held = torque  # a late torque reaches the robot at the next tick
             robot.sync()
     finally:
-        if hasattr(robot, "close"):
-            robot.close()
+        robot.close()
     return RealtimeRun(period=period, deadline=deadline, t=np.asarray(t_s), latency=np.asarray(lat),
                        missed=np.asarray(miss, dtype=bool), lateness=np.asarray(late), e=np.asarray(es),
                        torque=np.asarray(us), outcome=outcome, wall_s=time.perf_counter() - start)
