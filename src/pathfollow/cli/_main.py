@@ -129,7 +129,8 @@ def run(
         str,
         typer.Argument(
             help="A scenario file (TOML) or a bundled name: paper-linear, paper-quadratic, overshoot, "
-            "erratum, panda-helix, ur5-circle, line, inflection, waypoints, weld-seam, far-start, mobile-helix (see `pathfollow scenarios`).",
+            "erratum, panda-helix, ur5-circle, line, inflection, waypoints, weld-seam, weld-seam-fastest, far-start, "
+            "mobile-helix, tiago-corridor (see `pathfollow scenarios`).",
             show_default=False,
         ),
     ],
