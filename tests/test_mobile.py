@@ -535,17 +535,16 @@ def test_tiago_drives_the_corridor():
 def test_the_base_numbers_are_sweepable(tmp_path):
     """robot.wheel_radius, robot.track, robot.base_mass set in a case: the plant's arm and the
     controller's model alike, the wheels' centres moved with them (G and M_r change)."""
-    from pathfollow.scenario import build_loop, load_scenario
-    from pathfollow.sweep import sweepable_keys
+    from pathfollow.scenario import build_loop, load_scenario, numbers_of, sweepable_keys
 
     f = tmp_path / "mobile.toml"
     f.write_text(mobile_scenario(GOOD_BASE))
-    _, loop = build_loop(*load_scenario(str(f), []))
+    resolved, loop = build_loop(*load_scenario(str(f), []))
     keys = sweepable_keys(loop.n)
     case = {"loop": loop, "arm": loop.controller.model}
     for key, value in (("robot.wheel_radius", 0.15), ("robot.track", 0.6), ("robot.base_mass", 30.0)):
-        assert keys[key].needs == "base"
-        keys[key].apply(case, jnp.asarray(value))
+        assert key in numbers_of(resolved, loop) and keys[key].needs == 'robot.base = "differential-drive"'
+        keys[key].place(case, jnp.asarray(value), None)
     for m in (case["loop"].plant.arm, case["loop"].controller.model, case["arm"]):
         assert (float(m.wheel_radius), float(m.track), float(m.tree.mass[2])) == (0.15, 0.6, 30.0)
         np.testing.assert_allclose(m.tree.body_pos[3:5], [[0, -0.3, 0.15], [0, 0.3, 0.15]])
