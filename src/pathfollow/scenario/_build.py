@@ -5,6 +5,8 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import functools
+import inspect
 import io
 
 import diffrax
@@ -68,6 +70,25 @@ from ._load import ScenarioError
 from ._schema import Scenario, kind_keys
 
 
+def _labelled(builder):
+    """A public builder whose ScenarioErrors name the scenario: the builders raise them with the
+    key alone (`ScenarioError(None, key, message)`), and they get the `label` argument's name as
+    they leave the entry point that was given one (one place, not a label threaded through every
+    builder; called without a label, the error names the key alone)."""
+    signature = inspect.signature(builder)
+
+    @functools.wraps(builder)
+    def labelled(*args, **kwargs):
+        try:
+            return builder(*args, **kwargs)
+        except ScenarioError as err:
+            given = signature.bind(*args, **kwargs).arguments
+            if err.source is not None or "label" not in given:  # named already, or by the caller's caller
+                raise
+            raise err.about(given["label"]) from None
+    return labelled
+
+
 @dataclasses.dataclass
 class Built:
     """Everything `simulate` needs, built from one scenario. `scenario` is resolved: lists with
@@ -121,11 +142,12 @@ def _keyed(err: Exception, section: str, keys, fallback: str) -> tuple[str, str]
     return f"[{section}] {fallback}", text
 
 
-def make_arm(robot, variant: str | None = None, label: str = "scenario") -> AbstractArm:
+@_labelled
+def make_arm(robot, variant: str | None = None, label: str | None = None) -> AbstractArm:
     """[robot] as an arm model: the factory `robots.ARMS[model]` registers, called with the
     [robot] keys its kind takes; `variant` overrides the RTR's (the controller's model_variant).
     A file that cannot be read as an arm is a ScenarioError naming the key and the element."""
-    arm = _make_fixed_arm(robot, variant, label)
+    arm = _make_fixed_arm(robot, variant)
     if getattr(robot, "base", None) is None:
         return arm
     mount = robot.mount
@@ -148,10 +170,10 @@ def make_arm(robot, variant: str | None = None, label: str = "scenario") -> Abst
                                   mount_rpy=(0.0, 0.0, 0.0) if mount is None else mount.rpy,
                                   start=robot.base_start or (0.0, 0.0, 0.0), **given)
     except BaseError as err:
-        raise ScenarioError(label, f"[robot] {err.key}", str(err).partition(": ")[2]) from None
+        raise ScenarioError(None, f"[robot] {err.key}", str(err).partition(": ")[2]) from None
 
 
-def _make_fixed_arm(robot, variant: str | None, label: str) -> AbstractArm:
+def _make_fixed_arm(robot, variant: str | None) -> AbstractArm:
     kind = ARMS[robot.model]
     keys = kind_keys(robot, ARMS, "model")
     if variant is not None:
@@ -159,7 +181,7 @@ def _make_fixed_arm(robot, variant: str | None, label: str) -> AbstractArm:
     try:
         return kind.factory(**keys)
     except ImportError as err:  # a bundled arm without example-robot-data installed
-        raise ScenarioError(label, "[robot] model", str(err)) from None
+        raise ScenarioError(None, "[robot] model", str(err)) from None
     except ArmFileError as err:
         element = getattr(err, "element", "")
         key = next((k for k in kind.keys if k in ("end_effector", "locked") and element.startswith(k)), None)
@@ -167,19 +189,19 @@ def _make_fixed_arm(robot, variant: str | None, label: str) -> AbstractArm:
         if element == "tool_rotation" and "tool_rotation" in kind.keys:
             key = "tool_rotation"
         if getattr(robot, "base", None) is not None and "floating base" in str(err):
-            raise ScenarioError(label, "[robot] base", f"the arm's file already has a floating base ({element}): "
+            raise ScenarioError(None, "[robot] base", f"the arm's file already has a floating base ({element}): "
                                                        "remove its free joint to put the arm on wheels") from None
-        raise ScenarioError(label, f"[robot] {key}", str(err)) from None
+        raise ScenarioError(None, f"[robot] {key}", str(err)) from None
     except ValueError as err:
-        raise ScenarioError(label, *_keyed(err, "robot", kind.keys, "model")) from None
+        raise ScenarioError(None, *_keyed(err, "robot", kind.keys, "model")) from None
 
 
-def read_points(file: str, label: str) -> np.ndarray:
+def read_points(file: str) -> np.ndarray:
     """The x, y, z columns of a CSV file (a header naming them; other columns are ignored) as an
     N x 3 array [m]; a missing, empty or non-numeric file is a ScenarioError naming [path] file and
     the line, never the line's text (the file may be anything the scenario names)."""
     def bad(message):
-        return ScenarioError(label, "[path] file", f"{file}: {message}")
+        return ScenarioError(None, "[path] file", f"{file}: {message}")
 
     try:
         text = read_limited(file).decode("utf-8")
@@ -214,7 +236,8 @@ def read_points(file: str, label: str) -> np.ndarray:
     return np.asarray(points, dtype=float)
 
 
-def make_curve(path, label: str = "scenario") -> AbstractCurve:
+@_labelled
+def make_curve(path, label: str | None = None) -> AbstractCurve:
     """[path] as a curve; bad geometry (repeated points, a collinear arc, a corner without blend,
     ...) is a ScenarioError naming the key."""
     if path.type == "helix":
@@ -232,16 +255,17 @@ def make_curve(path, label: str = "scenario") -> AbstractCurve:
         if path.type == "segments":
             moves = [m.model_dump(exclude_none=True) for m in path.move]
             return Segments(path.start, moves, blend=path.blend)
-        return SmoothingSpline(read_points(path.file, label), path.tolerance)
+        return SmoothingSpline(read_points(path.file), path.tolerance)
     except ValueError as err:
         if isinstance(err, ScenarioError):
             raise
-        raise ScenarioError(label, f"[path] {key}", str(err)) from None
+        raise ScenarioError(None, f"[path] {key}", str(err)) from None
 
 
-def make_frame(path, simulation, label: str = "scenario") -> AbstractPathFrame:
+@_labelled
+def make_frame(path, simulation, label: str | None = None) -> AbstractPathFrame:
     """[path] as a path frame on its curve: the factory `geometry.FRAMES[frame]` registers."""
-    curve = make_curve(path, label)
+    curve = make_curve(path)
     kind = FRAMES[path.frame]
     try:
         return kind.factory(curve, tube=_num(simulation.tube), u0=_num(path_start(path)),
@@ -249,7 +273,7 @@ def make_frame(path, simulation, label: str = "scenario") -> AbstractPathFrame:
     except ValueError as err:
         if isinstance(err, ScenarioError):
             raise
-        raise ScenarioError(label, *_keyed(err, "path", kind.keys, "frame")) from None
+        raise ScenarioError(None, *_keyed(err, "path", kind.keys, "frame")) from None
 
 
 def make_foot_of(path) -> AbstractFoot:
@@ -258,7 +282,8 @@ def make_foot_of(path) -> AbstractFoot:
     return make_foot(path.projection, gain)
 
 
-def make_reference(ref, s0: float = 0.0, curve: AbstractCurve | None = None, label: str = "scenario") -> Reference:
+@_labelled
+def make_reference(ref, s0: float = 0.0, curve: AbstractCurve | None = None, label: str | None = None) -> Reference:
     """[reference] as xi_d(t); a profile runs from the start's s0 to the end of the (open) path."""
     if ref.s_d == "linear":
         # as a quadratic with c2 = 0, so that linear and quadratic cases batch together
@@ -268,41 +293,41 @@ def make_reference(ref, s0: float = 0.0, curve: AbstractCurve | None = None, lab
     elif ref.s_d == "profile":
         length = None if curve is None else curve.length()
         if length is None or curve.closed:
-            raise ScenarioError(label, "[reference] s_d", '"profile" runs to the end of an open path (type line, '
+            raise ScenarioError(None, "[reference] s_d", '"profile" runs to the end of an open path (type line, '
                                 "waypoints, segments or points); this path has no end: use linear or an expression")
         if not 0.0 <= s0 < length:
-            raise ScenarioError(label, "[initial] s0", f"must lie on the path, in [0, {length:.6g}) m, for a profile")
+            raise ScenarioError(None, "[initial] s0", f"must lie on the path, in [0, {length:.6g}) m, for a profile")
         s_d = Profile(s0=_num(s0), s1=_num(length), v_max=_num(ref.v_max), a_max=_num(ref.a_max),
                       tolerance=_num(ref.tolerance))
     elif ref.s_d == "time-optimal":
         # a placeholder at rest at s0: `with_time_optimal` plans the real one on the built loop
-        time_optimal_span(ref, s0, curve, label)
+        time_optimal_span(ref, s0, curve)
         s_d = Quadratic(c0=_num(s0), c1=_num(0.0), c2=_num(0.0))
     else:
         s_d = Expression(function=parse_expression(ref.s_d, "t"), text=ref.s_d)
     return Reference(s_d=s_d, q2d=_num(ref.q2d), q3d=_num(ref.q3d))
 
 
-def time_optimal_span(ref, s0: float, curve: AbstractCurve | None, label: str) -> tuple[float, float]:
+def time_optimal_span(ref, s0: float, curve: AbstractCurve | None) -> tuple[float, float]:
     """(s0, s1) of a time-optimal s_d: from the start to the end of an open path, or to [reference]
     s_end where given (needed where the path has no end); a closed path is refused."""
     length = None if curve is None else curve.length()
     if curve is not None and curve.closed:
-        raise ScenarioError(label, "[reference] s_d", '"time-optimal" runs from rest to rest to the end of an open '
+        raise ScenarioError(None, "[reference] s_d", '"time-optimal" runs from rest to rest to the end of an open '
                                                       "path; this path is closed (no end): use linear or an expression")
     if ref.s_end is None and length is None:
-        raise ScenarioError(label, "[reference] s_end", '"time-optimal" on a path with no end needs s_end, the arc '
+        raise ScenarioError(None, "[reference] s_end", '"time-optimal" on a path with no end needs s_end, the arc '
                                                         "length [m] where the motion ends at rest")
     s1 = float(length) if ref.s_end is None else float(ref.s_end)
     if length is not None and s1 > float(length):
-        raise ScenarioError(label, "[reference] s_end", f"must lie on the path, <= its length {float(length):.6g} m")
+        raise ScenarioError(None, "[reference] s_end", f"must lie on the path, <= its length {float(length):.6g} m")
     if not (s1 > s0 and s0 >= 0.0):
-        raise ScenarioError(label, "[initial] s0" if ref.s_end is None else "[reference] s_end",
+        raise ScenarioError(None, "[initial] s0" if ref.s_end is None else "[reference] s_end",
                             f"the time-optimal motion needs 0 <= s0 < s_end: s0 = {s0:g} m, s_end = {s1:.6g} m")
     return s0, s1
 
 
-def _file_limits(value, arm: AbstractArm, attribute: str, key: str, what: str, label: str):
+def _file_limits(value, arm: AbstractArm, attribute: str, key: str, what: str):
     """A per-joint limit of [reference] time-optimal: the arm file's ("model"), none ("none"), or
     the numbers given (1 or n)."""
     n = arm.n_joints
@@ -311,51 +336,51 @@ def _file_limits(value, arm: AbstractArm, attribute: str, key: str, what: str, l
     if value == "model":
         limits = getattr(arm, attribute, None)
         if limits is None:
-            raise ScenarioError(label, f"[reference] {key}", f'"model": {type(arm).__name__} gives no {what} limits; '
+            raise ScenarioError(None, f"[reference] {key}", f'"model": {type(arm).__name__} gives no {what} limits; '
                                                             'give one number per joint (or "none")')
         names = getattr(arm, "joint_names", None) or [f"joint{i + 1}" for i in range(n)]
         missing = [name for name, v in zip(names, np.asarray(limits)) if not (np.isfinite(v) and v > 0)]
         if missing:
-            raise ScenarioError(label, f"[reference] {key}", f'"model": joint{"s" if len(missing) > 1 else ""} '
+            raise ScenarioError(None, f"[reference] {key}", f'"model": joint{"s" if len(missing) > 1 else ""} '
                                 f"{', '.join(missing)} (of {n}) {'have' if len(missing) > 1 else 'has'} no {what} limit "
                                 "in the arm's file; give one number per joint")
         return np.asarray(limits, dtype=float)
-    return np.asarray(per_joint(value, n, f"[reference] {key}", label), dtype=float)
+    return np.asarray(per_joint(value, n, f"[reference] {key}"), dtype=float)
 
 
-def time_optimal_limits(ref, arm: AbstractArm, label: str) -> Limits:
+def time_optimal_limits(ref, arm: AbstractArm) -> Limits:
     """[reference] limits of a time-optimal s_d, resolved against the arm (its file's where "model")."""
-    return Limits(velocity=_file_limits(ref.velocity_limit, arm, "velocity_limits", "velocity_limit", "velocity", label),
-                  acceleration=_file_limits(ref.acceleration_limit, arm, "", "acceleration_limit", "acceleration", label),
-                  torque=_file_limits(ref.torque_limit, arm, "effort_limits", "torque_limit", "effort", label),
+    return Limits(velocity=_file_limits(ref.velocity_limit, arm, "velocity_limits", "velocity_limit", "velocity"),
+                  acceleration=_file_limits(ref.acceleration_limit, arm, "", "acceleration_limit", "acceleration"),
+                  torque=_file_limits(ref.torque_limit, arm, "effort_limits", "torque_limit", "effort"),
                   v_max=ref.v_max, safety=ref.safety)
 
 
-def with_time_optimal(scenario: Scenario, loop: ClosedLoop, label: str) -> ClosedLoop:
+def with_time_optimal(scenario: Scenario, loop: ClosedLoop) -> ClosedLoop:
     """The loop with its time-optimal s_d planned (`control.time_optimal_reference`): the nominal
     path from the start's posture on the path at s0 (the scenario's elbow and seed, offset 0), the
     controller's model and kinematic law."""
     ref, ini = scenario.reference, scenario.initial
     model, kinematic = loop.controller.model, loop.controller.kinematic
-    s0, s1 = time_optimal_span(ref, ini.s0, kinematic.frame.curve, label)
-    limits = time_optimal_limits(ref, model, label)
+    s0, s1 = time_optimal_span(ref, ini.s0, kinematic.frame.curve)
+    limits = time_optimal_limits(ref, model)
     start = dict(start_arguments(scenario), offset=(0.0, 0.0), theta=None, dtheta=None)
     try:
         on_path = initial_state(loop, **start)
     except InitialStateError as err:
         section, _, key = err.key.partition(".")
-        raise ScenarioError(label, f"[{section}]" + (f" {key}" if key else ""),
+        raise ScenarioError(None, f"[{section}]" + (f" {key}" if key else ""),
                             f"the time-optimal plan's start on the path: {err}") from None
     names = getattr(model, "joint_names", None)
     try:
         reference, _ = time_optimal_reference(kinematic, model, loop.plant.measure(on_path.plant)[0], on_path.u, s0, s1,
                                               limits, points=ref.grid, tolerance=ref.tolerance, names=names)
     except TimeOptimalError as err:
-        raise ScenarioError(label, err.key, str(err)) from None
+        raise ScenarioError(None, err.key, str(err)) from None
     return eqx.tree_at(lambda l: l.controller.kinematic.reference, loop, reference)
 
 
-def make_orientation(task, ctl, model: AbstractArm, label: str) -> AbstractOrientationTask:
+def make_orientation(task, ctl, model: AbstractArm) -> AbstractOrientationTask:
     """[task] as the orientation rows of (36): none, or the tool held relative to the path frame."""
     if task.orientation == "free":
         return FreeOrientation()
@@ -364,11 +389,11 @@ def make_orientation(task, ctl, model: AbstractArm, label: str) -> AbstractOrien
         R = R if R.shape == (3, 3) else np.asarray(tool_rotation_from_rpy(*R))
         orientation = PathOrientation(tool_rotation=jnp.asarray(R), ko=_num(ctl.ko))
     except ValueError as err:
-        raise ScenarioError(label, "[task] tool_rotation", str(err)) from None
+        raise ScenarioError(None, "[task] tool_rotation", str(err)) from None
     try:
         orientation.check(model)
     except ValueError as err:
-        raise ScenarioError(label, "[task] orientation", str(err)) from None
+        raise ScenarioError(None, "[task] orientation", str(err)) from None
     return orientation
 
 
@@ -394,7 +419,7 @@ def plant_arm(arm: AbstractArm, mass_scale=None, payload_mass=None, payload_com=
     return arm
 
 
-def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) -> AbstractPlant:
+def make_plant(plant, arm: AbstractArm, robot=None, control=None) -> AbstractPlant:
     """[plant] as the simulated arm: the factory `plants.PLANTS[engine]` registers, given the
     robot's arm with a payload or scaled masses where given (a model error the controller does not
     know), its torque limit, and the [plant] keys its kind takes; noisy measurement wraps it.
@@ -402,13 +427,13 @@ def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) ->
     n = arm.n_joints
     kind = PLANTS[plant.engine]
     if kind.option("sampled") and (control is None or control.period is None):
-        raise ScenarioError(label, "[plant] engine", f'"{plant.engine}" runs sampled control: set [control] period '
+        raise ScenarioError(None, "[plant] engine", f'"{plant.engine}" runs sampled control: set [control] period '
                                                     '(e.g. 1e-3 s), or use engine = "jax"')
-    scale = None if plant.mass_scale is None else per_joint(plant.mass_scale, n, "[plant] mass_scale", label)
+    scale = None if plant.mass_scale is None else per_joint(plant.mass_scale, n, "[plant] mass_scale")
     if scale is not None and not type(arm).takes_mass_scale:
-        raise ScenarioError(label, "[plant] mass_scale", f"not supported for {type(arm).__name__}")
+        raise ScenarioError(None, "[plant] mass_scale", f"not supported for {type(arm).__name__}")
     if plant.payload is not None and not type(arm).takes_payload:
-        raise ScenarioError(label, "[plant] payload", 'needs an arm from a file, a DH table or a bundled arm (the RTR: '
+        raise ScenarioError(None, "[plant] payload", 'needs an arm from a file, a DH table or a bundled arm (the RTR: '
                                                      "use mass_scale)")
     payload = (None, None) if plant.payload is None else (plant.payload.mass, plant.payload.com)
     simulated = plant_arm(arm, scale, *payload)
@@ -416,57 +441,57 @@ def make_plant(plant, arm: AbstractArm, label: str, robot=None, control=None) ->
     if plant.torque_limit == "model":
         effort = getattr(arm, "effort_limits", None)
         if effort is None:
-            raise ScenarioError(label, "[plant] torque_limit", f'"model": {type(arm).__name__} gives no effort limits; '
+            raise ScenarioError(None, "[plant] torque_limit", f'"model": {type(arm).__name__} gives no effort limits; '
                                                               "give one number per joint")
         names = getattr(arm, "joint_names", None) or [f"joint{i + 1}" for i in range(n)]
         unlimited = [name for name, e in zip(names, np.asarray(effort)) if not np.isfinite(e)]
         if unlimited:
             several = len(unlimited) > 1
-            raise ScenarioError(label, "[plant] torque_limit", f'"model": joint{"s" if several else ""} '
+            raise ScenarioError(None, "[plant] torque_limit", f'"model": joint{"s" if several else ""} '
                                 f"{', '.join(unlimited)} (of {n}) {'have' if several else 'has'} no effort limit (a "
                                 'URDF\'s effort="0", or none given, means none); give one number per joint')
         limit = jnp.asarray(effort, dtype=float)
     elif plant.torque_limit is not None:
-        limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit", label), dtype=float)
+        limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit"), dtype=float)
     keys = kind_keys(plant, PLANTS, "engine")
     if "damping" in keys:
-        keys["damping"] = make_damping(plant, arm, label)
+        keys["damping"] = make_damping(plant, arm)
     try:
         simulated_plant = kind.factory(simulated, model=arm, torque_limit=limit, mass_scale=scale,
                                        payload=None if plant.payload is None else payload,
                                        period=None if control is None else control.period,
                                        substeps=None if control is None else control.substeps, **keys)
     except ArmFileError as err:
-        raise ScenarioError(label, "[plant] engine", str(err)) from None
+        raise ScenarioError(None, "[plant] engine", str(err)) from None
     except ValueError as err:
-        raise ScenarioError(label, *_keyed(err, "plant", kind.keys, "engine")) from None
+        raise ScenarioError(None, *_keyed(err, "plant", kind.keys, "engine")) from None
     if plant.noise_theta is None and plant.noise_dtheta is None:
         return simulated_plant
-    sigma_theta = per_joint(plant.noise_theta or [0.0], n, "[plant] noise_theta", label)
-    sigma_dtheta = per_joint(plant.noise_dtheta or [0.0], n, "[plant] noise_dtheta", label)
+    sigma_theta = per_joint(plant.noise_theta or [0.0], n, "[plant] noise_theta")
+    sigma_dtheta = per_joint(plant.noise_dtheta or [0.0], n, "[plant] noise_dtheta")
     return NoisyMeasurement.seeded(simulated_plant, sigma_theta, sigma_dtheta, seed=plant.seed)
 
 
-def make_damping(plant, arm: AbstractArm, label: str):
+def make_damping(plant, arm: AbstractArm):
     """[plant] damping for the JAX plant: the arm file's ("model") or the numbers given; None."""
     if plant.damping is None:
         return None
     if plant.damping == "model":
         damping = getattr(arm, "damping", None)
         if damping is None:
-            raise ScenarioError(label, "[plant] damping", f'"model": {type(arm).__name__} has no joint damping from a '
+            raise ScenarioError(None, "[plant] damping", f'"model": {type(arm).__name__} has no joint damping from a '
                                                          "file; give one number per joint")
         return jnp.asarray(damping, dtype=float)
-    return jnp.asarray(per_joint(plant.damping, arm.n_joints, "[plant] damping", label), dtype=float)
+    return jnp.asarray(per_joint(plant.damping, arm.n_joints, "[plant] damping"), dtype=float)
 
 
-def per_joint(values: list[float], n: int, key: str, label: str, what: str = "joint") -> list[float]:
+def per_joint(values: list[float], n: int, key: str, what: str = "joint") -> list[float]:
     """One number for every joint (or other `what`), or n numbers; anything else names the key."""
     if len(values) == 1:
         return list(values) * n
     if len(values) != n:
         has = f"the arm has {n} joints" if what == "joint" else f"one per {what}"
-        raise ScenarioError(label, key, f"needs 1 or {n} entries ({has}), got {len(values)}")
+        raise ScenarioError(None, key, f"needs 1 or {n} entries ({has}), got {len(values)}")
     return list(values)
 
 
@@ -474,22 +499,23 @@ def per_joint(values: list[float], n: int, key: str, label: str, what: str = "jo
 RTR_KD = 50.0
 
 
-def resolve(scenario: Scenario, n: int, label: str, arm: AbstractArm | None = None) -> Scenario:
+@_labelled
+def resolve(scenario: Scenario, n: int, label: str | None = None, arm: AbstractArm | None = None) -> Scenario:
     """The scenario with per-joint lists of n entries (K_d broadcast, theta' zero if left out) and
     MuJoCo's timestep (period / substeps if left out). K_d left out: the RTR's RTR_KD, an arm from
     a file's from its inertia (`control.damping_gains` of `arm`, made from [robot] where not given)."""
     ctl, ini = scenario.controller, scenario.initial
     kd = ctl.kd
     if kd is None:
-        kd = [RTR_KD] if scenario.robot.model == "rtr" else damping_gains(arm or make_arm(scenario.robot, label=label))
-    kd = per_joint(kd, n, "[controller] kd", label)
+        kd = [RTR_KD] if scenario.robot.model == "rtr" else damping_gains(arm or make_arm(scenario.robot))
+    kd = per_joint(kd, n, "[controller] kd")
     dtheta = [0.0] * n if ini.dtheta is None else ini.dtheta
     if len(dtheta) != n:
-        raise ScenarioError(label, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
+        raise ScenarioError(None, "[initial] dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {len(dtheta)}")
     m = n if arm is None else arm.n_coordinates  # a mobile base: x, y, phi, the wheels, the joints
     if ini.theta is not None and len(ini.theta) != m:
         has = f"the arm has {n} joints" if m == n else f"x, y, phi, 2 wheels and {m - 5} joints"
-        raise ScenarioError(label, "[initial] theta", f"needs {m} joint values ({has}), got {len(ini.theta)}")
+        raise ScenarioError(None, "[initial] theta", f"needs {m} joint values ({has}), got {len(ini.theta)}")
     plant, control = scenario.plant, scenario.control
     if plant.engine == "mujoco" and plant.timestep is None and control.period is not None:
         plant = plant.model_copy(update={"timestep": control.period / control.substeps})
@@ -497,48 +523,49 @@ def resolve(scenario: Scenario, n: int, label: str, arm: AbstractArm | None = No
                                        "initial": ini.model_copy(update={"dtheta": dtheta}), "plant": plant})
 
 
-def build_loop(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop]:
+@_labelled
+def build_loop(scenario: Scenario, label: str | None = None) -> tuple[Scenario, ClosedLoop]:
     """The resolved scenario and its closed loop (no start yet)."""
-    scenario, loop, _ = _assemble(scenario, label)
+    scenario, loop, _ = _assemble(scenario)
     return scenario, loop
 
 
-def _assemble(scenario: Scenario, label: str) -> tuple[Scenario, ClosedLoop, AbstractArm]:
+def _assemble(scenario: Scenario) -> tuple[Scenario, ClosedLoop, AbstractArm]:
     """`build_loop`, and the robot's own arm (before the plant's model errors)."""
     rb, ctl, sim = scenario.robot, scenario.controller, scenario.simulation
-    arm = make_arm(rb, label=label)
+    arm = make_arm(rb)
     if arm.n_joints < 3:
-        raise ScenarioError(label, "[robot]", f"a 3-D position task needs at least 3 joints; the arm has {arm.n_joints}")
+        raise ScenarioError(None, "[robot]", f"a 3-D position task needs at least 3 joints; the arm has {arm.n_joints}")
     if ctl.model_variant is not None and "variant" not in ARMS[rb.model].keys:
-        raise ScenarioError(label, "[controller] model_variant", 'only for robot.model = "rtr"')
+        raise ScenarioError(None, "[controller] model_variant", 'only for robot.model = "rtr"')
     if ctl.formulation == "paper" and arm.n_joints != 3:
-        raise ScenarioError(label, "[controller] formulation", f'"paper" needs 3 joints (the paper\'s P is square); '
+        raise ScenarioError(None, "[controller] formulation", f'"paper" needs 3 joints (the paper\'s P is square); '
                                    f'the arm has {arm.n_joints}: use "consistent"')
     if ctl.formulation == "paper" and scenario.path.projection != "orthogonal":
-        raise ScenarioError(label, "[path] projection", f'"{scenario.path.projection}" needs formulation = "consistent" '
+        raise ScenarioError(None, "[path] projection", f'"{scenario.path.projection}" needs formulation = "consistent" '
                                    "(the paper's P, R are the orthogonal projection's by construction)")
-    scenario = resolve(scenario, arm.n_joints, label, arm)
+    scenario = resolve(scenario, arm.n_joints, arm=arm)
     ctl = scenario.controller
-    frame = make_frame(scenario.path, sim, label)
-    reference = make_reference(scenario.reference, scenario.initial.s0, frame.curve, label)
+    frame = make_frame(scenario.path, sim)
+    reference = make_reference(scenario.reference, scenario.initial.s0, frame.curve)
     for t in (0.0, sim.t_end):
         xi, dxi = reference.xi_d_and_rate(t)
         if not (np.all(np.isfinite(np.asarray(xi))) and np.all(np.isfinite(np.asarray(dxi)))):
-            raise ScenarioError(label, "[reference] s_d", f"s_d or its rate is not finite at t = {t:g} s")
-    model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant, label)
-    orientation = make_orientation(scenario.task, ctl, model, label)
+            raise ScenarioError(None, "[reference] s_d", f"s_d or its rate is not finite at t = {t:g} s")
+    model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant)
+    orientation = make_orientation(scenario.task, ctl, model)
     kinematic = KinematicController(frame=frame, orientation=orientation, reference=reference, kp=jnp.asarray(ctl.kp),
                                     formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
                                     foot=make_foot_of(scenario.path), **make_redundancy(ctl, arm.n_joints))
-    controller = make_controller(ctl, model, kinematic, sim, label)
-    plant = make_plant(scenario.plant, arm, label, robot=rb, control=scenario.control)
+    controller = make_controller(ctl, model, kinematic, sim)
+    plant = make_plant(scenario.plant, arm, robot=rb, control=scenario.control)
     loop = ClosedLoop(plant=plant, controller=controller)
     if scenario.reference.s_d == "time-optimal":
-        loop = with_time_optimal(scenario, loop, label)
+        loop = with_time_optimal(scenario, loop)
     return scenario, loop, arm
 
 
-def make_controller(ctl, model: AbstractArm, kinematic, sim, label: str) -> AbstractDynamicController:
+def make_controller(ctl, model: AbstractArm, kinematic, sim) -> AbstractDynamicController:
     """[controller] law: the computed-torque law (37) or the adaptive law over the parameters in
     `adapt` (default: all of the model's) with Gamma = `gamma`."""
     common = dict(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
@@ -548,16 +575,16 @@ def make_controller(ctl, model: AbstractArm, kinematic, sim, label: str) -> Abst
     try:
         names = model.inertial_parameter_names()
     except NotImplementedError as exc:
-        raise ScenarioError(label, "[controller] law", str(exc)) from None
+        raise ScenarioError(None, "[controller] law", str(exc)) from None
     wanted = names if ctl.adapt is None else ctl.adapt
     unknown = [a for a in wanted if a not in names]
     if unknown:
         shown = ", ".join(names[:12]) + (f", ... ({len(names)} in all)" if len(names) > 12 else "")
-        raise ScenarioError(label, "[controller] adapt", f"{unknown[0]!r} is not an inertial parameter of the model; "
+        raise ScenarioError(None, "[controller] adapt", f"{unknown[0]!r} is not an inertial parameter of the model; "
                                                          f"valid: {shown}")
     if len(set(wanted)) != len(wanted):
-        raise ScenarioError(label, "[controller] adapt", "names a parameter twice")
-    gamma = per_joint(ctl.gamma, len(wanted), "[controller] gamma", label, what="adapted parameter")
+        raise ScenarioError(None, "[controller] adapt", "names a parameter twice")
+    gamma = per_joint(ctl.gamma, len(wanted), "[controller] gamma", what="adapted parameter")
     return AdaptiveController(**common, gamma=jnp.asarray(gamma, dtype=float),
                               adapted=[names.index(a) for a in wanted])
 
@@ -582,30 +609,31 @@ def path_u0(scenario: Scenario) -> float:
     return path_start(scenario.path)
 
 
-def check_control(scenario: Scenario, label: str) -> None:
+def check_control(scenario: Scenario) -> None:
     """[control] period against the horizon, the output step and the controller's modes."""
     period, sim = scenario.control.period, scenario.simulation
     if period is None:
         noisy = [k for k in ("noise_theta", "noise_dtheta") if getattr(scenario.plant, k) is not None]
         if noisy:
-            raise ScenarioError(label, f"[plant] {noisy[0]}", "measurement noise is drawn at each sample of a sampled "
+            raise ScenarioError(None, f"[plant] {noisy[0]}", "measurement noise is drawn at each sample of a sampled "
                                                              "controller: set [control] period too")
         return
     if period > sim.t_end:
-        raise ScenarioError(label, "[control] period", f"must not exceed t_end = {sim.t_end:g} s")
+        raise ScenarioError(None, "[control] period", f"must not exceed t_end = {sim.t_end:g} s")
     ratio = sim.output_dt / period
     if round(ratio) < 1 or abs(ratio - round(ratio)) > 1e-9 * max(ratio, 1.0):
-        raise ScenarioError(label, "[control] period", f"output_dt = {sim.output_dt:g} s must be a multiple of it")
+        raise ScenarioError(None, "[control] period", f"output_dt = {sim.output_dt:g} s must be a multiple of it")
     if scenario.controller.formulation == "paper" and scenario.controller.near_path == "switch":
-        raise ScenarioError(label, "[control] period", 'sampled control has no mode switch: use formulation = '
+        raise ScenarioError(None, "[control] period", 'sampled control has no mode switch: use formulation = '
                                                        '"consistent" (or near_path = "stop")')
 
 
-def build(scenario: Scenario, label: str) -> Built:
+@_labelled
+def build(scenario: Scenario, label: str | None = None) -> Built:
     """Raises ScenarioError (naming `label` and the key) for scenarios that cannot be simulated."""
-    scenario, loop, arm = _assemble(scenario, label)
+    scenario, loop, arm = _assemble(scenario)
     sim = scenario.simulation
-    check_control(scenario, label)
+    check_control(scenario)
     u0 = path_u0(scenario)
     try:
         r0 = np.asarray(loop.frame.curve.position(jnp.asarray(u0)))
@@ -614,8 +642,8 @@ def build(scenario: Scenario, label: str) -> Built:
         state0 = initial_state(loop, **start_arguments(scenario))
     except InitialStateError as err:
         section, _, key = err.key.partition(".")
-        raise ScenarioError(label, f"[{section}]" + (f" {key}" if key else ""), str(err)) from None
+        raise ScenarioError(None, f"[{section}]" + (f" {key}" if key else ""), str(err)) from None
     if not all(np.all(np.isfinite(np.asarray(x))) for x in (*loop.plant.measure(state0.plant), state0.s, state0.u)):
-        raise ScenarioError(label, "[initial]", "the initial state is not finite")
+        raise ScenarioError(None, "[initial]", "the initial state is not finite")
     return Built(scenario=scenario, loop=loop, state0=state0, arm=arm, solver=default_solver(),
                  stepsize_controller=default_stepsize_controller(rtol=sim.rtol, atol=sim.atol))

@@ -20,11 +20,15 @@ BUNDLED = resources.files("pathfollow.scenario") / "bundled"
 class ScenarioError(PathfollowError, ValueError):
     """Bad input: `str(err)` is one line naming the file and the key, and what would be valid."""
 
-    def __init__(self, source: str, key: str | None, message: str):
+    def __init__(self, source: str | None, key: str | None, message: str):
         self.source, self.key, self.message = source, key, message
-        self.file = str(source)
-        where = f"{source}: " + (f"{key}: " if key else "")
+        self.file = None if source is None else str(source)
+        where = ("" if source is None else f"{source}: ") + (f"{key}: " if key else "")
         super().__init__(where + message)
+
+    def about(self, source: str) -> ScenarioError:
+        """This error, naming the scenario `source` (a builder raises it with the key alone)."""
+        return ScenarioError(source, self.key, self.message)
 
 
 #: Setting one of these with --set clears the listed keys (unless they are set too).
