@@ -111,13 +111,14 @@ def test_the_built_loop_of_a_formula_scenario_is_equal_when_built_again():
 def test_a_second_tune_neither_traces_nor_compiles_and_tunes_alike(tmp_path):
     """`pathfollow tune` twice with one cache: the first exports its run, its optimizer step and
     its convergence test, the second takes all three from the cache (tune.json's program_cache:
-    hits only) and another K_p bound is the same program; both tune as a tune without a cache."""
+    hits only), and another number of the scenario (K_d) is the same program; both tune as a tune
+    without a cache. (The parameters' bounds are part of the structure: other bounds, other programs.)"""
     args = ["tune", "paper-linear", "--param", "controller.kp=0.01:0.5", "--iterations", "2", "--set",
             "simulation.t_end=2", "--no-figures"]
     outs = []
-    for i, (cache, bounds) in enumerate([(True, None), (True, None), (True, "0.02:0.4"), (False, None)]):
+    for i, (cache, sets) in enumerate([(True, []), (True, []), (True, ["--set", "controller.kd=40"]), (False, [])]):
         out = tmp_path / f"out{i}"
-        call = [a if bounds is None or not a.startswith("controller.kp=") else f"controller.kp={bounds}" for a in args]
+        call = args + sets
         env = _env(tmp_path / "cache") if cache else {**_env(), "PATHFOLLOW_NO_CACHE": "1"}
         proc = subprocess.run([sys.executable, "-m", "pathfollow.cli", *call, "--out", str(out)], capture_output=True,
                               text=True, timeout=900, env=env)
