@@ -7,7 +7,8 @@
 # make browser: Debian's chromium where none is installed (apt-get, as root); the browser tests skip, saying
 #               so, where it cannot be installed
 # make test-long: the long tier (pytest -m long: 7-joint end-to-end runs, the paper's figures, MuJoCo on the
-#               Panda, Dask, the robustness study; ~3 minutes); .ci/run runs make test, then make test-long
+#               Panda, Dask, the robustness study, TIAGo, the time-optimal weld seam, 64 far starts; ~16 minutes);
+#               .ci/run runs make test, then make test-long
 # make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
 # make lint:    ruff over src, tests, bench and examples
 # make docs:    regenerate docs/reference/ (scenario keys, columns, outcomes, sweepable keys, public names) from the
