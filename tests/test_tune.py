@@ -213,3 +213,26 @@ def test_python_api_takes_a_scenario_and_raises_one_line_errors():
         tune(scenario, ["controller.kp=0.2:0.1"])
     with pytest.raises(TuneError, match="no such objective"):
         tune(scenario, ["controller.kp"], "fastest")
+
+
+def test_the_sampled_objective_runs_the_robots_step_as_simulate_sampled_does():
+    # tune's sampled run and simulate_sampled both run simulation.controller_step at each sample:
+    # the errors and torques at the samples agree to rounding (not only to the discretisation)
+    from pathfollow.scenario import build
+
+    # a long period (one RK4 step): an integration of the foot point other than the step's differs
+    # by ~1e-11 m here (the tuner's own loop before issue 20 did)
+    sets = ["simulation.t_end=1", "control.period=0.05", "control.substeps=1", "simulation.output_dt=0.05",
+            "initial.offset=[0.02, 0.0]"]
+    scenario, label = load_scenario("paper-linear", sets)
+    result = build(scenario, label).simulate()
+    tpl = make_template(scenario, label)
+    ts = sample_times(1.0, 0.05, 0.05)
+    run = jax.jit(lambda: run_case(tpl, {}, jnp.asarray(1.0), ts, 100_000, TOL, WIDTH))()
+    n = min(len(result.t), ts.shape[0])
+    assert n >= 20
+    np.testing.assert_allclose(np.asarray(run.t)[:n], result.t[:n], rtol=0, atol=1e-15)
+    assert np.max(np.abs(np.asarray(run.e)[:n] - result.signals.e[:n])) < 1e-14
+    assert np.max(np.abs(np.asarray(run.torque)[:n] - result.signals.torque[:n])) < 1e-9 * np.max(
+        np.abs(result.signals.torque[:n]))
+    assert np.max(np.abs(result.signals.e[:n])) > 1e-3  # the start's offset: the errors compared are not zero

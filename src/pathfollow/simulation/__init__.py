@@ -37,12 +37,8 @@ from ._realtime import RealtimeRun, realtime_loop
 from ._result import Result
 from ._sampled import (
     DEFAULT_SUBSTEPS,
-    control_sample,
     describe_sampled,
-    held_step,
-    held_torque_field,
     sample_rows,
-    sampled_period,
     simulate_sampled,
 )
 from ._solve import (
@@ -103,9 +99,6 @@ __all__ = [
     "describe_sampled",
     "describe_solver",
     "export_controller",
-    "control_sample",
-    "held_step",
-    "held_torque_field",
     "initial_state",
     "kind_of",
     "measured",
@@ -116,7 +109,6 @@ __all__ = [
     "run_metrics_sampled",
     "realtime_loop",
     "sample_rows",
-    "sampled_period",
     "simulate",
     "simulate_batch",
     "simulate_mujoco",

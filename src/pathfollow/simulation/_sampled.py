@@ -17,7 +17,6 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..plants import rk4_steps
 from ._closed_loop import ClosedLoop
 from ._controller import check_sampleable, controller_state, controller_step, measured
 from ._outcome import code_of, describe
@@ -27,66 +26,6 @@ from ._state import LoopState
 
 #: RK4 steps per period unless told otherwise
 DEFAULT_SUBSTEPS = 10
-
-
-def held_torque_field(loop: ClosedLoop, t, state: LoopState, torque) -> LoopState:
-    """d(state)/dt with the plant's torque held: the plant's `vector_field` at `torque`, and the
-    foot point's and the frame state's rates from the measured joint velocities
-    (`ClosedLoop.velocities`; the controller is not evaluated here)."""
-    ds, du, dframe = loop.velocities(loop.kinematics(state), state, t)
-    return LoopState(plant=loop.plant.vector_field(t, state.plant, torque), s=ds, u=du, frame=dframe,
-                     controller=jax.tree.map(jnp.zeros_like, state.controller))
-
-
-def held_step(loop: ClosedLoop, t, state: LoopState, torque, dt, substeps: int) -> LoopState:
-    """The loop's state after `dt` with `torque` held: `substeps` classical RK4 steps of
-    h = dt / substeps on `held_torque_field` (`plants.rk4_steps`, as `AbstractPlant.step`)."""
-    return rk4_steps(lambda ti, y: held_torque_field(loop, ti, y, torque), t, state, dt, substeps)
-
-
-def control_sample(loop: ClosedLoop, t, state: LoopState, period):
-    """What a sampled controller does with the plant as read at a sample (`state`, after
-    `AbstractPlant.sample`: e.g. its measurement noise drawn): the torque to hold until the next
-    sample, and its own state there (an adaptive law's estimate: one Euler step of its rate over
-    the period, as a discrete-time implementation updates it). Returns (torque, the controller's
-    next state)."""
-    k, _, ref, dref, torque = loop.actuation(t, state)
-    rate = loop.controller.state_rate(k.theta, k.dtheta, ref, dref, state.controller)
-    return torque, jax.tree.map(lambda x, r: x + period * r, state.controller, rate)
-
-
-def sampled_period(loop: ClosedLoop, t, state: LoopState, period, substeps: int, k=0):
-    """One sample and period: the plant read at sample k (its noise held over the period),
-    `control_sample`, then the state at t + period with that torque held and the controller's
-    next state. Returns (torque, next state)."""
-    state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
-    torque, controller = control_sample(loop, t, state, period)
-    return torque, dataclasses.replace(held_step(loop, t, state, torque, period, substeps), controller=controller)
-
-
-def _fired(loop: ClosedLoop, conds, t, state, g_prev):
-    """One flag per condition (in `conds`' order): a real condition fires when its sign differs
-    from its sign at the previous sample (diffrax's rule; g > 0 while the run may go on, so this is
-    g <= 0 for a condition positive at the start), a boolean one when it holds. Also the real
-    values, for the next sample."""
-    vals = loop.condition_values(conds, t, state)
-    flags, real, j = [], [], 0
-    for v in vals:
-        v = jnp.asarray(v)
-        if jnp.issubdtype(v.dtype, jnp.bool_):
-            flags.append(v)
-        else:
-            v = v.astype(float)
-            flags.append(jnp.sign(v) != jnp.sign(g_prev[j]))
-            real.append(v)
-            j += 1
-    return flags, real
-
-
-def initial_values(loop: ClosedLoop, conds, state0: LoopState) -> list:
-    """The real-valued conditions' values at sample 0 (the signs `_fired` compares with)."""
-    vals = (jnp.asarray(v) for v in loop.condition_values(conds, jnp.asarray(0.0), state0))
-    return [v.astype(float) for v in vals if not jnp.issubdtype(v.dtype, jnp.bool_)]
 
 
 def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, substeps: int):
@@ -192,9 +131,10 @@ def simulate_sampled(
     substeps: int = DEFAULT_SUBSTEPS,
     exported=None,
 ) -> Result:
-    """Sampled control: the torque (`ClosedLoop.actuation`) is computed at t_k = k period from the
-    state there and held over [t_k, t_k+1) while the plant, the foot point (s, u) and the frame's
-    state are integrated by `substeps` RK4 steps of h = period / substeps (`held_step`). The run
+    """Sampled control: the torque is computed at t_k = k period by the robot's step
+    (`controller_step`, from the plant as measured there) and held over [t_k, t_k+1) while the
+    plant is integrated by `substeps` RK4 steps of h = period / substeps (`AbstractPlant.step`);
+    the step advances the foot point (s, u) and the frame's state from the samples. The run
     covers floor(t_end / period) periods (it ends at the last sample not after t_end). The stop
     conditions are evaluated at each sample; one that fires ends the run there (the state is
     frozen from then on and the stop sample is the last row). Output: the samples at multiples of

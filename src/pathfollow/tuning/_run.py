@@ -7,7 +7,8 @@ online checkpointing: O(log max_steps) stored states, the steps between them rec
 backward pass for any number of parameters; the gradient is that of the discretised solve, the
 step sizes taken as given - exact where the continuous adjoint would only approximate it).
 Sampled control: a `jax.lax.scan` over the periods, each a checkpointed (`jax.checkpoint`)
-sample and fixed-step RK4: exactly differentiable. No events: the stop conditions are checked on
+period of the plant's fixed-step RK4 and the robot's step (`simulation.controller_step`, as
+`simulate_sampled`): exactly differentiable. No events: the stop conditions are checked on
 the samples afterwards (a run that would have stopped is flagged, not cut short: a shorter
 integral must not look better)."""
 
@@ -23,14 +24,14 @@ import numpy as np
 from jax.flatten_util import ravel_pytree
 from jaxtyping import Array
 
-from ..plants import rk4_steps
 from ..simulation import (
     ClosedLoop,
     LoopState,
     code_of,
-    control_sample,
+    controller_state,
+    controller_step,
     default_solver,
-    held_torque_field,
+    measured,
     output_times,
 )
 from ..sweep import Template, apply_case, case_start
@@ -123,27 +124,47 @@ def _continuous(loop: ClosedLoop, state0, case, tpl: Template, t_end, ts, max_st
 
 
 def _sampled(loop: ClosedLoop, state0, period, n_periods: int, substeps: int, tol, width) -> Run:
-    """Sampled control as `simulation.simulate_sampled` runs it (the plant read at each sample,
-    `control_sample`, the torque held over the period under RK4) for `n_periods` periods, the
-    integrands integrated by the same RK4 steps; the samples are the periods' starts."""
+    """Sampled control as `simulation.simulate_sampled` runs it - the plant integrated over each
+    period with the torque held (`AbstractPlant.step`), read at the next sample (its noise drawn),
+    and the robot's own step there (`simulation.controller_step`: the foot point advanced from the
+    measurements, the law's estimate, the torque, the stop flags) - as a `jax.lax.scan` of
+    checkpointed periods (exactly differentiable; not cut short at a stop: the first sample whose
+    flags fire gives the outcome). The samples are the periods' starts; the integrals are the
+    trapezoidal rule over the samples 0 .. n_periods (the errors are known at the samples only)."""
+    m = measured(loop)
+    read0 = loop.plant.sample(state0.plant, 0)
+    c0 = controller_state(loop, jnp.zeros(()), dataclasses.replace(state0, plant=read0), state0.u)
+    torque0, c0, signals0 = controller_step(m, c0, jnp.zeros(()), *loop.plant.measure(read0))
+    conds = m.stop_conditions(state0.u)
+    boolean = [jnp.issubdtype(jnp.asarray(v).dtype, jnp.bool_) for v in m.condition_values(
+        conds, jnp.asarray(0.0), c0.loop_state())]
 
     @jax.checkpoint
     def one_period(carry, k):
-        state, acc = carry
-        t = k * period
-        state = eqx.tree_at(lambda s: s.plant, state, loop.plant.sample(state.plant, k))
-        torque, controller = control_sample(loop, t, state, period)
-        e = _error(loop, t, state)
-        f = lambda ti, y: (held_torque_field(loop, ti, y[0], torque), integrands(ti, _error(loop, ti, y[0]), tol, width))  # noqa: E731
-        nxt, acc = rk4_steps(f, t, (state, acc), period, substeps)
-        return (dataclasses.replace(nxt, controller=controller), acc), (state, e, torque)
+        plant, c, torque = carry
+        read = loop.plant.sample(loop.plant.step((k - 1) * period, plant, torque, period, substeps), k)
+        torque, c, signals = controller_step(m, c, k * period, *loop.plant.measure(read))
+        return (read, c, torque), (signals["e"], torque, signals["stop"])
 
-    ks = jnp.arange(n_periods)
-    (_, integrals), (states, e, torque) = jax.lax.scan(one_period, (state0, jnp.zeros(len(INTEGRALS))), ks)
-    t = ks * period
-    valid = jnp.all(jnp.isfinite(e), axis=1)
-    outcome = _outcome(loop, state0, t, states, valid, ~jnp.all(jnp.isfinite(integrals)) | ~jnp.all(valid))
-    return Run(integrals=integrals, t=t, e=e, torque=torque, valid=valid, outcome=outcome)
+    ks = jnp.arange(1, n_periods + 1)
+    _, (e, torque, stop) = jax.lax.scan(one_period, (read0, c0, torque0), ks)
+    e = jnp.concatenate([signals0["e"][None], e])
+    torque = jnp.concatenate([torque0[None], torque])
+    t = jnp.arange(n_periods + 1) * period
+    f = jax.vmap(lambda ti, ei: integrands(ti, ei, tol, width))(t, e)
+    integrals = period * (jnp.sum(f, axis=0) - (f[0] + f[-1]) / 2)
+    valid = jnp.all(jnp.isfinite(e), axis=1)[:n_periods]
+    code, first = jnp.asarray(code_of("completed")), jnp.asarray(n_periods + 1)
+    for j, ((name, _, _), is_bool) in enumerate(zip(conds, boolean)):
+        if is_bool:  # a profile's arrival: not a stop the objectives must see
+            continue
+        k_fire = jnp.min(jnp.where(stop[:, j], ks, n_periods + 1))
+        code = jnp.where(k_fire < first, code_of(name), code)
+        first = jnp.minimum(first, k_fire)
+    failed = ~jnp.all(jnp.isfinite(integrals)) | ~jnp.all(valid)
+    outcome = jnp.where(failed, code_of("solver_failed"), code)
+    return Run(integrals=integrals, t=t[:n_periods], e=e[:n_periods], torque=torque[:n_periods], valid=valid,
+               outcome=outcome)
 
 
 def sample_times(t_end: float, output_dt: float, period: float | None):
