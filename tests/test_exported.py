@@ -13,9 +13,9 @@ import sys
 import numpy as np
 import pytest
 
+from pathfollow import _programs as P
 from pathfollow.scenario import build, load_scenario
 from pathfollow.simulation import ExportedSolveCache, simulate
-from pathfollow.simulation import _exported as E
 
 pytestmark = pytest.mark.slow  # whole closed-loop runs (left out by `make test-fast`)
 
@@ -84,7 +84,7 @@ def test_the_digest_tells_apart_what_decides_the_computation(monkeypatch):
     import equinox as eqx
 
     def digest(args, key="k"):
-        return E._digest(key, *eqx.partition(args, eqx.is_array))
+        return P.digest(key, *eqx.partition(args, eqx.is_array))
 
     args = _solve_arguments()
     base = digest(args)
@@ -94,18 +94,18 @@ def test_the_digest_tells_apart_what_decides_the_computation(monkeypatch):
     assert digest(_solve_arguments("simulation.t_end=200")) != base  # 401 output rows: another padded grid
     assert digest(_solve_arguments("controller.kp=0.07")) == base  # a number: an input of the same solve
     assert digest(_solve_arguments("robot.m2=17", "initial.offset=[0.05, 0.02]", "path.radius=1.2")) == base
-    monkeypatch.setattr(E, "_source_digest", "another source")
+    monkeypatch.setattr(P, "_source_digest", "another source")
     assert digest(args) != base
 
 
 def test_what_the_digest_cannot_name_is_not_cached():
     """Static leaves are described by value or by importable name; a lambda is neither."""
-    assert E._describe(1e-10) == "float:1e-10" and E._describe(None) == "NoneType:None"
-    assert E._describe(os.path.join) == "posixpath.join" or "join" in E._describe(os.path.join)
-    with pytest.raises(E._Uncacheable):
-        E._describe(lambda x: x)
-    with pytest.raises(E._Uncacheable):
-        E._describe(object())
+    assert P.describe(1e-10) == "float:1e-10" and P.describe(None) == "NoneType:None"
+    assert P.describe(os.path.join) == "posixpath.join" or "join" in P.describe(os.path.join)
+    with pytest.raises(P.Uncacheable):
+        P.describe(lambda x: x)
+    with pytest.raises(P.Uncacheable):
+        P.describe(object())
 
 
 @pytest.mark.long  # two new processes, each importing JAX and compiling: `make test-long`
@@ -125,3 +125,40 @@ def test_a_new_process_takes_the_solve_from_the_cache(tmp_path):
     assert (outs[0] / "trajectory.csv").read_text() == (outs[1] / "trajectory.csv").read_text()
     a, b = (json.loads((o / "summary.json").read_text()) for o in outs)
     assert a["solver"] == b["solver"] and a["final"] == b["final"]
+
+
+def test_a_cached_program_is_served_by_the_active_cache_only_outside_a_trace(tmp_path):
+    """`_programs.cached_program`: with no active cache it is `eqx.filter_jit` (nothing written);
+    with one, the first call exports and a new cache (a new process) hits; other numbers are the
+    same program, another static value another; inside a trace it is traced as usual."""
+    import jax
+    import jax.numpy as jnp
+
+    from pathfollow import _programs as P
+    from pathfollow.simulation._start import _check_start, check_start
+
+    built = build(*load_scenario("paper-linear"))
+    kw = {"s0": jnp.asarray(0.0), "u0": jnp.asarray(0.0), "offset": jnp.asarray([0.01, 0.0]), "elbow": "up",
+          "search_window": jnp.asarray(5.0)}
+    plain = jax.tree.leaves(check_start(built.loop, **kw))
+    try:
+        P.use(None)
+        _check_start(built.loop, **kw)
+        assert not list(tmp_path.glob("*.jaxexport"))
+        counts = []
+        for _ in range(2):  # two caches of one directory: two processes
+            P.use(P.ProgramCache(tmp_path))
+            out = _check_start(built.loop, **kw)
+            counts.append(P.active().counts)
+            for a, b in zip(jax.tree.leaves(out), plain):
+                np.testing.assert_allclose(np.asarray(a), np.asarray(b), rtol=1e-13, atol=1e-15)
+        assert counts == [{"hit": 0, "exported": 1, "traced": 0}, {"hit": 1, "exported": 0, "traced": 0}]
+        other = _check_start(built.loop, **{**kw, "offset": jnp.asarray([0.02, 0.01])})  # a number: the same program
+        assert P.active().counts["hit"] == 2
+        assert float(other.state.plant.theta[0]) != float(out.state.plant.theta[0])
+        _check_start(built.loop, **{**kw, "elbow": "down"})  # a static choice: another program
+        assert P.active().counts["exported"] == 1 and len(list(tmp_path.glob("check_start-*.jaxexport"))) == 2
+        traced = jax.jit(lambda o: _check_start(built.loop, **{**kw, "offset": o}).state.u)(kw["offset"])
+        assert P.active().counts == {"hit": 2, "exported": 1, "traced": 0} and np.isfinite(float(traced))
+    finally:
+        P.use(None)

@@ -18,13 +18,13 @@ _DIGESTS = """
 import json, sys
 import equinox as eqx
 from pathfollow.scenario import build, load_scenario
-from pathfollow.simulation import _exported as E
+from pathfollow import _programs as E
 from pathfollow.simulation._solve import first_solve_arguments
 out = {}
 for name in sys.argv[1:]:
     built = build(*load_scenario(name))
     args = first_solve_arguments(built.loop, built.state0, **built.simulate_kwargs())
-    out[name] = E._digest("", *eqx.partition(args, eqx.is_array))
+    out[name] = E.digest("", *eqx.partition(args, eqx.is_array))
 print(json.dumps(out))
 """
 
@@ -49,7 +49,7 @@ def test_a_formula_path_has_one_digest_in_every_process():
     names."""
     import equinox as eqx
 
-    from pathfollow.simulation import _exported as E
+    from pathfollow import _programs as E
     from pathfollow.simulation._solve import first_solve_arguments
 
     names = ["inflection", "erratum"]
@@ -57,7 +57,7 @@ def test_a_formula_path_has_one_digest_in_every_process():
     for name in names:
         built = build(*load_scenario(name))
         args = first_solve_arguments(built.loop, built.state0, **built.simulate_kwargs())
-        here[name] = E._digest("", *eqx.partition(args, eqx.is_array))
+        here[name] = E.digest("", *eqx.partition(args, eqx.is_array))
     assert _digests(names) == here and len(set(here.values())) == 2
 
 
@@ -91,8 +91,9 @@ def test_a_set_of_a_number_hits_the_program_of_the_scenario(tmp_path):
                               capture_output=True, text=True, timeout=600, env=_env(tmp_path / "cache"))
         assert proc.returncode in (0, 3), proc.stderr
         summaries.append(json.loads((out / "summary.json").read_text()))
-    assert [s["program_cache"]["hit"] for s in summaries] == [0, 1, 1]
-    assert all(s["program_cache"]["traced"] == 0 for s in summaries)
+    exported = summaries[0]["program_cache"]["exported"]  # the solve and the build's programs (the start check, ...)
+    assert exported >= 2
+    assert [s["program_cache"] for s in summaries[1:]] == [{"hit": exported, "exported": 0, "traced": 0}] * 2
     assert len({json.dumps(s["final"]) for s in summaries}) == 3  # other numbers, other results
 
 
@@ -125,7 +126,7 @@ def test_a_second_tune_neither_traces_nor_compiles_and_tunes_alike(tmp_path):
         assert proc.returncode == 0, proc.stderr
         outs.append(json.loads((out / "tune.json").read_text()))
     first, second, other, plain = outs
-    assert first["program_cache"]["traced"] == 0 and first["program_cache"]["exported"] == 3, first["program_cache"]
+    assert first["program_cache"]["traced"] == 0 and first["program_cache"]["exported"] >= 3, first["program_cache"]
     assert second["program_cache"] == {"hit": sum(first["program_cache"].values()), "exported": 0, "traced": 0}
     assert other["program_cache"]["exported"] == 0 and other["program_cache"]["traced"] == 0
     assert "program_cache" not in plain

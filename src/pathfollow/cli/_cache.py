@@ -18,15 +18,24 @@ def exported_dir() -> Path | None:
     return None if _enabled is None else _enabled / "exported"
 
 
+_programs = None
+
+
 def exported_solves():
-    """The exported solves of this process's runs (`simulation.ExportedSolveCache`), or None
-    where the cache is off."""
+    """The exported programs of this process's command (`simulation.ExportedSolveCache`, one per
+    process, made the active program cache: the build's own programs - the start check, the
+    frame's preparation - are served by it too), or None where the cache is off."""
+    global _programs
     directory = exported_dir()
     if directory is None:
         return None
-    from ..simulation import ExportedSolveCache
+    if _programs is None:
+        from .._programs import use
+        from ..simulation import ExportedSolveCache
 
-    return ExportedSolveCache(directory)
+        _programs = ExportedSolveCache(directory)
+        use(_programs)
+    return _programs
 
 
 def enable_compilation_cache() -> Path | None:

@@ -197,16 +197,16 @@ def _run(source: str, out: Path, overrides: list[str], progress: bool | None, fi
     try:
         scenario, label = load_scenario(source, overrides)
         from ..scenario import build
+        from ._cache import exported_solves
 
+        cache = exported_solves()  # the build's programs come from it too
         built = build(scenario, label)
     except ScenarioError as err:
         _fail(str(err))
     from ..io import parameter_columns, summarize, write_run
     from ..scenario import to_toml
-    from ._cache import exported_solves
 
     start = time.perf_counter()
-    cache = exported_solves()
     result = built.simulate(progress=progress, exported=cache)
     check_interrupted()
     wall = time.perf_counter() - start

@@ -33,7 +33,9 @@ def sweep_command(source, out: Path, grid, samples, seed, overrides, save_trajec
     except (GridError, ScenarioError) as err:
         fail(str(err))
     from ..sweep import Parts, ResumeError, SchedulerError, check_scheduler, connect, fingerprint, prepare
+    from ._cache import exported_solves
 
+    exported_solves()  # the active program cache: the template's build takes its programs from it
     try:
         if scheduler is not None:
             check_scheduler(scheduler)

@@ -10,6 +10,8 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._programs import cached_program
+
 
 class FrenetSerret(eqx.Module):
     """Serret-Frenet data of a curve at one parameter value (paper (3)-(6)).
@@ -107,7 +109,7 @@ def _kappa_squared(curve: AbstractCurve, u):
     return jnp.dot(c, c) / jnp.dot(d1, d1) ** 3
 
 
-@eqx.filter_jit
+@cached_program
 def _kappa_grid(curve, us):
     return jax.vmap(lambda u: _kappa_squared(curve, u))(us)
 
@@ -123,7 +125,7 @@ def _refine_minimum(curve, u, lo, hi):
     return u, _kappa_squared(curve, u)
 
 
-@eqx.filter_jit
+@cached_program
 def _refine_minima(curve, u, lo, hi):
     return jax.vmap(lambda a, b, c: _refine_minimum(curve, a, b, c))(u, lo, hi)
 

@@ -459,12 +459,12 @@ def export_controller(ctrl: Controller, path, meta: dict | None = None) -> dict:
     import jaxlib
 
     from .. import _pfc
-    from ._exported import _export_allowing_lapack
+    from .._programs import export_allowing_lapack
 
     specs = ctrl.arg_specs
     try:
-        init_x = _export_allowing_lapack(ctrl.init_fn, [specs[0], *specs[2:]])
-        step_x = _export_allowing_lapack(ctrl.step_fn, list(specs))
+        init_x = export_allowing_lapack(ctrl.init_fn, [specs[0], *specs[2:]])
+        step_x = export_allowing_lapack(ctrl.step_fn, list(specs))
     except NotImplementedError as err:
         if "host_callback" not in str(err):
             raise

@@ -16,6 +16,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
+from .._programs import cached_program
 from ..control import Profile, TimeOptimal
 from ..geometry import frame_range
 from ._closed_loop import ClosedLoop
@@ -261,7 +262,7 @@ def prepared(loop: ClosedLoop, state0: LoopState, ts, margin: float = 1.0) -> Cl
     return with_path_end(loop)
 
 
-@eqx.filter_jit
+@cached_program
 def _reach(loop: ClosedLoop, state0: LoopState, ts):
     """(min s_d, max s_d over ts, the start's distance from its foot point on the curve), in one
     compiled call (eager, these small operations cost more than the paper case's solve)."""

@@ -1,0 +1,236 @@
+"""Compiled programs kept on disk as `jax.export` artifacts, found by the digest of their
+structure, so that a new process runs them without tracing them again (a leaf: any layer may
+use it).
+
+A new process traces each jitted function before it runs; JAX's persistent compilation cache
+skips only XLA's compile after that. An exported program is the traced and lowered computation
+itself: deserializing it takes milliseconds, and its compile is then a hit in the persistent
+cache.
+
+A program is found by a digest of its structure, everything that decides the traced program:
+the function (by its qualified name), the argument tree (its structure and static values,
+printed exactly: a parsed formula by its program, numbers in full), the arrays' shapes and
+dtypes, pathfollow's own source, the platform (cpu, gpu) and the versions of the libraries that
+trace it. The numbers - every array argument: gains, masses, points, offsets, the start - are
+inputs of the exported program, not part of its digest: a scenario run again with other numbers
+(`--set controller.kp=...`) finds the same program. Anything the digest cannot describe for
+certain (a lambda, an object known by its address) makes a call uncacheable: it is traced as
+usual. A difference is a miss - a new export - never another structure's program; an unreadable
+file is a miss too.
+
+LAPACK calls (a QR in lineax's least squares, say) have no compatibility guarantee across
+jaxlib versions, so `jax.export` refuses them by default; the digest holds jaxlib's version and
+the platform, so a file is only ever read by the jaxlib that wrote it, and they are allowed.
+
+`ProgramCache(directory).call(fn, jitted, *args)` runs one function through the cache;
+`cached_program` makes a function that does so through the process's active cache (`use`: the
+command line's, `cli._cache`; none in a library user's process unless set, where it is
+`eqx.filter_jit`)."""
+
+from __future__ import annotations
+
+import contextlib
+import dataclasses
+import functools
+import hashlib
+import os
+import re
+import sys
+import tempfile
+import types
+from importlib import metadata
+from pathlib import Path
+
+import equinox as eqx
+import jax
+import numpy as np
+
+#: the libraries whose versions are part of the digest
+LIBRARIES = ("jax", "jaxlib", "diffrax", "equinox", "optimistix", "lineax")
+_source_digest: str | None = None
+_active: ProgramCache | None = None
+
+
+class Uncacheable(Exception):
+    """A call whose structure the digest cannot describe for certain."""
+
+
+def _pathfollow_source() -> str:
+    """A digest of pathfollow's own source files (computed once per process)."""
+    global _source_digest
+    if _source_digest is None:
+        root = Path(__file__).resolve().parent
+        h = hashlib.sha256()
+        for f in sorted(root.rglob("*.py")):
+            h.update(str(f.relative_to(root)).encode())
+            h.update(f.read_bytes())
+        _source_digest = h.hexdigest()
+    return _source_digest
+
+
+def describe(x) -> str:
+    """A process-independent description of a static leaf, or Uncacheable."""
+    if x is None or isinstance(x, bool | int | float | complex | str | bytes | np.generic):
+        return f"{type(x).__name__}:{x!r}"
+    if isinstance(x, type | types.FunctionType | types.BuiltinFunctionType):
+        name = f"{x.__module__}.{x.__qualname__}"
+        if "<" in name:  # a lambda or a local function: its name does not say what it computes
+            raise Uncacheable(name)
+        return name
+    if isinstance(x, tuple | list):
+        return f"{type(x).__name__}[{', '.join(describe(v) for v in x)}]"
+    if dataclasses.is_dataclass(x) and not isinstance(x, type) and type(x).__dataclass_params__.frozen:
+        # a frozen dataclass (a tuned parameter, an objective): its class and its fields, by value
+        fields = ", ".join(f"{f.name}={describe(getattr(x, f.name))}" for f in dataclasses.fields(x))
+        return f"{describe(type(x))}({fields})"
+    raise Uncacheable(type(x).__name__)
+
+
+def digest(key: str, dyn, static) -> str:
+    """The digest of a call's structure: `key` (the function, a namespace), the arrays' tree,
+    shapes and dtypes (`dyn`), the static leaves by value, the source and the libraries."""
+    leaves, treedef = jax.tree.flatten(dyn)
+    with np.printoptions(threshold=sys.maxsize, floatmode="unique"):  # a static array in full, exactly
+        text, static_tree = str(treedef), str(jax.tree.structure(static))
+    if " at 0x" in text or " at 0x" in static_tree:  # a static field shown by its address
+        raise Uncacheable("an object in the tree is known by its address only")
+    parts = [key, text, static_tree, *(describe(s) for s in jax.tree.leaves(static)),
+             *(f"{x.dtype}{x.shape}" for x in leaves), _pathfollow_source(), jax.default_backend(),
+             *(f"{name}={metadata.version(name)}" for name in LIBRARIES)]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:32]
+
+
+def export_allowing_lapack(fn, shapes, attempts: int = 4):
+    """`jax.export.export(fn)(*shapes)`, with the LAPACK calls that its error names allowed (see
+    the module's docstring; an error may name only some of them, so up to `attempts` rounds)."""
+    targets: set[str] = set()
+    for _ in range(attempts):
+        checks = [jax.export.DisabledSafetyCheck.custom_call(t) for t in sorted(targets)]
+        try:
+            return jax.export.export(fn, disabled_checks=checks)(*shapes)
+        except ValueError as err:
+            more = set(re.findall(r"custom_call @(lapack_\w+)", str(err))) - targets
+            if not more:
+                raise
+            targets |= more
+    raise ValueError(f"custom calls still refused after allowing {sorted(targets)}")
+
+
+class ProgramCache:
+    """Exported programs in `directory`, found by the digest of their structure (and `key`, a
+    namespace: "" for pathfollow's own). `counts` says how each call was served: "hit" (read,
+    not traced), "exported" (traced and written), "traced" (not cacheable: a lambda, a program
+    that cannot be exported)."""
+
+    def __init__(self, directory: str | os.PathLike, key: str = ""):
+        self.directory = Path(directory)
+        self.key = key
+        self.counts = {"hit": 0, "exported": 0, "traced": 0}
+        self._loaded: dict[Path, tuple] = {}
+
+    def call(self, fn, jitted, *args, out_tree=None, kwargs=None):
+        """`jitted(*args, **kwargs)` (the compiled form of `fn`, a module-level function), taken
+        from the exported program of `fn` for the structure of the arguments where there is one
+        (and exported where there is none). `fn`'s outputs are dicts, lists and tuples of arrays
+        (what `jax.export` rebuilds by itself), or anything of the structure `out_tree` (a
+        treedef made without tracing `fn`; checked against the traced one before a file is
+        written)."""
+        kwargs = kwargs or {}
+        dyn, static = eqx.partition((args, kwargs), eqx.is_array)
+        try:
+            key = digest(f"{self.key}\n{describe(fn)}", dyn, static)
+        except Uncacheable:
+            self.counts["traced"] += 1
+            return jitted(*args, **kwargs)
+        leaves, treedef = jax.tree.flatten(dyn)
+        path = self.directory / f"{fn.__name__.strip('_')}-{key}.jaxexport"
+        rebuild = (lambda out: out) if out_tree is None else (lambda out: jax.tree.unflatten(out_tree, out))
+        exported = self._read(path)
+        if exported is not None and (out_tree is None or len(exported.out_avals) == out_tree.num_leaves):
+            self.counts["hit"] += 1
+            return rebuild(exported.call(*leaves))
+        traced = []
+
+        def flat(*values):
+            a, k = eqx.combine(jax.tree.unflatten(treedef, values), static)
+            out = fn(*a, **k)
+            traced.append(jax.tree.structure(out))
+            return out if out_tree is None else jax.tree.leaves(out)
+
+        try:
+            exported = export_allowing_lapack(jax.jit(flat), [jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves])
+            data = exported.serialize()
+        except (ValueError, TypeError, NotImplementedError, ImportError):  # e.g. host callbacks
+            exported = None
+        if exported is None or (out_tree is not None and traced[-1] != out_tree):
+            self.counts["traced"] += 1
+            return jitted(*args, **kwargs)
+        self._write(path, data)
+        self._remember(path, exported)
+        self.counts["exported"] += 1
+        return rebuild(exported.call(*leaves))
+
+    def _write(self, path: Path, data: bytes) -> None:
+        """`data` into `path`, whole or not at all (an unwritable cache is no reason to fail)."""
+        tmp = None
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=self.directory, prefix=".program-", suffix=".tmp")
+            with os.fdopen(fd, "wb") as f:
+                f.write(data)
+            os.replace(tmp, path)
+        except OSError:
+            if tmp is not None:
+                with contextlib.suppress(OSError):
+                    os.unlink(tmp)
+
+    def _read(self, path: Path):
+        """The exported program at `path`, or None; deserialized once per process while the file
+        is unchanged (its size and modification time)."""
+        try:
+            stat = path.stat()
+            mark = (stat.st_size, stat.st_mtime_ns)
+            if path in self._loaded and self._loaded[path][0] == mark:
+                return self._loaded[path][1]
+            exported = jax.export.deserialize(bytearray(path.read_bytes()))
+        except Exception:  # missing, truncated, from elsewhere: any unreadable file is a miss  # noqa: BLE001
+            return None
+        self._loaded[path] = (mark, exported)
+        return exported
+
+    def _remember(self, path: Path, exported) -> None:
+        """`exported`, just written to `path`, for this process's next call."""
+        with contextlib.suppress(OSError):
+            stat = path.stat()
+            self._loaded[path] = ((stat.st_size, stat.st_mtime_ns), exported)
+
+
+def use(cache: ProgramCache | None) -> None:
+    """Make `cache` the process's active program cache (None: none), for `cached_program`."""
+    global _active
+    _active = cache
+
+
+def active() -> ProgramCache | None:
+    """The process's active program cache, or None."""
+    return _active
+
+
+def cached_program(fn=None, *, like=None):
+    """`eqx.filter_jit(fn)`, whose program is taken from the active cache (`use`) where there is
+    one and the call is not inside a trace. `like(*args, **kwargs)`: an object of the structure
+    of fn's output, made without tracing fn (needed where it is not made of dicts, lists and
+    tuples)."""
+    if fn is None:
+        return functools.partial(cached_program, like=like)
+    jitted = eqx.filter_jit(fn)
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        cache = _active
+        if cache is None or any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((args, kwargs))):
+            return jitted(*args, **kwargs)
+        out_tree = None if like is None else jax.tree.structure(like(*args, **kwargs))
+        return cache.call(fn, jitted, *args, out_tree=out_tree, kwargs=kwargs)
+
+    return wrapper
