@@ -159,3 +159,11 @@ def test_every_module_that_computes_gets_64_bits_first():
             getattr_ = next((n for n in tree.body if isinstance(n, ast.FunctionDef) and n.name == "__getattr__"), None)
             assert getattr_ is not None and _imports_jax_module(getattr_), \
                 f"{layer.name}: {sorted(computing)} import JAX, but nothing imports _jax before them"
+
+
+def test_python_dash_m_pathfollow_is_the_command():
+    """`python -m pathfollow ...` runs the command line (src/pathfollow/__main__.py), as `pathfollow ...`."""
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join([str(SRC.parent), os.environ.get("PYTHONPATH", "")])}
+    done = subprocess.run([sys.executable, "-m", "pathfollow", "--version"], capture_output=True, text=True, env=env,
+                          timeout=120)
+    assert done.returncode == 0 and done.stdout.startswith("pathfollow "), done.stderr

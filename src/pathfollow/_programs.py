@@ -42,8 +42,9 @@ from importlib import metadata
 from pathlib import Path
 
 import equinox as eqx
-import jax
 import numpy as np
+
+from ._jax import jax  # 64-bit floats first (pathfollow/_jax.py)
 
 #: the libraries whose versions are part of the digest
 LIBRARIES = ("jax", "jaxlib", "diffrax", "equinox", "optimistix", "lineax")

@@ -232,7 +232,7 @@ def _figures(built, name: str, result=None):
         import matplotlib
         import numpy as np
 
-        from ..io import is_time_optimal, joint_accelerations
+        from ..io import joint_accelerations
         from ..plots import run_figure, save
 
         matplotlib.use("Agg")
@@ -244,7 +244,7 @@ def _figures(built, name: str, result=None):
         if built.loop.frame.name == "rotation-minimizing":
             save(_frames(built, columns, name), stage, "frames")
         s_d = built.loop.controller.kinematic.reference.s_d
-        if result is not None and is_time_optimal(s_d):
+        if result is not None and s_d.plan() is not None:
             from ..plots import time_optimal_figure
 
             save(time_optimal_figure(columns, s_d, accelerations=joint_accelerations(result, built.loop),

@@ -26,7 +26,7 @@ from ._redundancy import (
     NoSecondary,
     TowardsPosture,
 )
-from ._reference import Expression, Linear, Profile, Quadratic, Reference
+from ._reference import AbstractDesiredMotion, Expression, Linear, Profile, Quadratic, Reference
 from ._time_optimal import (
     CONSTRAINT_KINDS,
     Limits,
@@ -41,6 +41,7 @@ from ._time_optimal import (
 )
 
 __all__ = [
+    "AbstractDesiredMotion",
     "CONSTRAINT_KINDS",
     "FORMULATIONS",
     "KD_RATE",

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from typing import ClassVar
 
 import equinox as eqx
 import jax
@@ -11,48 +12,91 @@ import numpy as np
 from jaxtyping import Array, Float
 
 
-class Linear(eqx.Module):
+def _numbers(s_d, names) -> dict:
+    """The scalar numbers `names` of s_d as host floats (summary.json)."""
+    return {k: float(np.asarray(getattr(s_d, k))) for k in names if np.ndim(getattr(s_d, k)) == 0}
+
+
+class AbstractDesiredMotion(eqx.Module):
+    """s_d(t), the desired arc length along the path (`__call__`). `kind`: its name in words;
+    `arrives`: it comes to rest at `t_final` and the run ends completed once |e| < `tolerance`
+    there (else it ends when s_d passes the end of an open path); `switching_times()`: where
+    s_d'' jumps (the solver's step points); `describe()`: its numbers for summary.json's
+    `reference`; `plan()`: a planned s_d's own summary (None: not planned)."""
+
+    kind: ClassVar[str] = ""
+    arrives: ClassVar[bool] = False
+
+    def switching_times(self) -> list[float]:
+        return []
+
+    def describe(self) -> dict:
+        return {}
+
+    def plan(self) -> dict | None:
+        return None
+
+
+class Linear(AbstractDesiredMotion):
     """s_d(t) = rate t; the paper's (43) is rate = 0.1 m/s."""
 
+    kind: ClassVar[str] = "linear"
     rate: float = 0.1
+
+    def describe(self) -> dict:
+        return _numbers(self, ("rate",))
 
     def __call__(self, t):
         return self.rate * t
 
 
-class Quadratic(eqx.Module):
+class Quadratic(AbstractDesiredMotion):
     """s_d(t) = c0 + c1 t + c2 t^2; the paper's (44) is c0 = 0, c1 = 0.1, c2 = -0.0001."""
 
+    kind: ClassVar[str] = "quadratic"
     c0: float = 0.0
     c1: float = 0.1
     c2: float = -0.0001
+
+    def describe(self) -> dict:
+        return _numbers(self, ("c0", "c1", "c2"))
 
     def __call__(self, t):
         return self.c0 + self.c1 * t + self.c2 * t**2
 
 
-class Expression(eqx.Module):
-    """s_d(t) given by any JAX-traceable function of t (e.g. a parsed expression)."""
+class Expression(AbstractDesiredMotion):
+    """s_d(t) given by any JAX-traceable function of t (e.g. a parsed expression); its `kind` is
+    the formula's text."""
 
     function: Callable = eqx.field(static=True)
     text: str = eqx.field(static=True, default="")
+
+    @property
+    def kind(self) -> str:  # noqa: D102  (the formula's text, as the scenario writes it)
+        return self.text or "expression"
 
     def __call__(self, t):
         return jnp.asarray(self.function(t), dtype=float) + 0.0 * t
 
 
-class Profile(eqx.Module):
+class Profile(AbstractDesiredMotion):
     """s_d(t) from s0 to s1 starting and ending at rest: a trapezoidal velocity profile (constant
     acceleration a_max, cruise at v_max, constant deceleration a_max; a triangle when the distance
     is too short to reach v_max). s_d, s_d' are continuous, s_d'' is piecewise constant: its jumps
     (`switching_times`) are given to the step-size controller as step points. After `t_final`
     s_d = s1; the run ends completed once |e| < `tolerance` [m] there."""
 
+    kind: ClassVar[str] = "profile"
+    arrives: ClassVar[bool] = True
     s0: Float[Array, ""]
     s1: Float[Array, ""]
     v_max: Float[Array, ""]
     a_max: Float[Array, ""]
     tolerance: Float[Array, ""] = 1e-6
+
+    def describe(self) -> dict:
+        return {**_numbers(self, ("s0", "s1", "v_max", "a_max", "tolerance")), "t_final": float(self.t_final)}
 
     def __check_init__(self):
         for name in ("v_max", "a_max"):
@@ -91,10 +135,11 @@ class Profile(eqx.Module):
 
 class Reference(eqx.Module):
     """xi_d(t) and its time derivative; q2d, q3d are constant offsets from the path (usually 0).
+    `s_d`: an `AbstractDesiredMotion` (a bare function of t is taken as an `Expression`).
     `s_end`: the arc length where an open path ends (None: no end; `simulation.prepared` fills it
     in from the curve): a run whose s_d passes it stops there."""
 
-    s_d: Callable
+    s_d: AbstractDesiredMotion = eqx.field(converter=lambda f: f if isinstance(f, AbstractDesiredMotion) else Expression(f))
     q2d: float = 0.0
     q3d: float = 0.0
     s_end: Float[Array, ""] | None = None

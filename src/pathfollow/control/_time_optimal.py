@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import logging
+from typing import ClassVar
 
 import diffrax
 import equinox as eqx
@@ -33,12 +34,17 @@ from jaxtyping import Array, Float, Int
 from .._errors import PathfollowError
 from ..robots import AbstractArm
 from ._redundancy import NoSecondary
-from ._reference import Linear, Reference
+from ._reference import AbstractDesiredMotion, Linear, Reference
 
 #: the kinds of constraint, as `TimeOptimal.active_kind` codes (0: none)
 CONSTRAINT_KINDS = ("none", "velocity", "acceleration", "torque", "path_speed")
 #: a constraint is active at a grid point where its fraction of the (scaled) limit is at least this
 ACTIVE_FRACTION = 0.999
+
+
+def _per_joint(values) -> list[float] | None:
+    values = np.asarray(values, dtype=float)
+    return None if not np.all(np.isfinite(values)) else [float(v) for v in values]
 
 
 class TimeOptimalError(PathfollowError, ValueError):
@@ -50,7 +56,7 @@ class TimeOptimalError(PathfollowError, ValueError):
         self.key = f"[reference] {key}"
 
 
-class TimeOptimal(eqx.Module):
+class TimeOptimal(AbstractDesiredMotion):
     """s_d(t) from s(t_0 = 0) = s[0] to s[-1], piecewise quadratic: on [t[i], t[i+1]],
     s_d = s[i] + v[i] tau + a[i] tau^2 / 2 (tau = t - t[i]), s_d' continuous, s_d'' = a[i] jumping
     at the grid times (`switching_times`, the solver's step points). At rest at both ends; after
@@ -60,6 +66,8 @@ class TimeOptimal(eqx.Module):
     its structure): the constraint kind active on each interval (`CONSTRAINT_KINDS` codes) and its
     joint, the limits (inf: none) and the safety factor they were scaled by."""
 
+    kind: ClassVar[str] = "time-optimal"
+    arrives: ClassVar[bool] = True
     t: Float[Array, " N1"]
     s: Float[Array, " N1"]
     v: Float[Array, " N1"]
@@ -117,6 +125,20 @@ class TimeOptimal(eqx.Module):
         i = jnp.clip(jnp.searchsorted(self.t, tt, side="right") - 1, 0, self.a.shape[0] - 1)
         tau = tt - self.t[i]
         return self.s[i] + self.v[i] * tau + 0.5 * self.a[i] * tau**2
+
+    def describe(self) -> dict:
+        return {"s0": float(np.asarray(self.s0)), "s1": float(np.asarray(self.s1)),
+                "tolerance": float(np.asarray(self.tolerance)), "t_final": float(np.asarray(self.t_final))}
+
+    def plan(self) -> dict:
+        """summary.json's `time_optimal`: the plan's duration, span, limits and active constraints."""
+        v_max = float(np.asarray(self.v_max))
+        return {"duration": float(np.asarray(self.t_final)), "s0": float(np.asarray(self.s0)),
+                "s1": float(np.asarray(self.s1)), "safety": float(np.asarray(self.safety)),
+                "limits": {"velocity": _per_joint(self.velocity_limit),
+                           "acceleration": _per_joint(self.acceleration_limit),
+                           "torque": _per_joint(self.torque_limit), "v_max": v_max if np.isfinite(v_max) else None},
+                "segments": self.segments()}
 
     def segments(self) -> list[dict]:
         """The active constraint on each run of grid intervals (host code, for summary.json):

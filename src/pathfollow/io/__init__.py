@@ -12,7 +12,7 @@ from ._columns import (
     trajectory_columns,
 )
 from ._parquet import TrajectoryWriter, write_parquet
-from ._summary import SUMMARY_DOCS, is_time_optimal, joint_accelerations, limit_fractions, summarize, versions
+from ._summary import SUMMARY_DOCS, joint_accelerations, limit_fractions, summarize, versions
 from ._write import staged, write_csv, write_json, write_run
 
 __all__ = [
@@ -23,7 +23,6 @@ __all__ = [
     "ColumnDoc",
     "TrajectoryWriter",
     "contract_columns",
-    "is_time_optimal",
     "joint_accelerations",
     "limit_fractions",
     "more_columns",

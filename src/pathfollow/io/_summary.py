@@ -103,17 +103,11 @@ def describe_path(loop, scenario=None) -> dict:
     length = curve.length()
     s_d = loop.controller.kinematic.reference.s_d
     written = None if scenario is None else scenario.reference.s_d
-    reference = {"s_d": written if written is not None else getattr(s_d, "text", None) or type(s_d).__name__.lower()}
-    if written == "linear" and not hasattr(s_d, "rate"):  # built as the quadratic c1 t
-        numbers = {"rate": s_d.c1}
-    else:
-        numbers = {key: getattr(s_d, key, None)
-                   for key in ("rate", "c0", "c1", "c2", "s0", "s1", "v_max", "a_max", "tolerance", "t_final")}
-    if is_time_optimal(s_d):
-        numbers = {"s0": s_d.s0, "s1": s_d.s1, "tolerance": s_d.tolerance, "t_final": s_d.t_final}
-    for key, value in numbers.items():
-        if value is not None and np.ndim(value) == 0:
-            reference[key] = float(np.asarray(value))
+    reference = {"s_d": written if written is not None else s_d.kind}
+    numbers = s_d.describe()
+    if written == "linear" and s_d.kind == "quadratic":  # built as the quadratic c1 t
+        numbers = {"rate": numbers["c1"]}
+    reference.update(numbers)
     return {"path": {"type": type(curve).__name__, "frame": frame.name, "closed": bool(curve.closed),
                      "length": None if length is None else float(np.asarray(length))},
             "reference": reference}
@@ -168,8 +162,9 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
     if loop is not None:
         summary.update(describe_path(loop, scenario))
         s_d = loop.controller.kinematic.reference.s_d
-        if is_time_optimal(s_d):
-            summary["time_optimal"] = describe_time_optimal(s_d)
+        plan = s_d.plan()
+        if plan is not None:  # a planned s_d (control.TimeOptimal): its plan, and how near its limits the run came
+            summary["time_optimal"] = plan
             summary["limit_fraction"] = limit_fractions(r, loop, s_d)
         summary["law"] = type(loop.controller).law_name
         params = parameter_columns(r, loop)
@@ -181,26 +176,6 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
     if program_cache is not None:
         summary["program_cache"] = dict(program_cache)
     return summary
-
-
-def is_time_optimal(s_d) -> bool:
-    """A `control.TimeOptimal` s_d (known by its plan's fields: io does not import control)."""
-    return hasattr(s_d, "active_kind") and hasattr(s_d, "segments")
-
-
-def _per_joint(values) -> list[float] | None:
-    values = np.asarray(values, dtype=float)
-    return None if not np.all(np.isfinite(values)) else [float(v) for v in values]
-
-
-def describe_time_optimal(s_d) -> dict:
-    """summary.json's `time_optimal`: the plan's duration, span, limits and active constraints."""
-    v_max = float(np.asarray(s_d.v_max))
-    return {"duration": float(np.asarray(s_d.t_final)), "s0": float(np.asarray(s_d.s0)),
-            "s1": float(np.asarray(s_d.s1)), "safety": float(np.asarray(s_d.safety)),
-            "limits": {"velocity": _per_joint(s_d.velocity_limit), "acceleration": _per_joint(s_d.acceleration_limit),
-                       "torque": _per_joint(s_d.torque_limit), "v_max": v_max if np.isfinite(v_max) else None},
-            "segments": s_d.segments()}
 
 
 def joint_accelerations(result: Result, loop) -> np.ndarray:

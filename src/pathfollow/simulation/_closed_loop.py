@@ -13,7 +13,7 @@ import equinox as eqx
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..control import AbstractDynamicController, FreeOrientation, Profile, TimeOptimal, stiffness
+from ..control import AbstractDynamicController, FreeOrientation, stiffness
 from ..geometry import AbstractPathFrame, PathPoint
 from ..plants import AbstractPlant
 from ._state import LoopState
@@ -177,11 +177,11 @@ class ClosedLoop(eqx.Module):
         return [g(t, k, state) for _, g, _ in conds]
 
     def _end_conditions(self) -> list[tuple[str, Callable, dict]]:
-        """The end of the path: with a `Profile` or `TimeOptimal` reference the run ends completed once s_d has come
+        """The end of the path: with an s_d that arrives (`Profile`, `TimeOptimal`) the run ends completed once s_d has come
         to rest and |e| < its tolerance; any other s_d stops when it passes the reference's
         `s_end` (the end of an open path, where the foot point would leave it)."""
         reference = self.controller.kinematic.reference
-        if isinstance(reference.s_d, Profile | TimeOptimal):
+        if reference.s_d.arrives:
             profile = reference.s_d
 
             def arrived(t, k, y):

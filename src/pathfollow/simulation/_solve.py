@@ -17,7 +17,6 @@ import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
 from .._programs import cached_program
-from ..control import Profile, TimeOptimal
 from ..geometry import frame_range
 from ._closed_loop import ClosedLoop
 from ._outcome import code_of, describe
@@ -60,7 +59,7 @@ def with_step_points(stepsize_controller, loops) -> diffrax.AbstractStepSizeCont
 def step_points(loop: ClosedLoop) -> list[float]:
     """Times where the loop's vector field is discontinuous (host floats)."""
     s_d = loop.controller.kinematic.reference.s_d
-    return s_d.switching_times() if isinstance(s_d, Profile | TimeOptimal) else []
+    return s_d.switching_times()
 
 
 def describe_solver(solver, stepsize_controller) -> str:
