@@ -281,7 +281,7 @@ def written(names: str, n: int) -> list[str]:
 
 # only with a torque limit, a mobile base, an orientation task
 OPTIONAL_COLUMNS = ["saturated1..n", "x_base, y_base, phi_base", "v_base, omega_base", "psi_R, psi_L, dpsi_R, dpsi_L",
-                    "constraint_residual", "e_rot"]
+                    "constraint_residual", "lateral_slip", "e_rot"]
 
 
 def test_column_words_are_the_columns():

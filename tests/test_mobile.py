@@ -292,7 +292,7 @@ def test_the_path_errors_decay_at_kp_while_the_base_moves(tmp_path):
     assert np.hypot(r["x_base"][-1] - r["x_base"][0], r["y_base"][-1] - r["y_base"][0]) > 0.6
     assert r.peak("v_base") > 0.2
     # the constraints hold along the run (the JAX plant integrates q' = G(q) eta)
-    assert r.peak("constraint_residual") <= 1e-10
+    assert r.peak("constraint_residual") <= 1e-10 and r.peak("lateral_slip") <= 1e-10
     # and the base's pose is the integral of v (cos phi, sin phi): checked on the rows (trapezoids)
     v, phi = r["v_base"], r["phi_base"]
     x = r["x_base"][0] + np.concatenate([[0.0], np.cumsum(np.diff(t) * 0.5 * (v[1:] * np.cos(phi[1:]) + v[:-1] * np.cos(phi[:-1])))])
@@ -354,7 +354,7 @@ def test_the_bundled_mobile_helix_goes_beyond_the_arms_reach():
     mount0 = np.array([0.55, 0.1, 0.3])  # the mount (0.1 m ahead of the base) at the start, facing +y
     p_end = np.array([r.final("x"), r.final("y"), r.final("z")])
     assert np.linalg.norm(p_end - mount0) > 1.0
-    assert r.peak("constraint_residual") <= 1e-10
+    assert r.peak("constraint_residual") <= 1e-10 and r.peak("lateral_slip") <= 1e-10
     e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
     late = r.t >= 2.0
     assert -np.polyfit(r.t[late], np.log(e[late]), 1)[0] == pytest.approx(1.0, rel=0.05)
@@ -566,11 +566,12 @@ def test_noisy_measurement_of_a_mobile_base(mobile):
     assert np.all(np.asarray(theta[3:]) != np.asarray(mobile.home[3:])) and np.all(np.asarray(dtheta) != 0)
 
 
-def test_the_mujoco_plant_refuses_a_mobile_base_in_one_line(tmp_path):
-    """Not built yet (wheels in contact with a floor): the MuJoCo plant says so, exit 2."""
+def test_the_mujoco_plant_of_a_mobile_base_needs_a_control_period(tmp_path):
+    """MuJoCo (the base on its wheels, tests/test_mobile_mujoco.py) runs sampled control: without
+    [control] period, one error line."""
     res = runner.invoke(app, ["run", "mobile-helix", "--out", str(tmp_path / "out"), "--no-view", "--set",
-                              "plant.engine=mujoco", "--set", "control.period=0.001"])
-    one_line(res, "[plant] engine", "no file for MuJoCo")
+                              "plant.engine=mujoco"])
+    one_line(res, "[plant] engine", "[control] period")
 
 
 def test_the_platform_velocity_limits_stop_a_run(tmp_path):

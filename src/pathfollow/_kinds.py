@@ -67,5 +67,5 @@ FRAMES.register("rotation-minimizing", Lazy(_FRAME, "_rotation_minimizing"), key
 _PLANT = "pathfollow.plants._registry"
 PLANTS.register("jax", Lazy(_PLANT, "_rigid_body"), keys=("damping",), doc="the arm's own equations of motion (1)")
 PLANTS.register("mujoco", Lazy(_PLANT, "_mujoco"), keys=("timestep", "integrator"), defaults={"integrator": "RK4"},
-                batched=False, sampled=True, doc="the arm's file simulated by MuJoCo",
+                batched=False, sampled=True, doc="the arm's file simulated by MuJoCo (a mobile base: on its wheels, on a floor)",
                 refuses={"damping": 'MuJoCo simulates the arm file\'s own joint damping; "damping" is for engine = "jax"'})

@@ -82,7 +82,11 @@ MORE_DOCS: tuple[ColumnDoc, ...] = (
     ColumnDoc('psi_R, psi_L, dpsi_R, dpsi_L', 'ψ_R, ψ_L, ψ̇_R, ψ̇_L', 'rad, rad/s',
               'only with `[robot] base`: the wheel angles and rates (= `theta1`, `theta2`, `dtheta1`, `dtheta2`)'),
     ColumnDoc('constraint_residual', '|A(q) q̇|', 'm/s', 'only with `[robot] base`: the nonholonomic constraints '
-              '(no lateral slip, rolling) on the measured state; ≈ 1e−16 on the JAX plant'),
+              '(no lateral slip, rolling) on the measured state; ≈ 1e−16 on the JAX plant (q̇ = G(q) η), '
+              'with `engine = "mujoco"` MuJoCo\'s own q̇ (its contacts\' slip)'),
+    ColumnDoc('lateral_slip', '−sin φ ẋ + cos φ ẏ', 'm/s', 'only with `[robot] base`: the base\'s velocity along its '
+              'axle (A\'s first row); ≈ 1e−17 on the JAX plant, with `engine = "mujoco"` what its wheels\' contact '
+              'with the floor lets slip'),
     ColumnDoc(
         'e_rot',
         '|e_R| = |log(R R_dᵀ)^∨|',

@@ -60,9 +60,10 @@ SUMMARY_DOCS: dict[str, str] = {
     ),
     "law": '`"computed"` or `"adaptive"`: the dynamic law (`controller.law`) — written by the command line',
     "base": (
-        "only with `[robot] base`: `{distance, peak_v, peak_omega, peak_wheel_rate, peak_constraint_residual}`: the "
-        "length of the base's trace on the floor (m), its peak forward speed |v| (m/s), yaw rate |ω| (rad/s), wheel "
-        "rate |ψ̇| (rad/s) and the peak |A(q) q̇| (m/s)"
+        "only with `[robot] base`: `{distance, peak_v, peak_omega, peak_wheel_rate, peak_constraint_residual, "
+        "peak_lateral_slip}`: the length of the base's trace on the floor (m), its peak forward speed |v| (m/s), yaw "
+        "rate |ω| (rad/s), wheel rate |ψ̇| (rad/s), the peak |A(q) q̇| (m/s) and the peak lateral slip (m/s; with "
+        '`engine = "mujoco"`: how far its contact departs from the ideal constraints)'
     ),
     "estimate": (
         'adaptive only: `{<parameter>: {initial, final}}`, the estimate π̂ at the start and the end (its '
@@ -164,6 +165,7 @@ def summarize(result: Result, *, scenario_name: str, state0, wall_s: float | Non
             "peak_v": peak("v_base"), "peak_omega": peak("omega_base"),
             "peak_wheel_rate": max(peak("dpsi_R"), peak("dpsi_L")),
             "peak_constraint_residual": peak("constraint_residual"),
+            "peak_lateral_slip": peak("lateral_slip"),
         }
     if loop is not None:
         summary.update(describe_path(loop, scenario))

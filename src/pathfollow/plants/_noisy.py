@@ -61,5 +61,8 @@ class NoisyMeasurement(AbstractPlant):
     def actuate(self, torque):
         return self.plant.actuate(torque)
 
+    def observables(self, state: NoisyState) -> dict:
+        return self.plant.observables(state.inner)
+
     def vector_field(self, t, state: NoisyState, torque) -> NoisyState:
         return NoisyState(inner=self.plant.vector_field(t, state.inner, torque), noise=jnp.zeros_like(state.noise))

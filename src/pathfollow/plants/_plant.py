@@ -35,6 +35,12 @@ class AbstractPlant(eqx.Module):
         unchanged by default; a noisy measurement draws sample k's noise here."""
         return state
 
+    def observables(self, state) -> dict:
+        """Signals of the plant's own state for trajectory.csv, name -> scalar, overriding the
+        model's of the same name (`AbstractArm.observables`): what the plant measures beyond
+        (theta, theta') - a mobile base's lateral slip in MuJoCo. None by default."""
+        return {}
+
     def actuate(self, torque) -> Float[Array, " n"]:
         """The torque the plant receives for a commanded `torque`."""
         return torque

@@ -18,10 +18,11 @@ from typing import Any
 
 from .._kinds import PLANTS
 from .._registry import Kind
-from ..robots import RTR, TreeArm
+from ..robots import RTR, DifferentialDrive, TreeArm
 from ._mujoco import MuJoCoPlant
 from ._plant import AbstractPlant
 from ._rigid_body import RigidBodyPlant
+from ._wheeled import WheeledMuJoCoPlant
 
 
 def register(name: str, factory: Callable[..., AbstractPlant], *, keys=(), defaults: Mapping[str, Any] | None = None,
@@ -41,6 +42,15 @@ def _mujoco(arm, *, model, torque_limit, mass_scale, payload, period, substeps, 
     """The file the robot's arm was read from (`model.source`; the RTR: robots/models/rtr.xml)
     in MuJoCo, the payload and mass scale edited into MuJoCo's model."""
     options = dict(timestep=timestep, integrator=integrator, torque_limit=torque_limit)
+    if isinstance(model, DifferentialDrive):  # the base on its wheels, on a floor (the plant's arm: its model errors)
+        plant = WheeledMuJoCoPlant.of_drive(arm, **options)
+        try:
+            plant.steps(period)
+        except ValueError:
+            raise ValueError(f"timestep: must divide [control] period = {period:g} s into whole steps (e.g. "
+                             f"{period / substeps:g} s)") from None
+        plant.compile()
+        return plant
     if isinstance(model, RTR):
         if model.variant != "physical":
             raise ValueError('"mujoco" simulates the physical RTR (robots/models/rtr.xml); the printed (41) has no '

@@ -34,7 +34,7 @@ BASE_COORDINATES = 3
 WHEELS = 2
 #: the base's observables, in the order `DifferentialDrive.observables` gives them
 BASE_OBSERVABLES = ("x_base", "y_base", "phi_base", "v_base", "omega_base", "psi_R", "psi_L", "dpsi_R", "dpsi_L",
-                    "constraint_residual")
+                    "constraint_residual", "lateral_slip")
 
 
 class BaseError(PathfollowError, ValueError):
@@ -213,12 +213,15 @@ class DifferentialDrive(AbstractArm):
         return jnp.where(jnp.isfinite(vmax), vmax, 1.0)
 
     def observables(self, q, eta) -> dict:
-        """The base's signals: pose, forward speed v, yaw rate omega, wheel angles and rates, and
-        |A(q) q'| with q' = G(q) eta (the constraint residual)."""
+        """The base's signals: pose, forward speed v, yaw rate omega, wheel angles and rates,
+        |A(q) q'| with q' = G(q) eta (the constraint residual) and the lateral slip
+        -sin phi x' + cos phi y' (m/s, the base's velocity along its axle: A's first row). A plant
+        that measures q' itself (`plants.WheeledMuJoCoPlant`) gives the last two from its own."""
         r = self.wheel_radius
+        A_qdot = self.constraint_matrix(q) @ self.configuration_rate(q, eta)
         return dict(zip(BASE_OBSERVABLES, (
             q[0], q[1], q[2], 0.5 * r * (eta[0] + eta[1]), r * (eta[0] - eta[1]) / self.track, q[3], q[4],
-            eta[0], eta[1], jnp.linalg.norm(self.constraint_matrix(q) @ self.configuration_rate(q, eta))), strict=True))
+            eta[0], eta[1], jnp.linalg.norm(A_qdot), A_qdot[0]), strict=True))
 
     # -- dynamics (Lagrange-d'Alembert) ---------------------------------------------------------
 

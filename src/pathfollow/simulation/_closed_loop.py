@@ -105,6 +105,7 @@ class ClosedLoop(eqx.Module):
         k, (ds, du, dframe), ref, dref, torque = self.actuation(t, state)
         ctrl, frame = self.controller, self.frame
         observed = ctrl.model.observables(k.theta, k.dtheta)
+        observed = {**observed, **{k_: v for k_, v in self.plant.observables(state.plant).items() if k_ in observed}}
         limit = getattr(self.plant, "torque_limit", None)
         saturated = None if limit is None else jnp.abs(ctrl.law(k.theta, k.dtheta, ref, dref, state.controller)) > limit
         de = k.dtheta - ref

@@ -139,9 +139,16 @@ def controller_state(loop: ClosedLoop, t0, state: LoopState, u_start=None) -> Co
                            u_start=jnp.asarray(u_start, dtype=float), rates=rates)
 
 
-def _hermite(a: JointState, b: JointState, h, tau) -> JointState:
-    """The cubic through (theta, theta') at both ends of an interval of length h, at fraction tau."""
+def _hermite(a: JointState, b: JointState, h, tau, model=None) -> JointState:
+    """The cubic through (theta, theta') at both ends of an interval of length h, at fraction tau.
+    Where the velocities are auxiliary ones (a mobile base: q' = G(q) eta, `model`'s
+    `configuration_rate`), the cubic through (q, q') at both ends, and eta linear between them."""
     t2, t3 = tau * tau, tau * tau * tau
+    if a.theta.shape != a.dtheta.shape:
+        qa, qb = model.configuration_rate(a.theta, a.dtheta), model.configuration_rate(b.theta, b.dtheta)
+        theta = ((2 * t3 - 3 * t2 + 1) * a.theta + (t3 - 2 * t2 + tau) * h * qa + (3 * t2 - 2 * t3) * b.theta
+                 + (t3 - t2) * h * qb)
+        return JointState(theta=theta, dtheta=(1 - tau) * a.dtheta + tau * b.dtheta)
     theta = ((2 * t3 - 3 * t2 + 1) * a.theta + (t3 - 2 * t2 + tau) * h * a.dtheta + (3 * t2 - 2 * t3) * b.theta
              + (t3 - t2) * h * b.dtheta)
     dtheta = ((6 * t2 - 6 * tau) * (a.theta - b.theta) / h + (3 * t2 - 4 * tau + 1) * a.dtheta
@@ -161,7 +168,7 @@ def advance_foot_point(loop: ClosedLoop, c: ControllerState, t, theta, dtheta, p
 
     def rates(path, tau):
         s, u, frame = path
-        st = LoopState(plant=_hermite(a, b, hs, tau), s=s, u=u, frame=frame)
+        st = LoopState(plant=_hermite(a, b, hs, tau, m.controller.model), s=s, u=u, frame=frame)
         return m.velocities(m.kinematics(st), st, c.t + tau * h)  # the time: a free foot point's own law reads s_d
 
     dt = h / path_substeps

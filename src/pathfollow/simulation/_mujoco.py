@@ -14,7 +14,7 @@ import jax
 import jax.numpy as jnp
 import numpy as np
 
-from ..plants import JointState, MuJoCoPlant, NoisyMeasurement
+from ..plants import JointState, MuJoCoPlant, NoisyMeasurement, WheeledMuJoCoPlant
 from ._closed_loop import ClosedLoop
 from ._controller import ControllerState, _Static, controller_state, controller_step, measured
 from ._outcome import code_of, describe
@@ -24,10 +24,10 @@ from ._solve import prepared
 from ._state import LoopState
 
 
-def _engine(plant) -> MuJoCoPlant:
+def _engine(plant) -> MuJoCoPlant | WheeledMuJoCoPlant:
     """The MuJoCo plant inside the loop's plant (itself, or seen through noisy sensors)."""
     inner = plant.plant if isinstance(plant, NoisyMeasurement) else plant
-    if not isinstance(inner, MuJoCoPlant):
+    if not isinstance(inner, (MuJoCoPlant, WheeledMuJoCoPlant)):
         raise ValueError(f"simulate_mujoco needs a MuJoCoPlant (or one in NoisyMeasurement), got {type(inner).__name__}; "
                          "the JAX plants run with simulate or simulate_sampled")
     return inner
@@ -38,23 +38,24 @@ def _joints_of(plant, plant_state) -> JointState:
     return plant_state.inner if isinstance(plant, NoisyMeasurement) else plant_state
 
 
-def _with_joints(plant, plant_state, joints: JointState):
+def _with_joints(plant, plant_state, joints):
     """The loop's plant state with MuJoCo's (theta, theta') in it (a noisy plant keeps its noise)."""
     return dataclasses.replace(plant_state, inner=joints) if isinstance(plant, NoisyMeasurement) else joints
 
 
-def _read(loop: ClosedLoop, plant_state, theta, dtheta, k):
-    """Sample k: MuJoCo's (theta, theta') in the loop's plant state, read as the controller sees
-    it (the sample's noise drawn). Returns (the plant state as read, the measurement)."""
-    read = loop.plant.sample(_with_joints(loop.plant, plant_state, JointState(theta=theta, dtheta=dtheta)), k)
+def _read(loop: ClosedLoop, plant_state, joints, k):
+    """Sample k: MuJoCo's state (`JointState`, or the mobile base's `WheeledState`) in the loop's
+    plant state, read as the controller sees it (the sample's noise drawn). Returns (the plant
+    state as read, the measurement)."""
+    read = loop.plant.sample(_with_joints(loop.plant, plant_state, joints), k)
     return read, loop.plant.measure(read)
 
 
-def _next(loop: ClosedLoop, plant_state, c: ControllerState, theta, dtheta, period, k):
-    """Sample k after a period with MuJoCo's (theta, theta') at its end: the plant read and the
+def _next(loop: ClosedLoop, plant_state, c: ControllerState, joints, period, k):
+    """Sample k after a period with MuJoCo's state `joints` at its end: the plant read and the
     controller's step there (`controller_step`, as `simulate_sampled`). Returns (the plant state
     as read, torque, the controller's next state, the stop flags)."""
-    read, (th, dth) = _read(loop, plant_state, theta, dtheta, k)
+    read, (th, dth) = _read(loop, plant_state, joints, k)
     torque, c, signals = controller_step(measured(loop), c, k * period, th, dth)
     return read, torque, c, signals["stop"]
 
@@ -177,7 +178,8 @@ def simulate_mujoco(
             if not ok:
                 name = "solver_failed"
                 break
-            plant_state, torque, c, flags = flat.next(plant_state, c, thetas[-1], dthetas[-1], jperiod, k + 1)
+            joints = sim.state() if hasattr(sim, "state") else JointState(theta=thetas[-1], dtheta=dthetas[-1])
+            plant_state, torque, c, flags = flat.next(plant_state, c, joints, jperiod, k + 1)
             k += 1
             flags = np.asarray(flags)
             if flags.any():
