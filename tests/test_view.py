@@ -288,3 +288,120 @@ def test_a_case_is_written_as_its_leaves():
     assert {item.partition("=")[0] for item in items} <= {number.key for number in NUMBERS}
     case, _ = load_scenario("panda-helix", items)
     assert case.plant.payload.mass == 1.5 and list(case.plant.payload.com) == [0.0, 0.0, 0.05] and case.controller.kd == kd
+
+
+# -- a mobile base: the floor it drives on ------------------------------------------------------------
+def mobile_columns(drive, rows: int = 200, t_end: float = 10.0) -> dict:
+    """Columns of a made-up motion of a mobile manipulator: the base along an arc (x_base, y_base,
+    phi_base), the wheels and joints moving, p = fk(q)."""
+    t = np.linspace(0.0, t_end, rows)
+    q = np.tile(np.asarray(drive.home), (rows, 1))
+    q[:, 0], q[:, 1], q[:, 2] = 2.0 * np.sin(0.2 * t), 2.0 * (1 - np.cos(0.2 * t)) - 0.7, 0.2 * t
+    q[:, 3:] += 0.3 * np.sin(np.outer(t, np.linspace(0.5, 1.5, drive.n_coordinates - 3)))
+    p = np.asarray(jax.vmap(drive.fk)(jnp.asarray(q)))
+    cols = {"t": t, "x_base": q[:, 0], "y_base": q[:, 1], "phi_base": q[:, 2],
+            **{f"theta{i + 1}": q[:, 3 + i] for i in range(drive.n_joints)}}
+    cols.update(x=p[:, 0], y=p[:, 1], z=p[:, 2], u_path=0.1 * t, q2=0.01 + 0 * t, q3=0.01 + 0 * t,
+                e_s=0 * t, e_2=0.01 + 0 * t, e_3=0.01 + 0 * t)
+    return cols
+
+
+def test_a_mobile_base_moves_on_a_floor_grid_and_a_fixed_arm_has_none():
+    """The page of a mobile manipulator has the floor (z = 0) as a grid of 1/2/5 x 10^k m under the
+    base's and the tool's traces, and the base's trace on it; the scene's box holds the floor; a
+    fixed arm's page has no floor."""
+    from pathfollow.robots import differential_drive
+    from pathfollow.view import nice_step
+
+    assert [nice_step(s, 10) for s in (1.0, 3.0, 7.0, 0.04, 12.0)] == [0.1, 0.5, 1.0, 0.005, 2.0]
+    arm = from_dh([dict(type="revolute", d=0.3, alpha=np.pi / 2, mass=1.0), dict(type="revolute", a=0.4, mass=1.0),
+                   dict(type="revolute", a=0.3, mass=0.5)])
+    drive = differential_drive(arm, wheel_radius=0.1, track=0.5, base_mass=20.0, mount_xyz=(0.1, 0.0, 0.3))
+    cols = mobile_columns(drive)
+    s = scene(drive, HELIX, cols)
+    text = view_html(s)
+    data, _ = page_parts(text)
+    floor = data["floor"]
+    assert floor is not None and "floor (grid" in text
+    step = floor["step"]
+    for key in ("x", "y"):
+        lines = np.asarray(floor[key])
+        np.testing.assert_allclose(np.diff(lines), step, rtol=1e-9)  # evenly spaced ...
+        np.testing.assert_allclose(lines / step, np.round(lines / step), atol=1e-6)  # ... on multiples of the step
+        for values in (cols[f"{key}_base"], cols[key]):  # under the base and the tool, with a margin
+            assert lines[0] <= values.min() - 0.5 and lines[-1] >= values.max() + 0.5
+    assert 8 <= max(len(floor["x"]), len(floor["y"])) <= 2 * 12 + 1
+    base = np.asarray(data["base_trace"])
+    np.testing.assert_allclose(base[:, 0], cols["x_base"][: len(base)], atol=1e-6)
+    np.testing.assert_allclose(base[:, 2], 0.0)
+    lo, hi = data["bounds"]
+    assert lo[2] <= 0.0 <= hi[2] and lo[0] <= floor["lo"][0] and hi[1] >= floor["hi"][1]
+    # the base's body moves with x_base, y_base, phi_base: its position is (x_base, y_base, 0)
+    np.testing.assert_allclose(np.asarray(s["position"])[:, 2, :2], np.stack([cols["x_base"], cols["y_base"]], 1), atol=1e-12)
+    fixed = page_parts(view_html(scene(RTR(), HELIX, synthetic_columns(RTR(), 50, 5.0))))[0]
+    assert fixed["floor"] is None and fixed["base_trace"] is None
+
+
+NODE_STUB = r"""
+const fs = require("fs");
+const [script, data] = [fs.readFileSync(process.argv[2], "utf8"), fs.readFileSync(process.argv[3], "utf8")];
+const els = {};
+const el = id => els[id] || (els[id] = {id, textContent: data, dataset: {}, checked: false, value: "0",
+                                        addEventListener() {}, add() {}, on() {}});
+global.document = {getElementById: el, title: "", body: {dataset: {}}};
+global.Option = function () {};
+global.performance = {now: () => 0};
+global.requestAnimationFrame = () => {};
+let plotted = null;
+global.Plotly = {newPlot(div, traces) { if (div.id === "arm-view") plotted = traces; }, restyle() {}, relayout() {}, update() {}};
+global.loadPlotly = () => ({then(f) { f(); return {catch() {}}; }});
+eval(script);
+console.log(JSON.stringify({ready: document.body.dataset.ready, traces: plotted.map(t => ({name: t.name, x: t.x, y: t.y, z: t.z}))}));
+"""
+
+
+@pytest.mark.parametrize("mobile", [True, False])
+def test_the_pages_script_draws_the_floor_of_a_mobile_base(tmp_path, mobile):
+    """view.html's script run by Node (plotly and the DOM stubbed): for a mobile base it draws the
+    floor grid (one segment per grid line, at z = 0, spanning the floor's box) and the base's
+    trace; a fixed arm's page draws neither. (The real browser: tests/test_view_browser.py.)"""
+    import shutil
+    import subprocess
+
+    node = shutil.which("node")
+    if node is None:
+        pytest.skip("no Node.js to run the page's script (apt install nodejs)")
+    from pathfollow.robots import differential_drive
+
+    if mobile:
+        arm = from_dh([dict(type="revolute", d=0.3, alpha=np.pi / 2, mass=1.0), dict(type="revolute", a=0.4, mass=1.0),
+                       dict(type="revolute", a=0.3, mass=0.5)])
+        drive = differential_drive(arm, wheel_radius=0.1, track=0.5, base_mass=20.0, mount_xyz=(0.1, 0.0, 0.3))
+        data = page_data(scene(drive, HELIX, mobile_columns(drive)))
+    else:
+        data = page_data(scene(RTR(), HELIX, synthetic_columns(RTR(), 50, 5.0)))
+    from importlib import resources
+
+    page = (resources.files("pathfollow.view") / "view.html").read_text(encoding="utf-8")
+    script = re.findall(r"<script>(.*?)</script>", page, re.S)[-1]
+    (tmp_path / "view.js").write_text(script)
+    (tmp_path / "data.json").write_text(json.dumps(data))
+    (tmp_path / "stub.js").write_text(NODE_STUB)
+    out = subprocess.run([node, str(tmp_path / "stub.js"), str(tmp_path / "view.js"), str(tmp_path / "data.json")],
+                         capture_output=True, text=True, timeout=60)
+    assert out.returncode == 0, out.stderr
+    drawn = json.loads(out.stdout.splitlines()[-1])
+    assert drawn["ready"] == "1"
+    names = [t["name"] for t in drawn["traces"]]
+    if not mobile:
+        assert not any(n.startswith("floor") for n in names) and "base (x, y)" not in names
+        return
+    floor = next(t for t in drawn["traces"] if t["name"].startswith("floor"))
+    F = data["floor"]
+    assert floor["name"] == f"floor (grid {F['step']} m)"
+    assert len(floor["x"]) == 3 * (len(F["x"]) + len(F["y"]))  # two ends and a gap per line
+    assert all(z in (0, None) for z in floor["z"])
+    xs = [v for v in floor["x"] if v is not None]
+    assert min(xs) == F["lo"][0] and max(xs) == F["hi"][0]
+    base = next(t for t in drawn["traces"] if t["name"] == "base (x, y)")
+    assert base["x"] == [p[0] for p in data["base_trace"]]

@@ -80,6 +80,9 @@ def _bounds(scene: dict) -> tuple[np.ndarray, np.ndarray]:
     moves): the path, the trace, the fixed meshes and each body's meshes around its positions."""
     p, q = np.asarray(scene["position"]), np.asarray(scene["rotation"])
     points = [np.asarray(scene["path"]), np.asarray(scene["trace"])]
+    floor = scene.get("floor")
+    if floor is not None:  # a mobile base's floor grid, z = 0
+        points.append(np.array([[*floor["lo"], 0.0], [*floor["hi"], 0.0]]))
     for m in scene["meshes"]:
         v = np.asarray(m.vertices)
         if m.body < 0:
@@ -134,6 +137,10 @@ def page_data(scene: dict) -> dict:
         "trace": _rounded(trace, 6),
         "distance": _significant(scene["distance"], 4),
         "errors": {k: _significant(v, 6) for k, v in scene["errors"].items()},
+        "floor": None if scene.get("floor") is None else {
+            "step": scene["floor"]["step"], "x": _rounded(scene["floor"]["x"], 6), "y": _rounded(scene["floor"]["y"], 6),
+            "lo": _rounded(scene["floor"]["lo"], 6), "hi": _rounded(scene["floor"]["hi"], 6)},
+        "base_trace": None if scene.get("base_trace") is None else _rounded(scene["base_trace"], 6),
     }
 
 

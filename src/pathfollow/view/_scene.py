@@ -18,6 +18,8 @@ from ..robots import RTR, DifferentialDrive, LinkMesh, TreeArm, file_meshes, rtr
 MAX_SAMPLES = 1000
 #: the path is drawn through this many points
 PATH_POINTS = 600
+#: a mobile base's floor grid has about this many lines along its longer side
+FLOOR_LINES = 12
 
 
 def sample_indices(rows: int, max_samples: int = MAX_SAMPLES) -> np.ndarray:
@@ -107,12 +109,34 @@ def _path_points(curve, u_visited: np.ndarray) -> np.ndarray:
     return np.asarray(jax.jit(jax.vmap(curve.position))(jnp.linspace(lo, hi, PATH_POINTS)))
 
 
+def nice_step(span: float, lines: int = FLOOR_LINES) -> float:
+    """The grid spacing 1, 2 or 5 x 10^k [m] that puts about `lines` lines across `span` [m]."""
+    raw = max(float(span), 1e-9) / lines
+    power = 10.0 ** np.floor(np.log10(raw))
+    return float(next(m * power for m in (1.0, 2.0, 5.0, 10.0) if m * power >= raw))
+
+
+def floor_grid(xy: np.ndarray, margin: float) -> dict:
+    """The floor a mobile base drives on (z = 0): grid lines at multiples of `nice_step` over the
+    box of the points `xy` (k, 2) widened by `margin` [m]; its `step`, `x` and `y` (the lines'
+    positions along each axis), `lo`, `hi` (the box's corners, on the grid)."""
+    xy = np.asarray(xy, dtype=float)
+    xy = xy[np.all(np.isfinite(xy), axis=1)]
+    lo, hi = xy.min(0) - margin, xy.max(0) + margin
+    step = nice_step(float(np.max(hi - lo)))
+    lo, hi = np.floor(lo / step) * step, np.ceil(hi / step) * step
+    lines = [lo[a] + step * np.arange(int(round((hi[a] - lo[a]) / step)) + 1) for a in range(2)]
+    return {"step": step, "x": lines[0], "y": lines[1], "lo": lo, "hi": hi}
+
+
 def scene(arm, frame, columns: dict[str, np.ndarray], *, robot=None, title: str = "", status: str = "done",
           reason: str | None = None, max_samples: int = MAX_SAMPLES) -> dict:
     """The view's data (plain arrays; `page` rounds and writes them): `t` at the samples, each
     mesh with the body it moves with, `position` (k, bodies, 3) and `rotation` (k, bodies, 4, w
     first) of every body, the path, the frame (r, T, N1, N2) at the foot point, the
-    end-effector's trace with its distance to the path |(q2, q3)|, and the errors."""
+    end-effector's trace with its distance to the path |(q2, q3)|, and the errors; for a mobile
+    base (`x_base` ...) also `floor` (`floor_grid` under the base's and the tool's traces and the
+    path, z = 0) and `base_trace` (x, y, 0 of the base frame at the samples); None for a fixed arm."""
     rows = len(columns["t"])
     n = arm.n_joints
     base = ["x_base", "y_base", "phi_base"] if arm.n_coordinates > n else []  # a mobile base's pose, ahead of q's joints
@@ -141,4 +165,14 @@ def scene(arm, frame, columns: dict[str, np.ndarray], *, robot=None, title: str 
         "trace": np.stack([col["x"], col["y"], col["z"]], 1),
         "distance": np.hypot(col["q2"], col["q3"]),
         "errors": {k: col[k] for k in ("e_s", "e_2", "e_3")},
+        **_floor(arm, col, base),
     }
+
+
+def _floor(arm, col: dict, base: list[str]) -> dict:
+    """`floor` and `base_trace` of a mobile base's scene (the module's `scene`); None otherwise."""
+    if not base:
+        return {"floor": None, "base_trace": None}
+    trace = np.stack([col["x_base"], col["y_base"], np.zeros_like(col["x_base"])], 1)
+    xy = np.concatenate([trace[:, :2], np.stack([col["x"], col["y"]], 1)])
+    return {"floor": floor_grid(xy, margin=max(2.0 * float(arm.track), 0.5)), "base_trace": trace}
