@@ -261,6 +261,9 @@ GOOD_BASE = ('base = "differential-drive"\nwheel_radius = 0.1\ntrack = 0.5\nbase
     (GOOD_BASE.replace("[0.1, 0.0, 0.3]", "[0.1, nan, 0.3]"), ["[robot] mount"]),
     (GOOD_BASE + "\nwheel_rate_limit = 0.0", ["[robot] wheel_rate_limit", "greater than 0"]),
     (GOOD_BASE + "\nbase_speed_limit = -1.0", ["[robot] base_speed_limit", "greater than 0"]),
+    (GOOD_BASE + "\nbase_accel_limit = 0.0", ["[robot] base_accel_limit", "greater than 0"]),
+    (GOOD_BASE + "\nbase_yaw_accel_limit = -2.0", ["[robot] base_yaw_accel_limit", "greater than 0"]),
+    ("base_accel_limit = 1.0", ["[robot] base_accel_limit", 'base = "differential-drive"']),
     ("wheel_radius = 0.1\ntrack = 0.5", ["[robot] wheel_radius", 'base = "differential-drive"']),
     ('base = "differential-drive"\nwheel_radius = 0.1', ["[robot] track", "needs wheel_radius and track"]),
     ('base = "differential-drive"', ["[robot] wheel_radius", "needs wheel_radius and track"]),  # a DH table: no wheels
@@ -588,3 +591,68 @@ def test_the_platform_velocity_limits_stop_a_run(tmp_path):
     assert float(model.base_velocity_margin(model.home, 2 * eta)) == pytest.approx(-0.4)
     names = [name for name, _, _ in loop.stop_conditions(0.0)]
     assert names.count("velocity_limit") == 2  # the wheels' and the arm's rates, the base's v and omega
+
+
+def test_the_platform_acceleration_limits_stop_on_the_commanded_acceleration(tmp_path):
+    """base_accel_limit, base_yaw_accel_limit act on the accelerations the dynamic law
+    commands: v'_ref = r (psi_R''_ref + psi_L''_ref) / 2, omega'_ref = r (psi_R''_ref - psi_L''_ref) / b
+    from theta''_ref (the loop's signals); the stop condition `acceleration_limit` is
+    min(a_max - |v'_ref|, alpha_max - |omega'_ref|), present only where a limit is given; the
+    margin by hand at given accelerations; a DifferentialDrive limit <= 0 is a BaseError."""
+    from pathfollow.scenario import build, load_scenario
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE + "\nbase_accel_limit = 0.3\nbase_yaw_accel_limit = 0.7"))
+    built = build(*load_scenario(str(f), []))
+    loop, s0 = built.loop, built.state0
+    model = loop.controller.model
+    deta = jnp.array([2.0, -1.0, 0.5, 0.0, 0.0])  # v' = 0.05 m/s^2, omega' = 0.6 rad/s^2 (r = 0.1, b = 0.5)
+    assert float(model.base_acceleration_margin(deta)) == pytest.approx(min(0.3 - 0.05, 0.7 - 0.6), abs=1e-15)
+    conds = {name: g for name, g, _ in loop.stop_conditions(s0.u)}
+    margin = float(conds["acceleration_limit"](0.0, loop.kinematics(s0), s0))
+    dref = np.asarray(loop.signals(0.0, s0).theta_ddot_ref)
+    dv, dw = 0.1 * (dref[0] + dref[1]) / 2, 0.1 * (dref[0] - dref[1]) / 0.5
+    assert abs(dv) + abs(dw) > 1e-3  # the start's transient commands some acceleration
+    assert margin == pytest.approx(min(0.3 - abs(dv), 0.7 - abs(dw)), abs=1e-12)
+    # without limits: no such condition (the event is part of the structure)
+    from pathfollow.scenario import build_loop
+
+    g = tmp_path / "plain.toml"
+    g.write_text(mobile_scenario(GOOD_BASE))
+
+    _, plain = build_loop(*load_scenario(str(g), []))
+    assert "acceleration_limit" not in [name for name, _, _ in plain.stop_conditions(0.0)]
+    with pytest.raises(BaseError, match="base_accel_limit"):
+        differential_drive(small_arm(), **BASE, acceleration_limit=0.0)
+
+
+def test_the_platform_limits_are_scenario_numbers(tmp_path):
+    """The velocity limits are sweepable numbers of every mobile scenario, the acceleration limits
+    of one that gives them; placed, they are the model's (its margins change), as a scenario
+    built with them; a limit <= 0 in a --grid is one error line."""
+    from pathfollow.scenario import build_loop, load_scenario, numbers_of, sweepable_keys
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE + "\nbase_accel_limit = 0.3"))
+    resolved, loop = build_loop(*load_scenario(str(f), []))
+    present = numbers_of(resolved, loop)
+    for key in ("robot.wheel_rate_limit", "robot.base_speed_limit", "robot.base_yaw_rate_limit",
+                "robot.base_accel_limit"):
+        assert key in present
+    assert "robot.base_yaw_accel_limit" not in present  # not given: no stop condition to move
+    keys = sweepable_keys(loop.n)
+    case = {"loop": loop, "arm": loop.controller.model}
+    for key, value in (("robot.wheel_rate_limit", 7.0), ("robot.base_speed_limit", 0.4),
+                       ("robot.base_yaw_rate_limit", 0.9), ("robot.base_accel_limit", 0.25)):
+        keys[key].place(case, jnp.asarray(value), None)
+    _, again = build_loop(*load_scenario(str(f), ["robot.wheel_rate_limit=7.0", "robot.base_speed_limit=0.4",
+                                                  "robot.base_yaw_rate_limit=0.9", "robot.base_accel_limit=0.25"]))
+    q, eta, deta = jnp.linspace(-1.0, 1.0, 8), jnp.array([3.0, 1.0, 0.2, 0.0, 0.0]), jnp.array([2.0, -1.0, 0.0, 0.0, 0.0])
+    for m in (case["loop"].controller.model, case["arm"], case["loop"].plant.arm):
+        fresh = again.controller.model
+        np.testing.assert_allclose(m.velocity_limits, fresh.velocity_limits)
+        assert float(m.base_velocity_margin(q, eta)) == pytest.approx(float(fresh.base_velocity_margin(q, eta)))
+        assert float(m.base_acceleration_margin(deta)) == pytest.approx(float(fresh.base_acceleration_margin(deta)))
+    np.testing.assert_allclose(case["loop"].controller.model.velocity_weights(), again.controller.model.velocity_weights())
+    res = runner.invoke(app, ["sweep", str(f), "--out", str(tmp_path / "sweep"), "--grid", "robot.base_speed_limit=0,1"])
+    one_line(res, "robot.base_speed_limit", "greater than 0")

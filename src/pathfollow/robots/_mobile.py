@@ -113,6 +113,9 @@ class DifferentialDrive(AbstractArm):
     arm_velocity_limits: Float[Array, " n"]
     speed_limit: Float[Array, ""] = eqx.field(default_factory=lambda: jnp.asarray(jnp.inf))
     yaw_rate_limit: Float[Array, ""] = eqx.field(default_factory=lambda: jnp.asarray(jnp.inf))
+    #: |v'| and |omega'| limits of the base (None: none - then a run has no such stop condition)
+    acceleration_limit: Float[Array, ""] | None = None
+    yaw_acceleration_limit: Float[Array, ""] | None = None
 
     # -- sizes ----------------------------------------------------------------------------------
 
@@ -205,6 +208,22 @@ class DifferentialDrive(AbstractArm):
         v, omega = 0.5 * r * (eta[0] + eta[1]), r * (eta[0] - eta[1]) / self.track
         return jnp.minimum(self.speed_limit - jnp.abs(v), self.yaw_rate_limit - jnp.abs(omega))
 
+    @property
+    def has_acceleration_limits(self) -> bool:
+        """Whether the base has an acceleration limit (static: a stop condition of the run)."""
+        return self.acceleration_limit is not None or self.yaw_acceleration_limit is not None
+
+    def base_acceleration_margin(self, deta):
+        """min(a_max - |v'|, alpha_max - |omega'|) of the base's accelerations v' = r (psi_R'' +
+        psi_L'') / 2, omega' = r (psi_R'' - psi_L'') / track at eta' = `deta` (a run: the law's
+        theta''_ref); +inf for a limit not given."""
+        r = self.wheel_radius
+        dv, domega = 0.5 * r * (deta[0] + deta[1]), r * (deta[0] - deta[1]) / self.track
+        inf = jnp.asarray(jnp.inf, dtype=deta.dtype)
+        a = inf if self.acceleration_limit is None else self.acceleration_limit - jnp.abs(dv)
+        b = inf if self.yaw_acceleration_limit is None else self.yaw_acceleration_limit - jnp.abs(domega)
+        return jnp.minimum(a, b)
+
     def velocity_weights(self):
         """Each input's velocity limit where it is finite, else 1: the minimum-norm eta of (36)
         spreads the motion over the wheels and the joints by their limits (a torso that moves at
@@ -287,7 +306,8 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
                        base_com=(0.0, 0.0, 0.0), wheel_mass=0.0, wheel_inertia=(0.0, 0.0, 0.0), wheel_com=(0.0, 0.0, 0.0),
                        left_wheel_inertia=None, left_wheel_com=None,
                        mount_xyz=(0.0, 0.0, 0.0), mount_rpy=(0.0, 0.0, 0.0), start=(0.0, 0.0, 0.0),
-                       wheel_rate_limit=math.inf, speed_limit=math.inf, yaw_rate_limit=math.inf) -> DifferentialDrive:
+                       wheel_rate_limit=math.inf, speed_limit=math.inf, yaw_rate_limit=math.inf, acceleration_limit=None,
+                       yaw_acceleration_limit=None) -> DifferentialDrive:
     """`arm` on a differential-drive base. Lengths in m, masses in kg, inertias in kg m^2 about the
     body's centre of mass in its own axes (3 principal moments or a 3 x 3 matrix): the base body
     (`base_mass`, `base_inertia`, `base_com` in the base frame), each wheel (`wheel_mass`,
@@ -296,8 +316,10 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     `left_wheel_com` give its own). The arm's base frame is at `mount_xyz`, turned by
     `mount_rpy` (roll, pitch, yaw, or a 3 x 3 matrix), in the base frame; `start` = (x, y, phi) is
     the base's pose in `home`; `wheel_rate_limit` (rad/s, > 0) bounds |psi'| of each wheel,
-    `speed_limit` (m/s) |v| and `yaw_rate_limit` (rad/s) |omega| of the base (a run stops there). Bad
-    numbers raise `BaseError` naming the key."""
+    `speed_limit` (m/s) |v| and `yaw_rate_limit` (rad/s) |omega| of the base (a run stops there);
+    `acceleration_limit` (m/s^2) |v'| and `yaw_acceleration_limit` (rad/s^2) |omega'| of the
+    base, on the accelerations the dynamic law commands (theta''_ref; None: none; a run stops
+    there, `acceleration_limit`). Bad numbers raise `BaseError` naming the key."""
     if not isinstance(arm, TreeArm):
         raise BaseError("model", f"a mobile base carries an arm with a kinematic tree (a file, a DH table or a bundled "
                                  f"arm), not a {type(arm).__name__}")
@@ -325,8 +347,10 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     limit = float(wheel_rate_limit)
     if not limit > 0:
         raise BaseError("wheel_rate_limit", f"must be > 0, got {limit!r}")
-    for key, value in (("base_speed_limit", speed_limit), ("base_yaw_rate_limit", yaw_rate_limit)):
-        if not float(value) > 0:
+    for key, value in (("base_speed_limit", speed_limit), ("base_yaw_rate_limit", yaw_rate_limit),
+                       ("base_accel_limit", acceleration_limit),
+                       ("base_yaw_accel_limit", yaw_acceleration_limit)):
+        if value is not None and not float(value) > 0:
             raise BaseError(key, f"must be > 0, got {float(value)!r}")
     n = arm.n_joints
     f = lambda x: np.asarray(x, dtype=float)  # noqa: E731
@@ -363,7 +387,10 @@ def differential_drive(arm: TreeArm, *, wheel_radius, track, base_mass=0.0, base
     )
     return DifferentialDrive(tree=tree, wheel_radius=jnp.asarray(r), track=jnp.asarray(b),
                              wheel_rate_limit=jnp.asarray(limit), arm_velocity_limits=jnp.asarray(f(arm.velocity_limits)),
-                             speed_limit=jnp.asarray(float(speed_limit)), yaw_rate_limit=jnp.asarray(float(yaw_rate_limit)))
+                             speed_limit=jnp.asarray(float(speed_limit)), yaw_rate_limit=jnp.asarray(float(yaw_rate_limit)),
+                             acceleration_limit=None if acceleration_limit is None else jnp.asarray(float(acceleration_limit)),
+                             yaw_acceleration_limit=None if yaw_acceleration_limit is None
+                             else jnp.asarray(float(yaw_acceleration_limit)))
 
 
 # -- the platform from a URDF: its wheels and the links fixed to its root ------------------------------

@@ -154,8 +154,9 @@ def make_arm(robot, variant: str | None = None, label: str | None = None) -> Abs
     keys = ("wheel_radius", "track", "base_mass", "base_inertia", "base_com", "wheel_mass", "wheel_inertia",
             "wheel_rate_limit")
     given = {k: getattr(robot, k) for k in keys if getattr(robot, k) is not None}
-    given.update({k[5:]: getattr(robot, k) for k in ("base_speed_limit", "base_yaw_rate_limit")
-                  if getattr(robot, k) is not None})
+    limits = {"base_speed_limit": "speed_limit", "base_yaw_rate_limit": "yaw_rate_limit",
+              "base_accel_limit": "acceleration_limit", "base_yaw_accel_limit": "yaw_acceleration_limit"}
+    given.update({arg: getattr(robot, k) for k, arg in limits.items() if getattr(robot, k) is not None})
     try:
         if "wheel_radius" not in given:  # the platform from the arm's URDF: its wheels, the links fixed to its root
             source = getattr(arm, "source", None)

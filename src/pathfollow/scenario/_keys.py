@@ -136,6 +136,12 @@ KEY_DOCS: dict[str, KeyDoc] = {
                                         "(`velocity_limit`)"),
     "robot.wheel_rate_limit": KeyDoc('number > 0', 'none', 'rad/s', "|ψ̇| of each wheel: a run stops at it "
                                      "(`velocity_limit`)"),
+    "robot.base_accel_limit": KeyDoc('number > 0', 'none', 'm/s²', "|v̇_ref| of the base, the forward "
+                                            "acceleration the dynamic law commands (from θ̈_ref: r(ψ̈_R + ψ̈_L)/2): a "
+                                            "run stops where it exceeds it (`acceleration_limit`)"),
+    "robot.base_yaw_accel_limit": KeyDoc('number > 0', 'none', 'rad/s²', "|ω̇_ref| of the base, the yaw "
+                                                "acceleration the dynamic law commands (r(ψ̈_R − ψ̈_L)/b): a run stops "
+                                                "where it exceeds it (`acceleration_limit`)"),
     "robot.convention": KeyDoc(
         '`"standard"` | `"modified"`',
         '`"standard"` (dh)',

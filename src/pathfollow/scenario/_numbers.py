@@ -106,6 +106,29 @@ def _platform_number(field: str) -> Callable[[Case, object, int | None], None]:
     return place
 
 
+def _base_limit(field: str) -> Callable[[Case, object, int | None], None]:
+    """A mobile base's limit (`robots.DifferentialDrive`'s field): in the controller's model (its
+    stop conditions and its weighted minimum norm read it), the plant's arm where the plant has one
+    and the robot's arm, alike."""
+
+    def place(case, v, i=None):
+        import equinox as eqx
+        import jax.numpy as jnp
+
+        from ..plants import NoisyMeasurement
+
+        def put(m):
+            return eqx.tree_at(lambda a: getattr(a, field), m, jnp.asarray(v, dtype=float))
+
+        loop = case["loop"]
+        inner = (lambda l: l.plant.plant) if isinstance(loop.plant, NoisyMeasurement) else (lambda l: l.plant)
+        if hasattr(inner(loop), "arm"):
+            loop = eqx.tree_at(lambda l: inner(l).arm, loop, put(inner(loop).arm))
+        case["loop"] = eqx.tree_at(lambda l: l.controller.model, loop, put(loop.controller.model))
+        case["arm"] = put(case["arm"])
+    return place
+
+
 def _case_leaf(key: str, unset: Callable[[int], object] | None = None) -> Callable[[Case, object, int | None], None]:
     """A number of the start, the numerics or the plant's arm, kept in the case by its name;
     `unset(n)` is where a leaf the scenario leaves unset starts from (n: the arm's joints)."""
@@ -162,6 +185,11 @@ def _base(scenario, loop) -> bool:
     return scenario.robot.base is not None
 
 
+def _given(key: str):
+    """A key of [robot] the scenario gives (a limit that is part of the structure: a stop condition)."""
+    return lambda scenario, loop: scenario.robot.base is not None and getattr(scenario.robot, key) is not None
+
+
 def _helix(scenario, loop) -> bool:
     return scenario.path.type == "helix"
 
@@ -209,6 +237,16 @@ NUMBERS: tuple[Number, ...] = (
              _base, 'robot.base = "differential-drive"')
       for k, what in (("wheel_radius", "m, the driven wheels' radius"), ("track", "m, the distance between them"),
                       ("base_mass", "kg, the base body's mass"))),
+    *(Number(f"robot.{k}", f"{what}; a run stops at it", _base_limit(field), _base, 'robot.base = "differential-drive"',
+             tunable=False)
+      for k, field, what in (("wheel_rate_limit", "wheel_rate_limit", "rad/s, |ψ̇| of each wheel (and the weights of "
+                                                                     "the minimum norm)"),
+                             ("base_speed_limit", "speed_limit", "m/s, |v| of the base"),
+                             ("base_yaw_rate_limit", "yaw_rate_limit", "rad/s, |ω| of the base"))),
+    *(Number(f"robot.{k}", f"{what}; a run stops where the law commands more", _base_limit(field), _given(k),
+             f'robot.base = "differential-drive" with robot.{k}', tunable=False)
+      for k, field, what in (("base_accel_limit", "acceleration_limit", "m/s², |v̇| of the base"),
+                             ("base_yaw_accel_limit", "yaw_acceleration_limit", "rad/s², |ω̇| of the base"))),
     Number("path.radius", "helix radius", _loop_leaf(lambda l: _frame(l).curve.radius), _helix, 'path.type = "helix"'),
     Number("path.rise", "helix rise", _loop_leaf(lambda l: _frame(l).curve.rise), _helix, 'path.type = "helix"'),
     Number("path.projection_gain", "the free foot point's pull towards the end effector",

@@ -129,7 +129,8 @@ class Mount(Section):
 
 #: the [robot] keys of a mobile base (`base = "differential-drive"`), any arm kind
 BASE_KEYS = ("wheel_radius", "track", "base_mass", "base_inertia", "base_com", "wheel_mass", "wheel_inertia", "mount",
-             "base_start", "wheel_rate_limit", "base_speed_limit", "base_yaw_rate_limit")
+             "base_start", "wheel_rate_limit", "base_speed_limit", "base_yaw_rate_limit", "base_accel_limit",
+             "base_yaw_accel_limit")
 Inertia = Triple | Annotated[list[Triple], Field(min_length=3, max_length=3)]
 NonNegative = Annotated[float, Field(ge=0)]
 
@@ -177,6 +178,8 @@ class Robot(Section):
     wheel_rate_limit: Positive | None = None
     base_speed_limit: Positive | None = None
     base_yaw_rate_limit: Positive | None = None
+    base_accel_limit: Positive | None = None
+    base_yaw_accel_limit: Positive | None = None
 
     _model = field_validator("model")(classmethod(lambda cls, v: _registered(ARMS, v)))
 

@@ -164,12 +164,22 @@ class ClosedLoop(eqx.Module):
             base = getattr(ctrl.model, "base_velocity_margin", None)  # a mobile base's speed and yaw-rate limits
             if base is not None:
                 conds.append(("velocity_limit", lambda t, k, s: base(k.theta, k.dtheta), {}))
+            if getattr(ctrl.model, "has_acceleration_limits", False):  # a mobile base's, on the commanded theta''_ref
+                conds.append(("acceleration_limit", self._commanded_acceleration_margin, {}))
         conds += self._end_conditions()
         for name, g, values in frame.stop_conditions(u_start):
             conds.append((name, lambda t, k, s, g=g: g(k.point, s.u), values))
         for name, g in ctrl.kinematic.mode_conditions():
             conds.append((name, lambda t, k, s, g=g: g(k.q), {}))
         return conds
+
+    def _commanded_acceleration_margin(self, t, k: Kinematics, state: LoopState):
+        """The model's `base_acceleration_margin` at the accelerations the law commands here,
+        theta''_ref of (36) differentiated along the motion (`AbstractDynamicController.reference`)."""
+        ctrl = self.controller
+        rates = self.velocities(k, state, t)
+        _, dref = ctrl.reference(t, k.theta, k.dtheta, state.s, state.u, state.frame, rates)
+        return ctrl.model.base_acceleration_margin(dref)
 
     def condition_values(self, conds, t, state: LoopState) -> list:
         """The values of `conds` (from `stop_conditions`) at (t, state), on one evaluation of the

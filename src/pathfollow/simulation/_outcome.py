@@ -51,6 +51,8 @@ class RESULTS(eqx.Enumeration):
         "the start is not valid: out of reach, outside the tube, not a unique projection, no frame "
         "(zero curvature) or a singular arm (run the case alone for the exact reason)"
     )
+    acceleration_limit = "the mobile base's commanded acceleration exceeded its limit (base_accel_limit, " \
+                         "base_yaw_accel_limit)"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -75,6 +77,7 @@ KINDS: dict[str, Kind] = {
     "max_steps": Kind("stopped", "solver", EXIT_STOPPED),
     "solver_failed": Kind("stopped", "solver", EXIT_STOPPED),
     "invalid_start": Kind("invalid", "initial", EXIT_BAD_INPUT),
+    "acceleration_limit": Kind("stopped", "acceleration_limit", EXIT_STOPPED),
 }
 #: when each outcome happens, in words (Markdown; docs/reference/outcomes.md is generated from this)
 WHEN: dict[str, str] = {
@@ -90,6 +93,8 @@ WHEN: dict[str, str] = {
     "max_steps": "more than `simulation.max_steps` solver steps",
     "solver_failed": "the solver failed (non-finite values)",
     "invalid_start": "the start is not valid (a sweep row; a single run reports it as bad input before solving)",
+    "acceleration_limit": "a mobile base's forward or yaw acceleration commanded by the law (θ̈_ref) exceeded "
+                          "`robot.base_accel_limit` / `base_yaw_accel_limit`",
 }
 #: the command line's exit codes in words (Markdown; 128 + a signal: `cli._interrupt.SIGNALS`)
 EXIT_MEANINGS: dict[int, str] = {
