@@ -656,3 +656,64 @@ def test_the_platform_limits_are_scenario_numbers(tmp_path):
     np.testing.assert_allclose(case["loop"].controller.model.velocity_weights(), again.controller.model.velocity_weights())
     res = runner.invoke(app, ["sweep", str(f), "--out", str(tmp_path / "sweep"), "--grid", "robot.base_speed_limit=0,1"])
     one_line(res, "robot.base_speed_limit", "greater than 0")
+
+
+# -- null-space objectives of a mobile base -----------------------------------------------------------------
+def test_the_heading_objective_gradient_is_its_autodiff(mobile):
+    """HeadingAlongPath: z written by hand = gain G^T grad w with grad w by automatic differentiation
+    of w = cos(phi - phi_T) - 1; w = 0 aligned with the tangent seen from above, -2 facing back,
+    -1 across; a vertical tangent leaves the heading free."""
+    from pathfollow.control import HeadingAlongPath
+    from pathfollow.geometry import PathPoint
+
+    objective = HeadingAlongPath(gain=jnp.asarray(0.7))
+    rng = np.random.default_rng(5)
+
+    def point(T):
+        T = jnp.asarray(T) / jnp.linalg.norm(jnp.asarray(T))
+        z = jnp.zeros(3)
+        zero = jnp.asarray(0.0)
+        return PathPoint(r=z, T=T, N1=z, N2=z, k1=zero, k2=zero, w=zero, speed=jnp.asarray(1.0))
+
+    for _ in range(6):
+        q = jnp.asarray(rng.uniform(-3, 3, mobile.n_coordinates))
+        p = point(rng.normal(size=3))
+        by_hand = objective(mobile, q, p)
+        auto = 0.7 * mobile.G(q).T @ jax.grad(lambda x: objective.value(mobile, x, p))(q)
+        np.testing.assert_allclose(by_hand, auto, atol=1e-14)
+        assert np.all(np.asarray(by_hand[2:]) == 0)  # the arm's joints: only through the null space
+    q = mobile.home.at[2].set(0.3)
+    assert float(objective.value(mobile, q, point([math.cos(0.3), math.sin(0.3), 0.4]))) == pytest.approx(0.0, abs=1e-15)
+    assert float(objective.value(mobile, q, point([-math.cos(0.3), -math.sin(0.3), 0.0]))) == pytest.approx(-2.0)
+    assert float(objective.value(mobile, q, point([-math.sin(0.3), math.cos(0.3), 0.0]))) == pytest.approx(-1.0)
+    np.testing.assert_array_equal(objective(mobile, q, point([0.0, 0.0, 1.0])), 0.0)
+
+
+def test_the_arm_manipulability_is_the_arms_own(mobile):
+    """ArmManipulability: w = sqrt(det(J_a J_a^T)), J_a the arm's columns of J G (for this 3-joint arm
+    |det J_a|, the same as the arm's own Jacobian off the base: the base's pose does not change it);
+    z = gain G^T grad w against central differences of w along each eta direction."""
+    from pathfollow.control import ArmManipulability
+
+    objective = ArmManipulability(gain=jnp.asarray(1.3))
+    arm = small_arm()
+    rng = np.random.default_rng(6)
+    for _ in range(4):
+        q = jnp.asarray(rng.uniform(-2, 2, mobile.n_coordinates))
+        w = float(objective.value(mobile, q))
+        assert w == pytest.approx(abs(float(jnp.linalg.det(arm.jacobian(q[5:])))), rel=1e-10)
+        z = np.asarray(objective(mobile, q))
+        h = 1e-6
+        for k in range(mobile.n_joints):
+            e = jnp.zeros(mobile.n_joints).at[k].set(1.0)
+            up, down = mobile.advance(q, h * e), mobile.advance(q, -h * e)
+            fd = (float(objective.value(mobile, up)) - float(objective.value(mobile, down))) / (2 * h)
+            assert z[k] == pytest.approx(1.3 * fd, abs=1e-6)
+        assert np.all(np.abs(z[:2]) < 1e-12)  # the wheels do not change the arm's own manipulability
+
+
+def test_the_mobile_objectives_need_a_mobile_base(tmp_path):
+    for name in ("heading", "arm-manipulability"):
+        res = runner.invoke(app, ["run", "panda-helix", "--out", str(tmp_path / "out"), "--no-view", "--set",
+                                  f"controller.nullspace={name}"])
+        one_line(res, "[controller] nullspace", "mobile base")

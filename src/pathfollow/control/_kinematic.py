@@ -103,7 +103,7 @@ class KinematicController(eqx.Module):
                 A, v = jnp.concatenate([A, J_o]), jnp.concatenate([v, v_o])
             if J.shape[1] == A.shape[0]:
                 return solve_small(A, v)
-            z = self.secondary(arm, theta)
+            z = self.secondary(arm, theta, point)
             w = arm.velocity_weights()
             if w is not None:  # the weighted minimum norm: theta' = W zeta, |zeta| least (a mobile base)
                 A_w = A * w[None, :]

@@ -398,11 +398,16 @@ def make_orientation(task, ctl, model: AbstractArm) -> AbstractOrientationTask:
     return orientation
 
 
-def make_redundancy(ctl, n: int) -> dict:
-    """The secondary objective and damped inverse of (36) for n > 3 joints (none for n = 3)."""
+def make_redundancy(ctl, n: int, base: bool = False) -> dict:
+    """The secondary objective and damped inverse of (36) for n > 3 joints (none for n = 3);
+    `base`: the arm is on a mobile base (its own objectives, "heading" and "arm-manipulability")."""
     if n == 3:
         return {}
     name = ctl.nullspace or "joint-limits"
+    if name in ("heading", "arm-manipulability") and not base:
+        raise ScenarioError(None, "[controller] nullspace", f'"{name}" is for an arm on a mobile base (robot.base = '
+                                                             '"differential-drive"); valid here: joint-limits, posture, '
+                                                             "manipulability, none")
     secondary = SECONDARY[name]() if name == "none" else SECONDARY[name](gain=_num(ctl.nullspace_gain))
     return dict(secondary=secondary,
                 inverse=DampedPseudoInverse(threshold=_num(ctl.damping_threshold), max_damping=_num(ctl.damping)))
@@ -557,7 +562,8 @@ def _assemble(scenario: Scenario) -> tuple[Scenario, ClosedLoop, AbstractArm]:
     orientation = make_orientation(scenario.task, ctl, model)
     kinematic = KinematicController(frame=frame, orientation=orientation, reference=reference, kp=jnp.asarray(ctl.kp),
                                     formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
-                                    foot=make_foot_of(scenario.path), **make_redundancy(ctl, arm.n_joints))
+                                    foot=make_foot_of(scenario.path),
+                                    **make_redundancy(ctl, arm.n_joints, base=rb.base is not None))
     controller = make_controller(ctl, model, kinematic, sim)
     plant = make_plant(scenario.plant, arm, robot=rb, control=scenario.control)
     loop = ClosedLoop(plant=plant, controller=controller)

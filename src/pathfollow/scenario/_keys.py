@@ -451,12 +451,13 @@ KEY_DOCS: dict[str, KeyDoc] = {
         'error',
     ),
     "controller.nullspace": KeyDoc(
-        '`"joint-limits"` | `"posture"` | `"manipulability"` | `"none"`',
+        '`"joint-limits"` | `"posture"` | `"manipulability"` | `"arm-manipulability"` | `"heading"` | `"none"`',
         '`"joint-limits"` for n > 3',
         '—',
         'arms with n > 3 joints: the secondary objective z moved in the null space of the task, θ̇_ref = A⁺v + (I − '
         "A⁺A)z (away from the joint limits, towards the home posture, up Yoshikawa's manipulability, or none: "
-        'minimum-norm joint velocities)',
+        'minimum-norm joint velocities); a mobile base also: up the arm\'s own manipulability (the wheels\' columns '
+        'of J G left out), or its heading along the path\'s tangent at the foot point (docs/mobile-manipulator.md)',
     ),
     "controller.nullspace_gain": KeyDoc('number > 0', '1.0', '1/s', 'gain of z'),
     "controller.damping": KeyDoc(

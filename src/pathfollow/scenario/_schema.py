@@ -504,8 +504,8 @@ class Controller(Section):
     the RTR variant the dynamic controller (37) uses as its model of M, C, D (default: the
     robot's own variant - a matched model). For arms with more than 3 joints: nullspace, the
     secondary objective moved in the task's null space ("joint-limits", the default for n > 3,
-    "posture", "manipulability" or "none") with its nullspace_gain [1/s], and the damped
-    pseudo-inverse's damping (lambda_max) and damping_threshold (the smallest singular value of
+    "posture", "manipulability", "arm-manipulability", "heading" (a mobile base) or "none") with its
+    nullspace_gain [1/s], and the damped pseudo-inverse's damping (lambda_max) and damping_threshold (the smallest singular value of
     Pbar J below which damping starts); ko [1/s], the rate at which the tool's orientation error
     decays with [task] orientation = "path". law: the dynamic control law, "computed" (default: the
     computed torque (37) with the model's M, C, D) or "adaptive" (Slotine-Li: the model's inertial
@@ -518,7 +518,7 @@ class Controller(Section):
     q2_switch: Positive = 1e-3
     near_path: Literal["switch", "stop"] = "switch"
     model_variant: Literal["physical", "paper"] | None = None
-    nullspace: Literal["joint-limits", "posture", "manipulability", "none"] | None = None
+    nullspace: Literal["joint-limits", "posture", "manipulability", "arm-manipulability", "heading", "none"] | None = None
     nullspace_gain: Positive = 1.0
     damping: Annotated[float, Field(ge=0)] = 1e-2
     damping_threshold: Positive = 1e-2

@@ -125,7 +125,7 @@ class ClosedLoop(eqx.Module):
             dV_expected=-de @ (ctrl.kd * de),
             tube=frame.tube_measure(k.point, k.q),
             singularity_margin=ctrl.kinematic.orientation.singularity_margin(ctrl.model, k.theta),
-            w_nullspace=ctrl.kinematic.secondary.value(ctrl.model, k.theta),
+            w_nullspace=ctrl.kinematic.secondary.value(ctrl.model, k.theta, k.point),
             frame_observables=frame.observables(k.point, k.q),
             e_rot=None if isinstance(ctrl.kinematic.orientation, FreeOrientation) else jnp.linalg.norm(
                 ctrl.kinematic.orientation.error(ctrl.model, k.theta, k.point)),
