@@ -48,15 +48,30 @@ def hand_G(drive, sim, phi):
     return G
 
 
-def test_the_mjcf_has_the_reduced_models_dynamics(drive):
+def tiago_drive():
+    from pathfollow.scenario import ScenarioError, load_scenario, make_arm
+
+    try:
+        return make_arm(load_scenario("tiago-corridor", [])[0].robot)
+    except ScenarioError as err:  # the URDF ships with example-robot-data
+        pytest.skip(f"no TIAGo: {err}")
+
+
+@pytest.mark.parametrize("which", ["dh", "tiago"])
+def test_the_mjcf_has_the_reduced_models_dynamics(drive, which):
     """G^T M G and G^T (M G' eta + bias) by MuJoCo on the MJCF pathfollow writes = M_r and C_r eta
-    + D_r of the model (the base on its free joint, level: the contacts are not in M or the bias)."""
+    + D_r of the model (the base on its free joint, level: the contacts are not in M or the bias);
+    a DH arm with a prismatic joint and a tilted mount, and TIAGo (its platform and arm from its
+    URDF: torso, 7 joints)."""
+    drive = drive if which == "dh" else tiago_drive()
     sim = WheeledMuJoCoPlant.of_drive(drive).simulator(1e-3)
     m, d = sim.model, sim.data
     rng = np.random.default_rng(4)
     for _ in range(4):
-        q = rng.uniform(-2.0, 2.0, drive.n_coordinates)
-        q[6] = rng.uniform(-0.2, 0.2)  # the prismatic joint
+        lo, hi = (np.asarray(x) for x in drive.joint_limits())
+        q = rng.uniform(np.maximum(lo, -2.0), np.minimum(hi, 2.0))  # within the arm's limits (TIAGo's torso)
+        if which == "dh":
+            q[6] = rng.uniform(-0.2, 0.2)  # the prismatic joint
         eta = rng.uniform(-1.5, 1.5, drive.n_joints)
         sim.reset(q, eta)
         M = np.zeros((m.nv, m.nv))

@@ -19,6 +19,7 @@ from __future__ import annotations
 import dataclasses
 import time
 
+import equinox as eqx
 import jax
 import numpy as np
 
@@ -92,7 +93,7 @@ class _MuJoCoRobot:
         self.sim.reset(np.asarray(joints.theta), np.asarray(joints.dtheta))
         # a noisy plant draws its noise in JAX; MuJoCo's own state is read as it is (no JAX call)
         self._read = None if plant is self.engine else jax.jit(lambda s, th, dth, k: (lambda r: (r, *plant.measure(r)))(
-            plant.sample(_with_joints(plant, s, type(joints)(theta=th, dtheta=dth)), k)))
+            plant.sample(_with_joints(plant, s, eqx.tree_at(lambda j: (j.theta, j.dtheta), joints, (th, dth))), k)))
         self.state = state0
         self.viewer = None
         if viewer:
