@@ -717,3 +717,44 @@ def test_the_mobile_objectives_need_a_mobile_base(tmp_path):
         res = runner.invoke(app, ["run", "panda-helix", "--out", str(tmp_path / "out"), "--no-view", "--set",
                                   f"controller.nullspace={name}"])
         one_line(res, "[controller] nullspace", "mobile base")
+
+
+def heading_error(built, r):
+    """phi_base - phi_T at each row, wrapped to (-pi, pi]: phi_T the heading of the path's tangent
+    at the foot point (u_path), seen from above."""
+    T = np.asarray(built.loop.frame.along(jnp.asarray(r["u_path"])).T)
+    return np.remainder(r["phi_base"] - np.arctan2(T[:, 1], T[:, 0]) + np.pi, 2 * np.pi) - np.pi
+
+
+@pytest.mark.slow
+@pytest.mark.long  # three runs of mobile-helix for 6 s: about 10 minutes on 2 busy cores
+def test_the_base_objectives_do_what_they_say_in_a_run():
+    """mobile-helix for 6 s, nullspace "none" against "heading" and "arm-manipulability" (gain 10):
+    the heading follows the tangent closer (measured at 6 s: -0.42 rad against -1.06 rad; mean
+    |phi - phi_T| over 2-6 s 0.27 against 0.69 rad), the arm's own manipulability stays larger
+    (ArmManipulability's w computed from the rows of every run), and the path errors are the
+    same (the null-space motion does not disturb the task: |e| 8.36e-5 against 8.38e-5 m)."""
+    from pathfollow.control import ArmManipulability
+
+    from support import Columns, run_scenario
+
+    runs = {}
+    for ns in ("none", "heading", "arm-manipulability"):
+        built, result = run_scenario("mobile-helix", ["simulation.t_end=6.0", f"controller.nullspace={ns}",
+                                                      "controller.nullspace_gain=10.0"])
+        r = Columns(result)
+        assert r.status == "done", (ns, r.status)
+        model = built.loop.controller.model
+        q = np.stack([r["x_base"], r["y_base"], r["phi_base"], *(r[f"theta{i}"] for i in range(1, 6))], 1)
+        manip = np.asarray(jax.vmap(lambda x: ArmManipulability().value(model, x))(jnp.asarray(q)))
+        e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
+        runs[ns] = dict(d=heading_error(built, r), t=r.t, manip=manip, e=e, w=r["w_nullspace"])
+    none, heading, manip = runs["none"], runs["heading"], runs["arm-manipulability"]
+    late = none["t"] >= 2.0
+    assert abs(heading["d"][-1]) < 0.5 * abs(none["d"][-1])
+    assert np.abs(heading["d"][late]).mean() < 0.5 * np.abs(none["d"][late]).mean()
+    np.testing.assert_allclose(heading["w"], np.cos(heading["d"]) - 1.0, atol=1e-9)  # w_nullspace is w
+    assert manip["manip"][-1] > 2.0 * none["manip"][-1]
+    np.testing.assert_allclose(manip["w"], manip["manip"], rtol=1e-9)
+    for run in (heading, manip):
+        assert run["e"][-1] == pytest.approx(none["e"][-1], rel=0.05)
