@@ -732,8 +732,9 @@ def test_the_base_objectives_do_what_they_say_in_a_run():
     """mobile-helix for 6 s, nullspace "none" against "heading" and "arm-manipulability" (gain 10):
     the heading follows the tangent closer (measured at 6 s: -0.42 rad against -1.06 rad; mean
     |phi - phi_T| over 2-6 s 0.27 against 0.69 rad), the arm's own manipulability stays larger
-    (ArmManipulability's w computed from the rows of every run), and the path errors are the
-    same (the null-space motion does not disturb the task: |e| 8.36e-5 against 8.38e-5 m)."""
+    (ArmManipulability's w computed from the rows of every run; measured at 6 s: 0.020 against
+    0.0020), and the path errors are the same (the null-space motion does not disturb the task: |e|
+    8.36e-5 and 8.46e-5 against 8.38e-5 m)."""
     from pathfollow.control import ArmManipulability
 
     from support import Columns, run_scenario
