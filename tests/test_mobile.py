@@ -759,3 +759,22 @@ def test_the_base_objectives_do_what_they_say_in_a_run():
     np.testing.assert_allclose(manip["w"], manip["manip"], rtol=1e-9)
     for run in (heading, manip):
         assert run["e"][-1] == pytest.approx(none["e"][-1], rel=0.05)
+
+
+def test_a_base_numbers_case_items_keep_the_derived_kd(tmp_path):
+    """K_d left out is derived from the model's inertia (`control.damping_gains`), which the base's
+    numbers change; a sweep's case keeps the base scenario's K_d, so its --set items (the rerun
+    command, `scenario.case_items`) name it: the scenario built from them has the case's K_d, one
+    built from the number alone another."""
+    from pathfollow.scenario import build_loop, case_items, load_scenario
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE))
+    resolved, loop = build_loop(*load_scenario(str(f), []))
+    items = case_items(resolved, {"robot.track": 0.9, "robot.base_mass": 60.0})
+    assert sum(item.startswith("controller.kd=") for item in items) == 1
+    _, rebuilt = build_loop(*load_scenario(str(f), items))
+    np.testing.assert_array_equal(rebuilt.controller.kd, loop.controller.kd)
+    _, anew = build_loop(*load_scenario(str(f), ["robot.track=0.9", "robot.base_mass=60.0"]))
+    assert not np.array_equal(np.asarray(anew.controller.kd), np.asarray(loop.controller.kd))
+    assert case_items(resolved, {"controller.kp": 2.0}) == ["controller.kp=[2.0, 2.0, 2.0]"]

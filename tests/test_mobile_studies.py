@@ -18,9 +18,10 @@ pytestmark = [pytest.mark.slow, pytest.mark.long]
 
 def test_a_sweep_of_the_wheel_radius(tmp_path):
     """`pathfollow sweep mobile-helix --grid robot.wheel_radius=0.1,0.12` (0.5 s): both cases run
-    and differ (the wheels' torques for the same motion scale with r), and the second is the
-    single run of the scenario with that radius (the number placed in the compiled program = the
-    scenario built with it)."""
+    and differ (the wheels' torques for the same motion scale with r), and the second is its rerun
+    command's single run (`scenario.case_items`: the radius, and the base scenario's K_d, which a
+    scenario built anew would derive from the new inertia - the number placed in the compiled
+    program = the scenario built with it)."""
     import pyarrow.parquet as pq
 
     from support import Columns, run_scenario
@@ -32,7 +33,12 @@ def test_a_sweep_of_the_wheel_radius(tmp_path):
     assert rows["robot.wheel_radius"] == [0.1, 0.12] and rows["status"] == ["done", "done"]
     assert abs(rows["peak_u1"][1] / rows["peak_u1"][0] - 1.0) > 0.05  # measured: 0.2215 / 0.1866
     assert rows["final_e_s"][0] != rows["final_e_s"][1]
-    _, result = run_scenario("mobile-helix", ["simulation.t_end=0.5", "robot.wheel_radius=0.12"])
+    from pathfollow.scenario import build_loop, case_items, load_scenario
+
+    resolved, _ = build_loop(*load_scenario("mobile-helix", ["simulation.t_end=0.5"]))
+    items = case_items(resolved, {"robot.wheel_radius": 0.12}, compact=True)
+    assert items[0] == "robot.wheel_radius=0.12" and items[1].startswith("controller.kd=")
+    _, result = run_scenario("mobile-helix", ["simulation.t_end=0.5", *items])
     single = Columns(result)
     for key in ("e_s", "e_2", "e_3"):
         assert rows[f"final_{key}"][1] == pytest.approx(single.final(key), rel=1e-4, abs=1e-9)

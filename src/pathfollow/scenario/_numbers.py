@@ -48,6 +48,10 @@ class Number:
     index: str | None = None
     index_meaning: str | None = None
     tunable: bool = True
+    #: leaves of the resolved scenario that a case changing this number keeps as they were, which a
+    #: scenario built anew would derive from it otherwise: a case's --set items name them too
+    #: (`case_items`: the mobile base's numbers keep the K_d derived from the base scenario's inertia)
+    keeps: tuple[str, ...] = ()
 
     def names(self) -> tuple[str, ...]:
         """The names a sweep uses for it, as the help and the docs write them."""
@@ -233,8 +237,8 @@ NUMBERS: tuple[Number, ...] = (
     *(Number(f"robot.{k}", f"{what}; set in the plant's arm and the controller's model alike", _rtr_number(k),
              _rtr, 'robot.model = "rtr"')
       for k, what in zip(ARM_NUMBERS, ("link length", "link length", "link mass", "link mass", "gravity"))),
-    *(Number(f"robot.{k}", f"{what}; in the plant's arm and the controller's model alike", _platform_number(k),
-             _base, 'robot.base = "differential-drive"')
+    *(Number(f"robot.{k}", f"{what}; in the plant's arm and the controller's model alike (K_d kept)",
+             _platform_number(k), _base, 'robot.base = "differential-drive"', keeps=("controller.kd",))
       for k, what in (("wheel_radius", "m, the driven wheels' radius"), ("track", "m, the distance between them"),
                       ("base_mass", "kg, the base body's mass"))),
     *(Number(f"robot.{k}", f"{what}; a run stops at it", _base_limit(field), _base, 'robot.base = "differential-drive"',
@@ -421,7 +425,11 @@ def case_items(scenario: Scenario, values: dict[str, float], compact: bool = Fal
     base = {number.key: scenario_value(scenario, number.key) for number in NUMBERS}
     base = {k: [float(x) for x in v] if isinstance(v, list | tuple) else v for k, v in base.items()}
     n = len(scenario.controller.kd)  # resolved: one K_d per joint
-    return number_items(updated(base, values, n), compact)
+    leaves = updated(base, values, n)
+    for key in values:  # what a changed number keeps, named so that the items rebuild the case
+        for kept in leaf_of(key)[0].keeps:
+            leaves.setdefault(kept, base[kept])
+    return number_items(leaves, compact)
 
 
 def with_numbers(scenario: Scenario, values: dict[str, float], label: str = "scenario") -> Scenario:
