@@ -261,6 +261,9 @@ GOOD_BASE = ('base = "differential-drive"\nwheel_radius = 0.1\ntrack = 0.5\nbase
     (GOOD_BASE.replace("[0.1, 0.0, 0.3]", "[0.1, nan, 0.3]"), ["[robot] mount"]),
     (GOOD_BASE + "\nwheel_rate_limit = 0.0", ["[robot] wheel_rate_limit", "greater than 0"]),
     (GOOD_BASE + "\nbase_speed_limit = -1.0", ["[robot] base_speed_limit", "greater than 0"]),
+    (GOOD_BASE + "\nbase_accel_limit = 0.0", ["[robot] base_accel_limit", "greater than 0"]),
+    (GOOD_BASE + "\nbase_yaw_accel_limit = -2.0", ["[robot] base_yaw_accel_limit", "greater than 0"]),
+    ("base_accel_limit = 1.0", ["[robot] base_accel_limit", 'base = "differential-drive"']),
     ("wheel_radius = 0.1\ntrack = 0.5", ["[robot] wheel_radius", 'base = "differential-drive"']),
     ('base = "differential-drive"\nwheel_radius = 0.1', ["[robot] track", "needs wheel_radius and track"]),
     ('base = "differential-drive"', ["[robot] wheel_radius", "needs wheel_radius and track"]),  # a DH table: no wheels
@@ -292,7 +295,7 @@ def test_the_path_errors_decay_at_kp_while_the_base_moves(tmp_path):
     assert np.hypot(r["x_base"][-1] - r["x_base"][0], r["y_base"][-1] - r["y_base"][0]) > 0.6
     assert r.peak("v_base") > 0.2
     # the constraints hold along the run (the JAX plant integrates q' = G(q) eta)
-    assert r.peak("constraint_residual") <= 1e-10
+    assert r.peak("constraint_residual") <= 1e-10 and r.peak("lateral_slip") <= 1e-10
     # and the base's pose is the integral of v (cos phi, sin phi): checked on the rows (trapezoids)
     v, phi = r["v_base"], r["phi_base"]
     x = r["x_base"][0] + np.concatenate([[0.0], np.cumsum(np.diff(t) * 0.5 * (v[1:] * np.cos(phi[1:]) + v[:-1] * np.cos(phi[:-1])))])
@@ -354,7 +357,7 @@ def test_the_bundled_mobile_helix_goes_beyond_the_arms_reach():
     mount0 = np.array([0.55, 0.1, 0.3])  # the mount (0.1 m ahead of the base) at the start, facing +y
     p_end = np.array([r.final("x"), r.final("y"), r.final("z")])
     assert np.linalg.norm(p_end - mount0) > 1.0
-    assert r.peak("constraint_residual") <= 1e-10
+    assert r.peak("constraint_residual") <= 1e-10 and r.peak("lateral_slip") <= 1e-10
     e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
     late = r.t >= 2.0
     assert -np.polyfit(r.t[late], np.log(e[late]), 1)[0] == pytest.approx(1.0, rel=0.05)
@@ -566,11 +569,12 @@ def test_noisy_measurement_of_a_mobile_base(mobile):
     assert np.all(np.asarray(theta[3:]) != np.asarray(mobile.home[3:])) and np.all(np.asarray(dtheta) != 0)
 
 
-def test_the_mujoco_plant_refuses_a_mobile_base_in_one_line(tmp_path):
-    """Not built yet (wheels in contact with a floor): the MuJoCo plant says so, exit 2."""
+def test_the_mujoco_plant_of_a_mobile_base_needs_a_control_period(tmp_path):
+    """MuJoCo (the base on its wheels, tests/test_mobile_mujoco.py) runs sampled control: without
+    [control] period, one error line."""
     res = runner.invoke(app, ["run", "mobile-helix", "--out", str(tmp_path / "out"), "--no-view", "--set",
-                              "plant.engine=mujoco", "--set", "control.period=0.001"])
-    one_line(res, "[plant] engine", "no file for MuJoCo")
+                              "plant.engine=mujoco"])
+    one_line(res, "[plant] engine", "[control] period")
 
 
 def test_the_platform_velocity_limits_stop_a_run(tmp_path):
@@ -587,3 +591,190 @@ def test_the_platform_velocity_limits_stop_a_run(tmp_path):
     assert float(model.base_velocity_margin(model.home, 2 * eta)) == pytest.approx(-0.4)
     names = [name for name, _, _ in loop.stop_conditions(0.0)]
     assert names.count("velocity_limit") == 2  # the wheels' and the arm's rates, the base's v and omega
+
+
+def test_the_platform_acceleration_limits_stop_on_the_commanded_acceleration(tmp_path):
+    """base_accel_limit, base_yaw_accel_limit act on the accelerations the dynamic law
+    commands: v'_ref = r (psi_R''_ref + psi_L''_ref) / 2, omega'_ref = r (psi_R''_ref - psi_L''_ref) / b
+    from theta''_ref (the loop's signals); the stop condition `acceleration_limit` is
+    min(a_max - |v'_ref|, alpha_max - |omega'_ref|), present only where a limit is given; the
+    margin by hand at given accelerations; a DifferentialDrive limit <= 0 is a BaseError."""
+    from pathfollow.scenario import build, load_scenario
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE + "\nbase_accel_limit = 0.3\nbase_yaw_accel_limit = 0.7"))
+    built = build(*load_scenario(str(f), []))
+    loop, s0 = built.loop, built.state0
+    model = loop.controller.model
+    deta = jnp.array([2.0, -1.0, 0.5, 0.0, 0.0])  # v' = 0.05 m/s^2, omega' = 0.6 rad/s^2 (r = 0.1, b = 0.5)
+    assert float(model.base_acceleration_margin(deta)) == pytest.approx(min(0.3 - 0.05, 0.7 - 0.6), abs=1e-15)
+    conds = {name: g for name, g, _ in loop.stop_conditions(s0.u)}
+    margin = float(conds["acceleration_limit"](0.0, loop.kinematics(s0), s0))
+    dref = np.asarray(loop.signals(0.0, s0).theta_ddot_ref)
+    dv, dw = 0.1 * (dref[0] + dref[1]) / 2, 0.1 * (dref[0] - dref[1]) / 0.5
+    assert abs(dv) + abs(dw) > 1e-3  # the start's transient commands some acceleration
+    assert margin == pytest.approx(min(0.3 - abs(dv), 0.7 - abs(dw)), abs=1e-12)
+    # without limits: no such condition (the event is part of the structure)
+    from pathfollow.scenario import build_loop
+
+    g = tmp_path / "plain.toml"
+    g.write_text(mobile_scenario(GOOD_BASE))
+
+    _, plain = build_loop(*load_scenario(str(g), []))
+    assert "acceleration_limit" not in [name for name, _, _ in plain.stop_conditions(0.0)]
+    with pytest.raises(BaseError, match="base_accel_limit"):
+        differential_drive(small_arm(), **BASE, acceleration_limit=0.0)
+
+
+def test_the_platform_limits_are_scenario_numbers(tmp_path):
+    """The velocity limits are sweepable numbers of every mobile scenario, the acceleration limits
+    of one that gives them; placed, they are the model's (its margins change), as a scenario
+    built with them; a limit <= 0 in a --grid is one error line."""
+    from pathfollow.scenario import build_loop, load_scenario, numbers_of, sweepable_keys
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE + "\nbase_accel_limit = 0.3"))
+    resolved, loop = build_loop(*load_scenario(str(f), []))
+    present = numbers_of(resolved, loop)
+    for key in ("robot.wheel_rate_limit", "robot.base_speed_limit", "robot.base_yaw_rate_limit",
+                "robot.base_accel_limit"):
+        assert key in present
+    assert "robot.base_yaw_accel_limit" not in present  # not given: no stop condition to move
+    keys = sweepable_keys(loop.n)
+    case = {"loop": loop, "arm": loop.controller.model}
+    for key, value in (("robot.wheel_rate_limit", 7.0), ("robot.base_speed_limit", 0.4),
+                       ("robot.base_yaw_rate_limit", 0.9), ("robot.base_accel_limit", 0.25)):
+        keys[key].place(case, jnp.asarray(value), None)
+    _, again = build_loop(*load_scenario(str(f), ["robot.wheel_rate_limit=7.0", "robot.base_speed_limit=0.4",
+                                                  "robot.base_yaw_rate_limit=0.9", "robot.base_accel_limit=0.25"]))
+    q, eta, deta = jnp.linspace(-1.0, 1.0, 8), jnp.array([3.0, 1.0, 0.2, 0.0, 0.0]), jnp.array([2.0, -1.0, 0.0, 0.0, 0.0])
+    for m in (case["loop"].controller.model, case["arm"], case["loop"].plant.arm):
+        fresh = again.controller.model
+        np.testing.assert_allclose(m.velocity_limits, fresh.velocity_limits)
+        assert float(m.base_velocity_margin(q, eta)) == pytest.approx(float(fresh.base_velocity_margin(q, eta)))
+        assert float(m.base_acceleration_margin(deta)) == pytest.approx(float(fresh.base_acceleration_margin(deta)))
+    np.testing.assert_allclose(case["loop"].controller.model.velocity_weights(), again.controller.model.velocity_weights())
+    res = runner.invoke(app, ["sweep", str(f), "--out", str(tmp_path / "sweep"), "--grid", "robot.base_speed_limit=0,1"])
+    one_line(res, "robot.base_speed_limit", "greater than 0")
+
+
+# -- null-space objectives of a mobile base -----------------------------------------------------------------
+def test_the_heading_objective_gradient_is_its_autodiff(mobile):
+    """HeadingAlongPath: z written by hand = gain G^T grad w with grad w by automatic differentiation
+    of w = cos(phi - phi_T) - 1; w = 0 aligned with the tangent seen from above, -2 facing back,
+    -1 across; a vertical tangent leaves the heading free."""
+    from pathfollow.control import HeadingAlongPath
+    from pathfollow.geometry import PathPoint
+
+    objective = HeadingAlongPath(gain=jnp.asarray(0.7))
+    rng = np.random.default_rng(5)
+
+    def point(T):
+        T = jnp.asarray(T) / jnp.linalg.norm(jnp.asarray(T))
+        z = jnp.zeros(3)
+        zero = jnp.asarray(0.0)
+        return PathPoint(r=z, T=T, N1=z, N2=z, k1=zero, k2=zero, w=zero, speed=jnp.asarray(1.0))
+
+    for _ in range(6):
+        q = jnp.asarray(rng.uniform(-3, 3, mobile.n_coordinates))
+        p = point(rng.normal(size=3))
+        by_hand = objective(mobile, q, p)
+        auto = 0.7 * mobile.G(q).T @ jax.grad(lambda x: objective.value(mobile, x, p))(q)
+        np.testing.assert_allclose(by_hand, auto, atol=1e-14)
+        assert np.all(np.asarray(by_hand[2:]) == 0)  # the arm's joints: only through the null space
+    q = mobile.home.at[2].set(0.3)
+    assert float(objective.value(mobile, q, point([math.cos(0.3), math.sin(0.3), 0.4]))) == pytest.approx(0.0, abs=1e-15)
+    assert float(objective.value(mobile, q, point([-math.cos(0.3), -math.sin(0.3), 0.0]))) == pytest.approx(-2.0)
+    assert float(objective.value(mobile, q, point([-math.sin(0.3), math.cos(0.3), 0.0]))) == pytest.approx(-1.0)
+    np.testing.assert_array_equal(objective(mobile, q, point([0.0, 0.0, 1.0])), 0.0)
+
+
+def test_the_arm_manipulability_is_the_arms_own(mobile):
+    """ArmManipulability: w = sqrt(det(J_a J_a^T)), J_a the arm's columns of J G (for this 3-joint arm
+    |det J_a|, the same as the arm's own Jacobian off the base: the base's pose does not change it);
+    z = gain G^T grad w against central differences of w along each eta direction."""
+    from pathfollow.control import ArmManipulability
+
+    objective = ArmManipulability(gain=jnp.asarray(1.3))
+    arm = small_arm()
+    rng = np.random.default_rng(6)
+    for _ in range(4):
+        q = jnp.asarray(rng.uniform(-2, 2, mobile.n_coordinates))
+        w = float(objective.value(mobile, q))
+        assert w == pytest.approx(abs(float(jnp.linalg.det(arm.jacobian(q[5:])))), rel=1e-10)
+        z = np.asarray(objective(mobile, q))
+        h = 1e-6
+        for k in range(mobile.n_joints):
+            e = jnp.zeros(mobile.n_joints).at[k].set(1.0)
+            up, down = mobile.advance(q, h * e), mobile.advance(q, -h * e)
+            fd = (float(objective.value(mobile, up)) - float(objective.value(mobile, down))) / (2 * h)
+            assert z[k] == pytest.approx(1.3 * fd, abs=1e-6)
+        assert np.all(np.abs(z[:2]) < 1e-12)  # the wheels do not change the arm's own manipulability
+
+
+def test_the_mobile_objectives_need_a_mobile_base(tmp_path):
+    for name in ("heading", "arm-manipulability"):
+        res = runner.invoke(app, ["run", "panda-helix", "--out", str(tmp_path / "out"), "--no-view", "--set",
+                                  f"controller.nullspace={name}"])
+        one_line(res, "[controller] nullspace", "mobile base")
+
+
+def heading_error(built, r):
+    """phi_base - phi_T at each row, wrapped to (-pi, pi]: phi_T the heading of the path's tangent
+    at the foot point (u_path), seen from above."""
+    T = np.asarray(built.loop.frame.along(jnp.asarray(r["u_path"])).T)
+    return np.remainder(r["phi_base"] - np.arctan2(T[:, 1], T[:, 0]) + np.pi, 2 * np.pi) - np.pi
+
+
+@pytest.mark.slow
+@pytest.mark.long  # three runs of mobile-helix for 6 s: about 10 minutes on 2 busy cores
+def test_the_base_objectives_do_what_they_say_in_a_run():
+    """mobile-helix for 6 s, nullspace "none" against "heading" and "arm-manipulability" (gain 10):
+    the heading follows the tangent closer (measured at 6 s: -0.42 rad against -1.06 rad; mean
+    |phi - phi_T| over 2-6 s 0.27 against 0.69 rad), the arm's own manipulability stays larger
+    (ArmManipulability's w computed from the rows of every run; measured at 6 s: 0.020 against
+    0.0020), and the path errors are the same (the null-space motion does not disturb the task: |e|
+    8.36e-5 and 8.46e-5 against 8.38e-5 m)."""
+    from pathfollow.control import ArmManipulability
+
+    from support import Columns, run_scenario
+
+    runs = {}
+    for ns in ("none", "heading", "arm-manipulability"):
+        built, result = run_scenario("mobile-helix", ["simulation.t_end=6.0", f"controller.nullspace={ns}",
+                                                      "controller.nullspace_gain=10.0"])
+        r = Columns(result)
+        assert r.status == "done", (ns, r.status)
+        model = built.loop.controller.model
+        q = np.stack([r["x_base"], r["y_base"], r["phi_base"], *(r[f"theta{i}"] for i in range(1, 6))], 1)
+        manip = np.asarray(jax.vmap(lambda x: ArmManipulability().value(model, x))(jnp.asarray(q)))
+        e = np.linalg.norm(np.stack([r["e_s"], r["e_2"], r["e_3"]]), axis=0)
+        runs[ns] = dict(d=heading_error(built, r), t=r.t, manip=manip, e=e, w=r["w_nullspace"])
+    none, heading, manip = runs["none"], runs["heading"], runs["arm-manipulability"]
+    late = none["t"] >= 2.0
+    assert abs(heading["d"][-1]) < 0.5 * abs(none["d"][-1])
+    assert np.abs(heading["d"][late]).mean() < 0.5 * np.abs(none["d"][late]).mean()
+    np.testing.assert_allclose(heading["w"], np.cos(heading["d"]) - 1.0, atol=1e-9)  # w_nullspace is w
+    assert manip["manip"][-1] > 2.0 * none["manip"][-1]
+    np.testing.assert_allclose(manip["w"], manip["manip"], rtol=1e-9)
+    for run in (heading, manip):
+        assert run["e"][-1] == pytest.approx(none["e"][-1], rel=0.05)
+
+
+def test_a_base_numbers_case_items_keep_the_derived_kd(tmp_path):
+    """K_d left out is derived from the model's inertia (`control.damping_gains`), which the base's
+    numbers change; a sweep's case keeps the base scenario's K_d, so its --set items (the rerun
+    command, `scenario.case_items`) name it: the scenario built from them has the case's K_d, one
+    built from the number alone another."""
+    from pathfollow.scenario import build_loop, case_items, load_scenario
+
+    f = tmp_path / "mobile.toml"
+    f.write_text(mobile_scenario(GOOD_BASE))
+    resolved, loop = build_loop(*load_scenario(str(f), []))
+    items = case_items(resolved, {"robot.track": 0.9, "robot.base_mass": 60.0})
+    assert sum(item.startswith("controller.kd=") for item in items) == 1
+    _, rebuilt = build_loop(*load_scenario(str(f), items))
+    np.testing.assert_array_equal(rebuilt.controller.kd, loop.controller.kd)
+    _, anew = build_loop(*load_scenario(str(f), ["robot.track=0.9", "robot.base_mass=60.0"]))
+    assert not np.array_equal(np.asarray(anew.controller.kd), np.asarray(loop.controller.kd))
+    assert case_items(resolved, {"controller.kp": 2.0}) == ["controller.kp=[2.0, 2.0, 2.0]"]

@@ -136,6 +136,12 @@ KEY_DOCS: dict[str, KeyDoc] = {
                                         "(`velocity_limit`)"),
     "robot.wheel_rate_limit": KeyDoc('number > 0', 'none', 'rad/s', "|ψ̇| of each wheel: a run stops at it "
                                      "(`velocity_limit`)"),
+    "robot.base_accel_limit": KeyDoc('number > 0', 'none', 'm/s²', "|v̇_ref| of the base, the forward "
+                                            "acceleration the dynamic law commands (from θ̈_ref: r(ψ̈_R + ψ̈_L)/2): a "
+                                            "run stops where it exceeds it (`acceleration_limit`)"),
+    "robot.base_yaw_accel_limit": KeyDoc('number > 0', 'none', 'rad/s²', "|ω̇_ref| of the base, the yaw "
+                                                "acceleration the dynamic law commands (r(ψ̈_R − ψ̈_L)/b): a run stops "
+                                                "where it exceeds it (`acceleration_limit`)"),
     "robot.convention": KeyDoc(
         '`"standard"` | `"modified"`',
         '`"standard"` (dh)',
@@ -445,12 +451,13 @@ KEY_DOCS: dict[str, KeyDoc] = {
         'error',
     ),
     "controller.nullspace": KeyDoc(
-        '`"joint-limits"` | `"posture"` | `"manipulability"` | `"none"`',
+        '`"joint-limits"` | `"posture"` | `"manipulability"` | `"arm-manipulability"` | `"heading"` | `"none"`',
         '`"joint-limits"` for n > 3',
         '—',
         'arms with n > 3 joints: the secondary objective z moved in the null space of the task, θ̇_ref = A⁺v + (I − '
         "A⁺A)z (away from the joint limits, towards the home posture, up Yoshikawa's manipulability, or none: "
-        'minimum-norm joint velocities)',
+        'minimum-norm joint velocities); a mobile base also: up the arm\'s own manipulability (the wheels\' columns '
+        'of J G left out), or its heading along the path\'s tangent at the foot point (docs/mobile-manipulator.md)',
     ),
     "controller.nullspace_gain": KeyDoc('number > 0', '1.0', '1/s', 'gain of z'),
     "controller.damping": KeyDoc(

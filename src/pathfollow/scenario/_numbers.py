@@ -48,6 +48,10 @@ class Number:
     index: str | None = None
     index_meaning: str | None = None
     tunable: bool = True
+    #: leaves of the resolved scenario that a case changing this number keeps as they were, which a
+    #: scenario built anew would derive from it otherwise: a case's --set items name them too
+    #: (`case_items`: the mobile base's numbers keep the K_d derived from the base scenario's inertia)
+    keeps: tuple[str, ...] = ()
 
     def names(self) -> tuple[str, ...]:
         """The names a sweep uses for it, as the help and the docs write them."""
@@ -103,6 +107,29 @@ def _platform_number(field: str) -> Callable[[Case, object, int | None], None]:
         case["loop"] = eqx.tree_at(lambda l: (plant(l), l.controller.model), loop,
                                    (new(plant(loop)), new(loop.controller.model)))
         case["arm"] = new(case["arm"])
+    return place
+
+
+def _base_limit(field: str) -> Callable[[Case, object, int | None], None]:
+    """A mobile base's limit (`robots.DifferentialDrive`'s field): in the controller's model (its
+    stop conditions and its weighted minimum norm read it), the plant's arm where the plant has one
+    and the robot's arm, alike."""
+
+    def place(case, v, i=None):
+        import equinox as eqx
+        import jax.numpy as jnp
+
+        from ..plants import NoisyMeasurement
+
+        def put(m):
+            return eqx.tree_at(lambda a: getattr(a, field), m, jnp.asarray(v, dtype=float))
+
+        loop = case["loop"]
+        inner = (lambda l: l.plant.plant) if isinstance(loop.plant, NoisyMeasurement) else (lambda l: l.plant)
+        if hasattr(inner(loop), "arm"):
+            loop = eqx.tree_at(lambda l: inner(l).arm, loop, put(inner(loop).arm))
+        case["loop"] = eqx.tree_at(lambda l: l.controller.model, loop, put(loop.controller.model))
+        case["arm"] = put(case["arm"])
     return place
 
 
@@ -162,6 +189,11 @@ def _base(scenario, loop) -> bool:
     return scenario.robot.base is not None
 
 
+def _given(key: str):
+    """A key of [robot] the scenario gives (a limit that is part of the structure: a stop condition)."""
+    return lambda scenario, loop: scenario.robot.base is not None and getattr(scenario.robot, key) is not None
+
+
 def _helix(scenario, loop) -> bool:
     return scenario.path.type == "helix"
 
@@ -205,10 +237,20 @@ NUMBERS: tuple[Number, ...] = (
     *(Number(f"robot.{k}", f"{what}; set in the plant's arm and the controller's model alike", _rtr_number(k),
              _rtr, 'robot.model = "rtr"')
       for k, what in zip(ARM_NUMBERS, ("link length", "link length", "link mass", "link mass", "gravity"))),
-    *(Number(f"robot.{k}", f"{what}; in the plant's arm and the controller's model alike", _platform_number(k),
-             _base, 'robot.base = "differential-drive"')
+    *(Number(f"robot.{k}", f"{what}; in the plant's arm and the controller's model alike (K_d kept)",
+             _platform_number(k), _base, 'robot.base = "differential-drive"', keeps=("controller.kd",))
       for k, what in (("wheel_radius", "m, the driven wheels' radius"), ("track", "m, the distance between them"),
                       ("base_mass", "kg, the base body's mass"))),
+    *(Number(f"robot.{k}", f"{what}; a run stops at it", _base_limit(field), _base, 'robot.base = "differential-drive"',
+             tunable=False)
+      for k, field, what in (("wheel_rate_limit", "wheel_rate_limit", "rad/s, |ψ̇| of each wheel (and the weights of "
+                                                                     "the minimum norm)"),
+                             ("base_speed_limit", "speed_limit", "m/s, |v| of the base"),
+                             ("base_yaw_rate_limit", "yaw_rate_limit", "rad/s, |ω| of the base"))),
+    *(Number(f"robot.{k}", f"{what}; a run stops where the law commands more", _base_limit(field), _given(k),
+             f'robot.base = "differential-drive" with robot.{k}', tunable=False)
+      for k, field, what in (("base_accel_limit", "acceleration_limit", "m/s², |v̇| of the base"),
+                             ("base_yaw_accel_limit", "yaw_acceleration_limit", "rad/s², |ω̇| of the base"))),
     Number("path.radius", "helix radius", _loop_leaf(lambda l: _frame(l).curve.radius), _helix, 'path.type = "helix"'),
     Number("path.rise", "helix rise", _loop_leaf(lambda l: _frame(l).curve.rise), _helix, 'path.type = "helix"'),
     Number("path.projection_gain", "the free foot point's pull towards the end effector",
@@ -383,7 +425,11 @@ def case_items(scenario: Scenario, values: dict[str, float], compact: bool = Fal
     base = {number.key: scenario_value(scenario, number.key) for number in NUMBERS}
     base = {k: [float(x) for x in v] if isinstance(v, list | tuple) else v for k, v in base.items()}
     n = len(scenario.controller.kd)  # resolved: one K_d per joint
-    return number_items(updated(base, values, n), compact)
+    leaves = updated(base, values, n)
+    for key in values:  # what a changed number keeps, named so that the items rebuild the case
+        for kept in leaf_of(key)[0].keeps:
+            leaves.setdefault(kept, base[kept])
+    return number_items(leaves, compact)
 
 
 def with_numbers(scenario: Scenario, values: dict[str, float], label: str = "scenario") -> Scenario:
