@@ -34,6 +34,7 @@ sys.path.insert(0, str(HERE))
 CASES = [("RTR", "paper-linear"), ("Panda, 3-D task", "panda-helix"), ("Panda, 6-D task", "weld-seam"),
          ("UR5", "ur5-circle")]
 PERIOD = 1e-3
+ANCHOR_STEPS = 5000  # samples the hand-written anchor is timed and compared on
 
 
 def one_core() -> str:
@@ -46,8 +47,11 @@ def one_core() -> str:
         return "not pinned"
 
 
-def drive(name: str, steps: int):
-    """(the step's latencies [s], the measurements (t, theta, dtheta) it saw, the controller)."""
+def drive(name: str, steps: int, anchor=None):
+    """(the step's latencies [s], the anchor's latencies [s] and its largest torque difference from
+    ours [N m] (None without an anchor), the controller). The anchor (`anchor_step`), where given, is
+    timed right after our step on each of the first ANCHOR_STEPS samples: the same measurement, at the
+    foot point our step put it at - interleaved, so that a loaded machine loads both alike."""
     import jax
 
     import pathfollow
@@ -60,41 +64,93 @@ def drive(name: str, steps: int):
     theta, dtheta = (np.asarray(x) for x in plant.measure(ps))
     state = ctrl.init(0.0, theta, dtheta)
     np.asarray(ctrl.step(state, 0.0, theta, dtheta)[0])  # the first call's buffers
-    lat, seen = np.empty(steps), []
+    step = None if anchor is None else anchor_step(name)
+    lat, alat, delta = np.empty(steps), np.empty(min(steps, ANCHOR_STEPS)), 0.0
     for k in range(steps):
         t = k * PERIOD
         theta, dtheta = (np.asarray(x) for x in plant.measure(ps))
-        if k < 2000:
-            seen.append((t, theta, dtheta, float(np.asarray(ctrl.state_of(state).s)),
-                         float(np.asarray(ctrl.state_of(state).u))))
         t0 = time.perf_counter()
         torque, state, signals = ctrl.step(state, t, theta, dtheta)
         torque = np.asarray(torque)
         lat[k] = time.perf_counter() - t0
+        if step is not None and k < len(alat):
+            c = ctrl.state_of(state)
+            s, u = float(c.s), float(c.u)
+            t0 = time.perf_counter()
+            theirs = step(t, theta, dtheta, s, u)
+            alat[k] = time.perf_counter() - t0
+            delta = max(delta, float(np.max(np.abs(theirs - torque))))
         if bool(signals["stopped"]):
-            lat = lat[:k + 1]
+            lat, alat = lat[:k + 1], alat[:min(k + 1, len(alat))]
             break
         ps = hold(t, ps, torque)
-    return lat, seen, ctrl
+    return lat, (None if step is None else (alat, delta)), ctrl
 
 
-def pinocchio_step_latency(seen, ctrl):
-    """The hand-written Panda controller's step (Pinocchio + NumPy) on the measurements our step saw:
-    its latencies and its torque at the start against ours."""
+#: the arms the hand-written anchor models: scenario -> (URDF under example-robot-data, tool frame,
+#: the null space it writes out); the Panda's model is bench/pinocchio_closed_loop.py's (fingers locked,
+#: the tool point between them)
+ANCHORS = {"panda-helix": "panda", "ur5-circle": "ur5"}
+AGREE = 1e-9  # [N m]: the anchor's torque against our step's, at every sample the anchor is timed on
+
+
+def anchor_loop(name: str):
+    """bench/pinocchio_closed_loop.py's `Loop` (its frame, (36) with the complex step, Pinocchio for
+    the arm) for the scenario `name`, its numbers read from the scenario file (TOML and defaults:
+    no JAX code of pathfollow's); the UR5 from its URDF's tool0 with the posture null space
+    z = -gain (theta - home), written as the joint-limit objective with centre = home, half = 1."""
+    import pinocchio as pin
     import pinocchio_closed_loop as pcl
 
-    loop = pcl.Loop(pcl.numbers())
-    n = loop.n
+    from pathfollow.scenario import load_scenario
+
+    sc, _ = load_scenario(name, [])
+    c, ref = sc.controller, sc.reference
+    loop = pcl.Loop.__new__(pcl.Loop)
+    if ANCHORS[name] == "panda":
+        loop.model, loop.data, loop.tool = pcl.panda_model()
+        lo, hi = loop.model.lowerPositionLimit, loop.model.upperPositionLimit
+        loop.centre, loop.half, nullspace = 0.5 * (lo + hi), 0.5 * (hi - lo), "joint-limits"
+    else:
+        from pathfollow.robots import bundled_file
+        from pathfollow.robots._bundled import UR5_HOME
+
+        loop.model = pin.buildModelFromUrdf(str(bundled_file("ur5")))
+        loop.data, loop.tool = loop.model.createData(), loop.model.getFrameId("tool0")
+        loop.centre, loop.half, nullspace = np.asarray(UR5_HOME, dtype=float), np.ones(6), "posture"
+    nj = loop.nj = loop.model.nv
+    wanted = [(c.formulation, "consistent"), (c.law, "computed"), (c.nullspace, nullspace), (ref.s_d, "linear"),
+              (sc.path.type, "parametric"), (sc.path.frame, "frenet"), (c.adapt, None), (c.model_variant, None)]
+    for got, want in wanted:
+        if got != want:
+            raise ValueError(f"{name}: the hand-written anchor models {want!r} here, the scenario has {got!r}")
+    loop.lower, loop.nfev = np.tril_indices(nj, -1), 0
+    loop.n = pcl.Numbers(kp=np.broadcast_to(np.asarray(c.kp, dtype=float), 3).copy(),
+                         kd=np.broadcast_to(np.asarray(c.kd, dtype=float), nj).copy(), gain=float(c.nullspace_gain),
+                         rate=float(ref.rate), q2d=float(ref.q2d), q3d=float(ref.q3d),
+                         threshold=float(c.damping_threshold), max_damping=float(c.damping),
+                         helix=pcl._helix(sc.path), s0=0.0, u0=0.0, offset=(0.0, 0.0), t_end=0.0, output_dt=0.0,
+                         rtol=0.0, atol=0.0)
+    return loop
+
+
+def anchor_step(name):
+    """The hand-written controller's step (Pinocchio + NumPy, `anchor_loop`): step(t, theta, theta',
+    s, u) -> the torque of (37) at the measurement and the foot point (s, u)."""
+    import pinocchio as pin
+    import pinocchio_closed_loop as pcl
+
+    loop = anchor_loop(name)
+    n, H = loop.n, pcl.H
 
     def step(t, th, dth, s, u):
-        """(37) at the measurement, and the foot point advanced one period (Euler on s', u')."""
+        """(36) and its derivative along the motion by one complex step, then (37) at the measurement."""
         m, data = loop.model, loop.data
         p, J, dJ = loop.kinematics(th, dth)
         r, T, N, B, kappa, _, speed = loop.frame(u)
         Jdth = J @ dth
         ds = (T @ Jdth) / (1.0 - kappa * (N @ (p - r)))
         du = ds / speed
-        H = pcl.H
         z = loop.theta_dot_ref(t + 1j * H, th + 1j * H * dth, s + 1j * H * ds, u + 1j * H * du, p + 1j * H * Jdth,
                                J + 1j * H * dJ)
         ref, dref = z.real, z.imag / H
@@ -102,19 +158,9 @@ def pinocchio_step_latency(seen, ctrl):
         M[loop.lower] = M.T[loop.lower]
         C = pin.computeCoriolisMatrix(m, data, th, dth)
         D = pin.computeGeneralizedGravity(m, data, th)
-        return M @ dref + C @ ref + D - n.kd * (dth - ref), s + PERIOD * ds, u + PERIOD * du
+        return M @ dref + C @ ref + D - n.kd * (dth - ref)
 
-    import pinocchio as pin
-
-    lat = np.empty(len(seen))
-    for i, (t, th, dth, s, u) in enumerate(seen):
-        t0 = time.perf_counter()
-        step(t, th, dth, s, u)
-        lat[i] = time.perf_counter() - t0
-    t, th, dth, s, u = seen[0]
-    theirs = step(t, th, dth, s, u)[0]
-    ours = np.asarray(ctrl.step(ctrl.init(0.0, th, dth), 0.0, th, dth)[0])
-    return lat, float(np.max(np.abs(theirs - ours)))
+    return step
 
 
 def stats(lat) -> dict:
@@ -134,44 +180,57 @@ def main(argv=None) -> int:
     # as a robot's loop runs it (docs/controller.md, "Timing"): before JAX starts its CPU backend
     jax.config.update("jax_cpu_enable_async_dispatch", False)
     pinned = one_core()
-    rows, anchor = [], None
+    rows, anchors = [], []
     for label, name in CASES:
         if args.only and name not in args.only:
             continue
-        lat, seen, ctrl = drive(name, args.steps)
+        lat, anchor, ctrl = drive(name, args.steps, anchor=name if name in ANCHORS else None)
         s = stats(lat)
         rows.append((label, name, s))
         print(f"{label:16s} {name:13s} p50 {s['p50']:7.1f} us  p99 {s['p99']:7.1f} us  max {s['max']:8.1f} us  "
               f"> 1 ms: {s['over_1ms']} of {s['n']}", flush=True)
-        if name == "panda-helix":
-            plat, delta = pinocchio_step_latency(seen, ctrl)
-            anchor = (stats(plat), delta)
-            print(f"{'Pinocchio step':16s} {name:13s} p50 {anchor[0]['p50']:7.1f} us  p99 {anchor[0]['p99']:7.1f} us  "
-                  f"max {anchor[0]['max']:8.1f} us  (torque at the start: max |delta| {delta:.1e} N m)", flush=True)
+        if anchor is not None:
+            alat, delta = anchor
+            a, ours = stats(alat), stats(lat[:len(alat)])
+            anchors.append((label, name, a, ours, delta))
+            print(f"{'  Pinocchio':16s} {name:13s} p50 {a['p50']:7.1f} us  p99 {a['p99']:7.1f} us  max {a['max']:8.1f} us"
+                  f"  (ours on the same {a['n']} samples: p50 {ours['p50']:.1f} us; torque: max |delta| {delta:.1e} N m)",
+                  flush=True)
+            if not delta <= AGREE:
+                raise SystemExit(f"error: {name}: the Pinocchio anchor's torque differs from the step's by {delta:.1e} "
+                                 f"N m (required <= {AGREE:g})")
     import pinocchio
 
+    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
     lines = ["# The controller's step, timed (bench/controller_step.py)", "",
              f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs ({pinned}); Python "
              f"{platform.python_version()}, JAX {jax.__version__}, Pinocchio {pinocchio.__version__}; "
-             f"{args.steps} steps a scenario at a {PERIOD * 1e3:g} ms period (fewer where a scenario stops first).", "",
+             f"{args.steps} steps a scenario at a {PERIOD * 1e3:g} ms period (fewer where a scenario stops first); "
+             f"load average at the end {load} (1, 5, 15 min).", "",
              "| arm | scenario | p50 [µs] | p99 [µs] | max [µs] | steps > 1 ms | p99 share of 1 ms |",
              "|---|---|---:|---:|---:|---:|---:|"]
     for label, name, s in rows:
         lines.append(f"| {label} | {name} | {s['p50']:.1f} | {s['p99']:.1f} | {s['max']:.1f} | {s['over_1ms']} of "
                      f"{s['n']} | {s['p99'] / 10:.1f} % |")
-    if anchor is not None:
-        s, delta = anchor
-        lines.append(f"| Panda, 3-D task, Pinocchio + NumPy by hand | panda-helix | {s['p50']:.1f} | {s['p99']:.1f} | "
-                     f"{s['max']:.1f} | {s['over_1ms']} of {s['n']} | {s['p99'] / 10:.1f} % |")
-        ours = next(r[2] for r in rows if r[1] == "panda-helix")
-        lines += ["", f"Ratio, the Pinocchio step's p50 to ours on the Panda (3-D task): "
-                      f"{s['p50'] / ours['p50']:.2f}; the two torques at the start differ by {delta:.1e} N m "
-                      "(the anchor computes the same law)."]
+    if anchors:
+        lines += ["", "The same controller written by hand with Pinocchio from Python (bench/pinocchio_closed_loop.py's "
+                  "(36) with the complex-step theta''_ref, (37) by crba / Coriolis / gravity), timed right after our "
+                  f"step on each of the first {ANCHOR_STEPS} samples (same measurement, same foot point), its torque "
+                  f"required within {AGREE:g} N m of ours at every one:", "",
+                  "| arm | scenario | Pinocchio p50 [µs] | p99 [µs] | max [µs] | ours p50 on the same samples [µs] | "
+                  "ratio Pinocchio / ours (p50) | max torque difference [N m] |",
+                  "|---|---|---:|---:|---:|---:|---:|---:|"]
+        for label, name, a, ours, delta in anchors:
+            lines.append(f"| {label} | {name} | {a['p50']:.1f} | {a['p99']:.1f} | {a['max']:.1f} | {ours['p50']:.1f} | "
+                         f"{a['p50'] / ours['p50']:.2f} | {delta:.1e} |")
+        lines += ["", "Not anchored: the RTR (paper-linear: the paper's arm has no URDF; a Pinocchio model of it would be "
+                  "built from our own numbers) and the Panda's 6-D task (weld-seam: the orientation part of (36) by "
+                  "hand is not written yet)."]
     panda = [r[2] for r in rows if r[1] in ("panda-helix", "weld-seam")]
     if panda:
         worst = max(p["p99"] for p in panda)
         lines += ["", f"Target p99 <= 100 µs for the Panda: {'met' if worst <= 100 else 'NOT met'} "
-                      f"(worst p99 {worst:.1f} µs)."]
+                      f"(worst p99 {worst:.1f} µs, at the load average above)."]
     args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
     print(f"wrote {args.out}")
     return 0

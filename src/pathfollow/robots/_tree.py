@@ -24,15 +24,52 @@ def _skew(v):
     return jnp.stack([jnp.stack([o, -z, y], -1), jnp.stack([z, o, -x], -1), jnp.stack([-y, x, o], -1)], -2)
 
 
+#: contractions up to this length are written out as products and sums (`_mm`, `_mv`)
+UNROLL = 8
+
+
 def _mm(a, b):
-    """a @ b over the last two axes as a broadcast product and sum (small matrices: one fused
-    loop for XLA, not a matrix-multiply call)."""
-    return jnp.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
+    """a @ b over the last two axes. A short contraction (the arms': 3, 6, n) is written out as
+    products and sums: elementwise work that XLA fuses into its neighbours. A matrix-multiply
+    call or a reduction is a kernel of its own on the CPU, each with a fixed cost per call of
+    the controller's step (its reduction's region a buffer of its own: bench/RESULTS-controller.md)."""
+    k = a.shape[-1]
+    if k > UNROLL:
+        return jnp.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
+    out = a[..., :, 0:1] * b[..., None, 0, :]
+    for j in range(1, k):
+        out = out + a[..., :, j:j + 1] * b[..., None, j, :]
+    return out
 
 
 def _mv(a, v):
     """a @ v over the last axes, as `_mm`."""
-    return jnp.sum(a * v[..., None, :], axis=-1)
+    k = a.shape[-1]
+    if k > UNROLL:
+        return jnp.sum(a * v[..., None, :], axis=-1)
+    out = a[..., 0] * v[..., None, 0]
+    for j in range(1, k):
+        out = out + a[..., j] * v[..., None, j]
+    return out
+
+
+def _rowdot(a, b):
+    """sum of a * b over the last axis, as `_mm`."""
+    return _mv(a[..., None, :], b)[..., 0]
+
+
+def _select_sum(mask: np.ndarray, x):
+    """out_i = sum of x_j over the j with mask[i, j] (mask: a static 0/1 matrix, the tree's
+    ancestry): the tree's sums over a body's ancestors or subtree as additions of the rows
+    that enter, no product with the matrix's zeros."""
+    rows = []
+    for i in range(mask.shape[0]):
+        js = np.flatnonzero(mask[i])
+        row = x[js[0]] if len(js) else jnp.zeros_like(x[0])
+        for j in js[1:]:
+            row = row + x[j]
+        rows.append(row)
+    return jnp.stack(rows)
 
 
 def _motion_cross(v, m):
@@ -273,16 +310,16 @@ class TreeArm(AbstractArm):
         rev = self._revolute()[:, None]
         S = jnp.concatenate([jnp.where(rev, z, 0.0), jnp.where(rev, jnp.cross(o, z), z)], -1)
         if pi is None:  # the arm's own: from the centre of mass directly (fewer products)
-            c = p + jnp.einsum("nij,nj->ni", R, self.com)
-            Ic = jnp.einsum("nij,njk,nlk->nil", R, self.inertia, R)
+            c = p + _mv(R, self.com)
+            Ic = _mm(_mm(R, self.inertia), jnp.swapaxes(R, -1, -2))
             m = self.mass[:, None, None]
             C = _skew(c)
-            top = jnp.concatenate([Ic + m * (C @ jnp.swapaxes(C, -1, -2)), m * C], -1)
+            top = jnp.concatenate([Ic + m * _mm(C, jnp.swapaxes(C, -1, -2)), m * C], -1)
             bottom = jnp.concatenate([m * jnp.swapaxes(C, -1, -2), m * jnp.eye(3)], -1)
             return S, jnp.concatenate([top, bottom], -2)
         m, h, Io = self._split(pi)
-        hw = jnp.einsum("nij,nj->ni", R, h)  # first moment about the body's origin, base axes
-        Iw = jnp.einsum("nij,njk,nlk->nil", R, Io, R)
+        hw = _mv(R, h)  # first moment about the body's origin, base axes
+        Iw = _mm(_mm(R, Io), jnp.swapaxes(R, -1, -2))
         P, H = _skew(p), _skew(hw)
         m3 = m[:, None, None]
         I_O = Iw - _mm(H, P) - _mm(P, H) - m3 * _mm(P, P)  # about the base's origin (parallel axes)
@@ -297,7 +334,7 @@ class TreeArm(AbstractArm):
         theta, dtheta = jnp.asarray(theta), jnp.asarray(dtheta)
         S, I = self._spatial(theta, pi)
         gravity = self._rnea_at(S, I, jnp.zeros_like(theta), jnp.concatenate([jnp.zeros(3), -self.gravity_vector]))
-        return self._crba(S, I) @ a + self._polarized_one(S, I, dtheta, v) + gravity
+        return _mv(self._crba(S, I), a) + self._polarized_one(S, I, dtheta, v) + gravity
 
     def mass_matrix(self, theta):
         """M(theta) by the composite-rigid-body algorithm: M_ij = S_i . I^c_j S_j for body i an
@@ -307,9 +344,9 @@ class TreeArm(AbstractArm):
     def _crba(self, S, I):
         """M for motion subspaces S and spatial inertias I (`mass_matrix`)."""
         A = self._ancestry()
-        Ic = jnp.einsum("ij,jab->iab", jnp.asarray(A), I)  # subtree of i: the bodies j with A[i, j]
-        F = jnp.einsum("jab,jb->ja", Ic, S)
-        upper = jnp.asarray(A) * (S @ F.T)
+        Ic = _select_sum(A, I)  # subtree of i: the bodies j with A[i, j]
+        F = _mv(Ic, S)
+        upper = jnp.asarray(A) * _mm(S, F.T)
         return upper + upper.T - jnp.diag(jnp.diag(upper)) + jnp.diag(self.armature)
 
     def _rnea(self, theta, dtheta):
@@ -320,13 +357,13 @@ class TreeArm(AbstractArm):
     def _rnea_at(self, S, I, dtheta, a0):
         """The recursive Newton-Euler pass for given S, I and a base acceleration a0 (gravity:
         the base accelerates against it; zeros: the velocity product C(theta, theta') theta' alone)."""
-        A = jnp.asarray(self._ancestry())
+        A = self._ancestry()
         Sd = S * dtheta[:, None]
-        v = A.T @ Sd  # v_i = sum over the joints j on i's path of S_j theta'_j
-        acc = a0 + A.T @ _motion_cross(v, Sd)  # a_i = a0 + sum_j (v_j x S_j) theta'_j
-        Iv = jnp.einsum("nab,nb->na", I, v)
-        f = jnp.einsum("nab,nb->na", I, acc) + _force_cross(v, Iv)
-        return jnp.sum(S * (A @ f), -1)  # tau_i = S_i . (sum of the forces of i's subtree)
+        v = _select_sum(A.T, Sd)  # v_i = sum over the joints j on i's path of S_j theta'_j
+        acc = a0 + _select_sum(A.T, _motion_cross(v, Sd))  # a_i = a0 + sum_j (v_j x S_j) theta'_j
+        Iv = _mv(I, v)
+        f = _mv(I, acc) + _force_cross(v, Iv)
+        return _rowdot(S, _select_sum(A, f))  # tau_i = S_i . (sum of the forces of i's subtree)
 
     def _polarized(self, theta, dtheta, vs):
         """C(theta, theta') v for each row v of vs, with the Christoffel C: the bilinear form
