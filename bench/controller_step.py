@@ -34,6 +34,7 @@ sys.path.insert(0, str(HERE))
 CASES = [("RTR", "paper-linear"), ("Panda, 3-D task", "panda-helix"), ("Panda, 6-D task", "weld-seam"),
          ("UR5", "ur5-circle")]
 PERIOD = 1e-3
+LEVERS = "## Levers"  # the heading of the section of RESULTS-controller.md this script keeps
 ANCHOR_STEPS = 5000  # samples the hand-written anchor is timed and compared on
 
 
@@ -231,7 +232,10 @@ def main(argv=None) -> int:
         worst = max(p["p99"] for p in panda)
         lines += ["", f"Target p99 <= 100 µs for the Panda: {'met' if worst <= 100 else 'NOT met'} "
                       f"(worst p99 {worst:.1f} µs, at the load average above)."]
-    args.out.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    # the levers' section (bench/controller_ab.py's ratios, written by hand) is kept as it is
+    old = args.out.read_text(encoding="utf-8") if args.out.exists() else ""
+    kept = old[old.index(LEVERS):] if LEVERS in old else ""
+    args.out.write_text("\n".join(lines) + "\n" + ("\n" + kept if kept else ""), encoding="utf-8")
     print(f"wrote {args.out}")
     return 0
 

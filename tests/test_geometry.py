@@ -309,3 +309,18 @@ def test_small_solves_agree_with_lu_values_and_derivatives(n):
     np.testing.assert_allclose(ours, lu, rtol=1e-12, atol=1e-13)
     with pytest.raises(ValueError, match="square A"):
         solve_small(A[:, :1], b) if n > 1 else solve_small(jnp.ones((1, 2)), b)
+
+
+@pytest.mark.parametrize("sa,sb", [((3, 7), (7,)), ((3, 7), (7, 3)), ((7,), (7, 3)), ((7, 3), (3,)), ((6, 6), (6, 6)),
+                                   ((7,), (7,)), ((3, 9), (9, 2)), ((2, 3, 3), (3, 3))])
+def test_matmul_small_is_matmul(sa, sb):
+    """geometry.matmul_small (a short contraction written out, a long one or a batch as `@`) against
+    NumPy's matmul, values and forward-mode derivative (the law's theta''_ref is a jvp through it)."""
+    from pathfollow.geometry import matmul_small
+
+    rng = np.random.default_rng(len(sa) * 10 + sa[-1])
+    a, b, da, db = (jnp.asarray(rng.normal(size=s)) for s in (sa, sb, sa, sb))
+    np.testing.assert_allclose(matmul_small(a, b), np.asarray(a) @ np.asarray(b), rtol=1e-14, atol=1e-14)
+    ours = jax.jvp(matmul_small, (a, b), (da, db))[1]
+    np.testing.assert_allclose(ours, np.asarray(da) @ np.asarray(b) + np.asarray(a) @ np.asarray(db), rtol=1e-13,
+                               atol=1e-13)

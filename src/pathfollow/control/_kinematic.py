@@ -14,6 +14,7 @@ from ..geometry import (
     AbstractPathFrame,
     FrenetFrame,
     OrthogonalFoot,
+    matmul_small,
     paper_drift,
     paper_matrix,
     solve_small,
@@ -97,7 +98,7 @@ class KinematicController(eqx.Module):
             raise ValueError(f"a 3-D position task needs at least 3 joints; the arm has {J.shape[1]}")
         if self.formulation == "consistent":
             B, v, ds = self.foot.task(self.frame, point, q, v, self.kp[0])
-            A = B @ J
+            A = matmul_small(B, J)
             J_o, v_o = self.orientation.rows(arm, theta, point, ds)
             if J_o.shape[0]:
                 A, v = jnp.concatenate([A, J_o]), jnp.concatenate([v, v_o])
@@ -111,7 +112,7 @@ class KinematicController(eqx.Module):
                 zeta = z / w
                 return w * (A_pinv @ v + zeta - A_pinv @ (A_w @ zeta))
             A_pinv = self.inverse(A)
-            return A_pinv @ v + z - A_pinv @ (A @ z)
+            return matmul_small(A_pinv, v) + z - matmul_small(A_pinv, matmul_small(A, z))
         if J.shape[1] != 3:
             raise ValueError("formulation 'paper' needs a non-redundant arm (3 joints); use 'consistent'")
         R = paper_drift(point, q, point.T * v[0])

@@ -12,7 +12,7 @@ import jax
 import jax.numpy as jnp
 from jaxtyping import Array, Float
 
-from ..geometry import inverse_small
+from ..geometry import inverse_small, matmul_small
 from ..robots import AbstractArm
 
 
@@ -26,13 +26,13 @@ class DampedPseudoInverse(eqx.Module):
     max_damping: Float[Array, ""] = 1e-2
 
     def damping(self, A) -> Float[Array, ""]:
-        sigma2 = jnp.maximum(jnp.linalg.eigvalsh(A @ A.T)[0], 0.0)
+        sigma2 = jnp.maximum(jnp.linalg.eigvalsh(matmul_small(A, A.T))[0], 0.0)
         x = jnp.clip(1.0 - sigma2 / self.threshold**2, 0.0, 1.0)
         return self.max_damping**2 * x**2
 
     def __call__(self, A) -> Float[Array, "n 3"]:
         m = A.shape[0]
-        return A.T @ inverse_small(A @ A.T + self.damping(A) * jnp.eye(m))
+        return matmul_small(A.T, inverse_small(matmul_small(A, A.T) + self.damping(A) * jnp.eye(m)))
 
 
 class AbstractSecondaryObjective(eqx.Module):

@@ -8,7 +8,7 @@ from ._curve import AbstractCurve, FrenetSerret
 from ._foot import PROJECTIONS, AbstractFoot, FreeFoot, OrthogonalFoot, make_foot
 from ._frames import ZERO_BAND, AbstractPathFrame, FrenetFrame, PathPoint, frame_range
 from ._helix import Helix
-from ._linalg import inverse_small, solve_small
+from ._linalg import inverse_small, matmul_small, solve_small
 from ._line import Line
 from ._paper_form import paper_drift, paper_matrix
 from ._parametric import ParametricCurve
@@ -45,6 +45,7 @@ __all__ = [
     "arc_length",
     "frame_range",
     "inverse_small",
+    "matmul_small",
     "make_foot",
     "paper_drift",
     "paper_matrix",

@@ -56,3 +56,24 @@ def inverse_small(A: Float[Array, "n n"]) -> Float[Array, "n n"]:
         return jnp.linalg.solve(A, jnp.eye(n, dtype=A.dtype))
     adj, det = _adjugate(A)
     return adj / det
+
+
+#: the longest contraction `matmul_small` writes out
+MATMUL_UNROLL = 8
+
+
+def matmul_small(a: Array, b: Array) -> Array:
+    """a @ b (either may be a vector) with a contraction of at most MATMUL_UNROLL written out as
+    products and sums: for the kinematic law's 3 x n products XLA's CPU backend otherwise calls a
+    matrix-multiply kernel per product, each a fixed cost per call of the controller's step
+    (bench/RESULTS-controller.md, "Levers"); written out they fuse with their neighbours. A
+    longer contraction is `a @ b`."""
+    a, b = jnp.asarray(a), jnp.asarray(b)
+    k = a.shape[-1]
+    if k > MATMUL_UNROLL or a.ndim > 2 or b.ndim > 2 or b.shape[0] != k:
+        return a @ b
+    col = (lambda j: a[j]) if a.ndim == 1 else (lambda j: a[:, j:j + 1] if b.ndim == 2 else a[:, j])
+    out = col(0) * b[0]
+    for j in range(1, k):
+        out = out + col(j) * b[j]
+    return out
