@@ -1,18 +1,22 @@
 """The controller's step as a robot's loop calls it (`pathfollow.controller`, docs/controller.md): its
 latency per call on one CPU core, for the RTR (paper-linear), the Panda with a 3-D task (panda-helix)
 and a 6-D task (weld-seam: the torch's orientation held), the UR5 (ur5-circle), against the same
-controller for the Panda written by hand with Pinocchio's C++ from Python (bench/pinocchio_closed_loop.py:
-(36) with the complex-step theta''_ref, (37) by crba / Coriolis / gravity - the anchor a robotics user
-would write), and the share of a 1 ms period the step uses.
+controller written by hand with Pinocchio's C++ from Python for the Panda and the UR5
+(bench/pinocchio_closed_loop.py's `Loop`: (36) with the complex-step theta''_ref, (37) by crba /
+Coriolis / gravity - the anchor a robotics user would write), and the share of a 1 ms period the
+step uses.
 
     .venv/bin/python bench/controller_step.py [--steps 100000] [--out bench/RESULTS-controller.md]
 
 Each scenario: its controller at a 1 ms period, driven by its JAX plant (the step, then the plant's
-held-torque step, the plant's time not counted); the step's wall time per call (`time.perf_counter`
-around the call, the torque read back as NumPy, as a robot's loop needs it), with JAX's CPU dispatch
-synchronous (`jax_cpu_enable_async_dispatch = False`, as `pathfollow realtime` and the file's loader set it). The Pinocchio step is
-timed on the same measurements (panda-helix) and its torque compared with ours at the start.
-Target: p99 <= 100 us for the Panda; no step above 1 ms over the run."""
+held-torque step, the plant's time not counted) for 1e5 steps (100 s of control; fewer where a
+scenario stops first); the step's wall time per call (`time.perf_counter` around the call, the
+torque read back as NumPy, as a robot's loop needs it), with JAX's CPU dispatch synchronous
+(`jax_cpu_enable_async_dispatch = False`, as `pathfollow realtime` and the file's loader set it).
+The Pinocchio step is timed right after ours on each of the first ANCHOR_STEPS samples (the same
+measurement, the foot point our step put it at), and its torque must agree with ours at each to
+AGREE (else the script stops with an error). Target: p99 <= 100 us for the Panda; no step above
+1 ms over the run (the table's "steps > 1 ms"). The load average is written with the numbers."""
 
 from __future__ import annotations
 
