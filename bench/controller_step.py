@@ -185,6 +185,7 @@ def main(argv=None) -> int:
     # as a robot's loop runs it (docs/controller.md, "Timing"): before JAX starts its CPU backend
     jax.config.update("jax_cpu_enable_async_dispatch", False)
     pinned = one_core()
+    load0 = os.getloadavg()
     rows, anchors = [], []
     for label, name in CASES:
         if args.only and name not in args.only:
@@ -206,12 +207,13 @@ def main(argv=None) -> int:
                                  f"N m (required <= {AGREE:g})")
     import pinocchio
 
-    load = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    load = (f"{load0[0]:.2f} at the start, {os.getloadavg()[0]:.2f} at the end (1-minute; 5 and 15 at the end: "
+            + " ".join(f"{x:.2f}" for x in os.getloadavg()[1:]) + ")")
     lines = ["# The controller's step, timed (bench/controller_step.py)", "",
              f"{platform.processor() or platform.machine()}, {os.cpu_count()} CPUs ({pinned}); Python "
              f"{platform.python_version()}, JAX {jax.__version__}, Pinocchio {pinocchio.__version__}; "
              f"{args.steps} steps a scenario at a {PERIOD * 1e3:g} ms period (fewer where a scenario stops first); "
-             f"load average at the end {load} (1, 5, 15 min).", "",
+             f"load average {load}.", "",
              "| arm | scenario | p50 [µs] | p99 [µs] | max [µs] | steps > 1 ms | p99 share of 1 ms |",
              "|---|---|---:|---:|---:|---:|---:|"]
     for label, name, s in rows:
