@@ -15,6 +15,7 @@
 #               code (docs/generate.py; tests/test_design_contracts.py checks the committed files equal a fresh one)
 # make bench:   the benchmark against SciPy and native C (several minutes), writes bench/RESULTS.md,
 #               a 7-joint arm against Pinocchio, panda-helix against native C and against Pinocchio + SciPy by hand, `pathfollow run` in new processes (~7 minutes), writes bench/RESULTS-arms.md
+#               and the controller's step for 4 arms over 1e5 steps with Pinocchio anchors (~10-14 minutes), writes bench/RESULTS-controller.md
 # make bench-large: the 100 000-case metrics-only sweep measured once (~40 minutes), writes bench/RESULTS-large.md
 PYTHON ?= python3
 VENV := .venv
