@@ -284,23 +284,36 @@ class MuJoCoPlant(AbstractPlant):
 
     def steps(self, dt: float, substeps: int = 1) -> int:
         """MuJoCo steps over `dt`: dt / timestep (dt / substeps without a timestep of its own)."""
-        h = self.timestep or dt / substeps
-        n = round(dt / h)
-        if n < 1 or abs(dt / h - n) > 1e-9 * max(n, 1):
-            raise ValueError(f"the MuJoCo timestep ({h:g} s) must divide the period ({dt:g} s)")
-        return n
+        return mujoco_steps(self.timestep, dt, substeps)
 
     def step(self, t, state: JointState, torque, dt, substeps: int = 1) -> JointState:
         """The state after `dt` with `torque` (the received one) held, by MuJoCo's `mj_step`
         (dt / timestep steps; without a timestep, `substeps` steps). Runs on the host: NumPy
         values in, not traceable (`simulation.simulate_mujoco` drives it)."""
-        if any(isinstance(x, jax.core.Tracer) for x in (state.theta, state.dtheta, torque)):
-            raise TypeError("MuJoCoPlant.step runs MuJoCo on the host: call it outside jax.jit / vmap")
-        n = self.steps(float(dt), substeps)
-        sim = self.simulator(float(dt) / n)
-        sim.reset(np.asarray(state.theta), np.asarray(state.dtheta))
+        sim, n = host_simulator(self, state, torque, dt, substeps)
         thetas, dthetas, _ = sim.hold(np.asarray(torque), n)
         return JointState(theta=jnp.asarray(thetas[-1]), dtheta=jnp.asarray(dthetas[-1]))
+
+
+def mujoco_steps(timestep, dt: float, substeps: int = 1) -> int:
+    """MuJoCo steps over `dt`: dt / timestep (dt / substeps without a timestep); the timestep must
+    divide dt."""
+    h = timestep or dt / substeps
+    n = round(dt / h)
+    if n < 1 or abs(dt / h - n) > 1e-9 * max(n, 1):
+        raise ValueError(f"the MuJoCo timestep ({h:g} s) must divide the period ({dt:g} s)")
+    return n
+
+
+def host_simulator(plant, state, torque, dt, substeps: int = 1):
+    """A MuJoCo plant's `step` on the host: (its simulator reset to `state`, the steps over dt).
+    TypeError inside jax.jit / vmap (MuJoCo runs on the host)."""
+    if any(isinstance(x, jax.core.Tracer) for x in (state.theta, state.dtheta, torque)):
+        raise TypeError(f"{type(plant).__name__}.step runs MuJoCo on the host: call it outside jax.jit / vmap")
+    n = plant.steps(float(dt), substeps)
+    sim = plant.simulator(float(dt) / n)
+    sim.reset(np.asarray(state.theta), np.asarray(state.dtheta))
+    return sim, n
 
 
 class MuJoCoSimulator:

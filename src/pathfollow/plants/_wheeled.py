@@ -26,7 +26,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from ..robots import ArmFileError
-from ._mujoco import _integrator, _mujoco
+from ._mujoco import _integrator, _mujoco, host_simulator, mujoco_steps
 from ._plant import AbstractPlant
 
 #: the floor's and the wheels' friction (sliding, torsional, rolling): high enough not to slip
@@ -201,20 +201,12 @@ class WheeledMuJoCoPlant(AbstractPlant):
         return WheeledSimulator(self, self.compile(), self.timestep or timestep)
 
     def steps(self, dt: float, substeps: int = 1) -> int:
-        h = self.timestep or dt / substeps
-        n = round(dt / h)
-        if n < 1 or abs(dt / h - n) > 1e-9 * max(n, 1):
-            raise ValueError(f"the MuJoCo timestep ({h:g} s) must divide the period ({dt:g} s)")
-        return n
+        return mujoco_steps(self.timestep, dt, substeps)
 
     def step(self, t, state: WheeledState, torque, dt, substeps: int = 1) -> WheeledState:
         """The state after `dt` with `torque` held, by mj_step (on the host, as `MuJoCoPlant.step`)."""
-        if any(isinstance(x, jax.core.Tracer) for x in (state.theta, state.dtheta, torque)):
-            raise TypeError("WheeledMuJoCoPlant.step runs MuJoCo on the host: call it outside jax.jit / vmap")
-        n = self.steps(float(dt), substeps)
-        sim = self.simulator(float(dt) / n)
-        sim.reset(np.asarray(state.theta), np.asarray(state.dtheta))
-        _, _, ok = sim.hold(np.asarray(torque), n)
+        sim, n = host_simulator(self, state, torque, dt, substeps)
+        sim.hold(np.asarray(torque), n)
         return jax.tree.map(jnp.asarray, sim.state())
 
 
