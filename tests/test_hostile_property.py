@@ -125,3 +125,12 @@ def test_a_generated_scenario_runs_or_is_one_line_of_bad_input(tmp_path_factory,
         lines = proc.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("error: "), (changes, proc.stderr)
         assert not out.exists()
+
+
+@pytest.mark.parametrize("n", [700, 3000])
+def test_a_refused_node_too_deep_to_print_is_one_short_error(n):
+    """A comparison around a long + chain (one level for MAX_DEPTH, hundreds for ast.unparse's
+    recursion; found by the property above in CI): one short ExpressionError, no RecursionError."""
+    with pytest.raises(ExpressionError) as err:
+        parse_expression("(" + " + ".join(["t"] * n) + ") < 1", "t")
+    assert "\n" not in str(err.value) and len(str(err.value)) < 400

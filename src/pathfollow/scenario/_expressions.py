@@ -261,6 +261,15 @@ class _Parser:
         return _compiler(self.variable, self.text)(tree.body)
 
 
+def _unparsed(node) -> str:
+    """The source of an AST node for a message; a node too deep for ast.unparse's recursion (a long
+    + chain inside a comparison is one level for MAX_DEPTH, hundreds for unparse) by its kind."""
+    try:
+        return ast.unparse(node)
+    except (RecursionError, MemoryError):
+        return f"a {type(node).__name__.lower()} too deep to show"
+
+
 def _short(text: str) -> str:
     """The expression as quoted in an error: whole when short, its start and end otherwise."""
     return repr(text) if len(text) <= 80 else repr(text[:40] + " ... " + text[-30:])
@@ -338,11 +347,11 @@ def _compiler(variable: str, text: str):
             return (*build(node.operand), ("u", "-" if isinstance(node.op, ast.USub) else "+"))
         if isinstance(node, ast.Call):
             if not isinstance(node.func, ast.Name) or node.func.id not in FUNCTIONS:
-                name = node.func.id if isinstance(node.func, ast.Name) else ast.unparse(node.func)
+                name = node.func.id if isinstance(node.func, ast.Name) else _unparsed(node.func)
                 fail(f"a call to {_short(name)}")
             if node.keywords or len(node.args) != 1:
                 fail(f"{node.func.id} with other than one positional argument")
             return (*build(node.args[0]), ("f", node.func.id))
-        fail(f"{type(node).__name__} ({_short(ast.unparse(node))})")
+        fail(f"{type(node).__name__} ({_short(_unparsed(node))})")
 
     return build
