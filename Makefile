@@ -4,8 +4,8 @@
 #               fresh clone, plus ~1 minute to install; tests/conftest.py sets EQX_ON_ERROR=nan, XLA's CPU loop
 #               emitters as the command line does, and a compilation cache in .pytest_cache/jax);
 #               first `make browser`, for the browser tests of view.html (tests/test_view_browser.py)
-# make browser: Debian's chromium where none is installed (apt-get, as root); the browser tests skip, saying
-#               so, where it cannot be installed
+# make browser: Debian's chromium and nodejs where none is installed (apt-get, as root); the browser tests and
+#               the view's script test skip, saying so, where they cannot be installed
 # make test-long: the long tier (pytest -m long: 7-joint end-to-end runs, the paper's figures, MuJoCo on the
 #               Panda, Dask, the robustness study, TIAGo, the time-optimal weld seam, 64 far starts; ~16 minutes);
 #               .ci/run runs make test, then make test-long
@@ -37,6 +37,9 @@ browser:
 	@command -v chromium >/dev/null 2>&1 || command -v chromium-browser >/dev/null 2>&1 \
 		|| (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends chromium) \
 		|| echo "make browser: cannot install chromium (apt-get failed); the browser tests will skip"
+	@command -v node >/dev/null 2>&1 \
+		|| (apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends nodejs) \
+		|| echo "make browser: cannot install nodejs (apt-get failed); the view's script test will skip"
 
 demo: install
 	$(BIN)/pathfollow reproduce --out out/paper

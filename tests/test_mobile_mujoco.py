@@ -49,12 +49,9 @@ def hand_G(drive, sim, phi):
 
 
 def tiago_drive():
-    from pathfollow.scenario import ScenarioError, load_scenario, make_arm
+    from pathfollow.scenario import load_scenario, make_arm
 
-    try:
-        return make_arm(load_scenario("tiago-corridor", [])[0].robot)
-    except ScenarioError as err:  # the URDF ships with example-robot-data
-        pytest.skip(f"no TIAGo: {err}")
+    return make_arm(load_scenario("tiago-corridor", [])[0].robot)  # the URDF ships with example-robot-data
 
 
 @pytest.mark.parametrize("which", ["dh", "tiago"])
