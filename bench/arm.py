@@ -25,6 +25,10 @@ output grid to 1e-8) and timed (its solve_ivp call alone, best of 3); `pathfollo
 as a user types it, in a new process (PATHFOLLOW_CACHE_DIR a fresh temporary folder: the empty
 cache, twice, each fresh; then with the cache those runs filled: warm caches, twice), interleaved
 with the Pinocchio solves; ratios to the Pinocchio + SciPy run and to the C floor, with the targets.
+
+Last, how the compile grows with the joints and with the 6-D task: paper-linear (3), ur5-circle (6)
+and weld-seam (7, tool orientation) built, simulated (first call and warm) and run as commands the
+same way (`other_arms`).
 """
 
 from __future__ import annotations
@@ -198,6 +202,7 @@ def main():
 
     native = native_floor(built)
     native["user"] = user_anchor(native.pop("run"))
+    others = other_arms()
     native["bench_wall"] = time.perf_counter() - started
     native["load"] = (load_before, os.getloadavg()[0])
 
@@ -239,6 +244,7 @@ def main():
               f"{per['two'] * 1e6:.1f} µs as two calls.", ""]
     lines += native_report(native, rhs_jax)
     lines += user_report(native)
+    lines += others_report(others, native)
     text = "\n".join(lines)
     (BENCH / "RESULTS-arms.md").write_text(text, encoding="utf-8")
     print(text)
@@ -409,8 +415,8 @@ def native_report(f: dict, rhs_jax: float) -> list[str]:
 # ---------------------------------------------------------------- issue 21: the user's program and the command
 
 
-def pathfollow_command(cache: Path, out: Path) -> tuple[float, float]:
-    """`pathfollow run panda-helix --out OUT` as a user types it, in a new process with
+def pathfollow_command(cache: Path, out: Path, scenario: str = SCENARIO) -> tuple[float, float]:
+    """`pathfollow run SCENARIO --out OUT` as a user types it, in a new process with
     PATHFOLLOW_CACHE_DIR=cache and none of this process's JAX/XLA settings: (wall, CPU) seconds,
     measured from here (the process's start, imports, build, compile or cache load, solve, files)."""
     import resource
@@ -426,11 +432,11 @@ def pathfollow_command(cache: Path, out: Path) -> tuple[float, float]:
     head = [script] if script else [sys.executable, "-c", "import sys; from pathfollow.cli import app; sys.exit(app())"]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
-    done = subprocess.run([*head, "run", SCENARIO, "--out", str(out)], env=env, capture_output=True, text=True)
+    done = subprocess.run([*head, "run", scenario, "--out", str(out)], env=env, capture_output=True, text=True)
     wall = time.perf_counter() - start
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if done.returncode != 0:
-        raise SystemExit(f"bench/arm.py: `pathfollow run {SCENARIO}` failed ({done.returncode}): {done.stderr[-2000:]}")
+        raise SystemExit(f"bench/arm.py: `pathfollow run {scenario}` failed ({done.returncode}): {done.stderr[-2000:]}")
     return wall, (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
 
 
@@ -512,6 +518,67 @@ def user_report(f: dict) -> list[str]:
         "loads the traced and compiled solve from the cache folder.",
         "",
     ]
+    return out
+
+
+# ---------------------------------------------------------------- the other arms: compile time against joints
+
+#: (scenario, what it is) measured beside panda-helix: how the compile grows from 3 to 7 joints, and
+#: the 6-D task
+OTHERS = (("paper-linear", "the paper's RTR, 3 joints, 3-D task"), ("ur5-circle", "UR5 (URDF), 6 joints, 3-D task"),
+          ("weld-seam", "Panda, 7 joints, 6-D task (tool orientation), time-optimal s_d"))
+
+
+def other_arms() -> list[dict]:
+    """For each of OTHERS: the in-process first `simulate` (trace + XLA compile, no persistent
+    cache) and the faster of two warm ones, then `pathfollow run` in a new process with an empty
+    and with a warm cache. No hand-written anchor here: bench/pinocchio_closed_loop.py models
+    panda-helix's loop only."""
+    out = []
+    for name, what in OTHERS:
+        say(f"{name}: build, first simulate, 2 warm; then `pathfollow run {name}` with an empty and a warm cache ...")
+        start = time.perf_counter()
+        built = build(*load_scenario(name))
+        build_s = time.perf_counter() - start
+        kw = built.simulate_kwargs()
+        times = []
+        for _ in range(3):
+            start = time.perf_counter()
+            result = simulate(built.loop, built.state0, **kw)
+            times.append(time.perf_counter() - start)
+        with tempfile.TemporaryDirectory() as tmp:
+            tmp = Path(tmp)
+            empty = pathfollow_command(tmp / "cache", tmp / "out0", name)
+            warm = pathfollow_command(tmp / "cache", tmp / "out1", name)
+        out.append(dict(name=name, what=what, n=built.loop.n, status=result.status, steps=int(result.stats["num_steps"]),
+                        build_s=build_s, first_s=times[0], warm_s=min(times[1:]), empty=empty, warm=warm))
+    return out
+
+
+def others_report(others: list[dict], f: dict) -> list[str]:
+    rows = [dict(name=SCENARIO, what="Panda (URDF), 7 joints, 3-D task (the sections above)", n=7, status="done",
+                 steps=f["steps"], build_s=None, first_s=f["first_s"], warm_s=f["warm_s"],
+                 empty=min(f["user"]["empty"]), warm=min(f["user"]["warm"]))] + others
+    out = [
+        "## Compile time from 3 to 7 joints, and the 6-D task",
+        "",
+        "Each scenario in this process: the build (`scenario.build`: the arm, the frame's curvature zeros, the start's "
+        "IK and check), its first `simulate` (trace and XLA compile; no persistent cache in this process), the faster "
+        "of two warm ones; then `pathfollow run SCENARIO --out DIR` in a new process, first with an empty cache "
+        "folder, then with the folder it filled. panda-helix's row is from the sections above. No hand-written "
+        "anchor for these (bench/pinocchio_closed_loop.py models panda-helix's loop only); the UR5's controller step "
+        "is anchored by Pinocchio in bench/RESULTS-controller.md.",
+        "",
+        "| scenario | arm, task | joints | steps | build [s] | first `simulate` [s] | warm [s] | compile ≈ first − warm [s] "
+        "| `pathfollow run`, empty cache [s wall] | warm cache [s wall] |",
+        "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|",
+    ]
+    for r in sorted(rows, key=lambda r: r["n"]):
+        build_s = "" if r["build_s"] is None else f"{r['build_s']:.1f}"
+        out.append(f"| {r['name']} | {r['what']} | {r['n']} | {r['steps']} ({r['status']}) | {build_s} | "
+                   f"{r['first_s']:.1f} | {r['warm_s']:.2f} | {r['first_s'] - r['warm_s']:.1f} | {r['empty'][0]:.1f} | "
+                   f"{r['warm'][0]:.1f} |")
+    out += ["", "Issue 21's compile target is ≤ 10 s for a 7-joint loop on 2 cores.", ""]
     return out
 
 

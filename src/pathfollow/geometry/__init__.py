@@ -8,7 +8,7 @@ from ._curve import AbstractCurve, FrenetSerret
 from ._foot import PROJECTIONS, AbstractFoot, FreeFoot, OrthogonalFoot, make_foot
 from ._frames import ZERO_BAND, AbstractPathFrame, FrenetFrame, PathPoint, frame_range
 from ._helix import Helix
-from ._linalg import inverse_small, matmul_small, solve_small
+from ._linalg import dot_small, inverse_small, matmul_small, solve_small
 from ._line import Line
 from ._paper_form import paper_drift, paper_matrix
 from ._parametric import ParametricCurve
@@ -44,6 +44,7 @@ __all__ = [
     "Waypoints",
     "arc_length",
     "frame_range",
+    "dot_small",
     "inverse_small",
     "matmul_small",
     "make_foot",

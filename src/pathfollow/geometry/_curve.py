@@ -11,6 +11,7 @@ import numpy as np
 from jaxtyping import Array, Float
 
 from .._programs import cached_program
+from ._linalg import dot_small
 
 
 class FrenetSerret(eqx.Module):
@@ -80,7 +81,7 @@ class AbstractCurve(eqx.Module):
 
 
 def _safe_norm(v):
-    sq = jnp.sum(v * v)
+    sq = dot_small(v, v)
     pos = sq > 0
     return jnp.where(pos, jnp.sqrt(jnp.where(pos, sq, 1.0)), 0.0)
 
@@ -90,16 +91,19 @@ def frenet_from_derivatives(r, d1, d2, d3) -> FrenetSerret:
 
     Where the curvature vanishes the frame does not exist: N and B are returned as zeros and
     kappa = tau = 0 (`FrenetFrame` stops a run before that)."""
+    # one division each for |r'| and |r' x r''|, then products: a divide is costly for XLA, which
+    # keeps each one used several times as a kernel of its own (bench/RESULTS-controller.md)
     speed = _safe_norm(d1)
-    T = d1 / speed
+    inv_speed = 1.0 / speed
+    T = d1 * inv_speed
     c = jnp.cross(d1, d2)
     cn = _safe_norm(c)
     ok = cn > 0
-    cn_safe = jnp.where(ok, cn, 1.0)
-    B = jnp.where(ok, c / cn_safe, 0.0)
+    inv_cn = jnp.where(ok, 1.0 / jnp.where(ok, cn, 1.0), 0.0)
+    B = c * inv_cn
     N = jnp.cross(B, T)
-    kappa = cn / speed**3
-    tau = jnp.where(ok, jnp.dot(c, d3) / cn_safe**2, 0.0)
+    kappa = cn * inv_speed**3
+    tau = dot_small(c, d3) * inv_cn**2
     return FrenetSerret(r=r, T=T, N=N, B=B, kappa=kappa, tau=tau, speed=speed)
 
 

@@ -23,6 +23,7 @@ from jaxtyping import Array, Float
 
 from ._arclength import parameter_at_arc_length
 from ._curve import AbstractCurve
+from ._linalg import dot_small, matmul_small
 from ._paper_form import paper_matrix
 
 
@@ -91,7 +92,7 @@ class AbstractPathFrame(eqx.Module):
     # -- path coordinates, rates and the tube ------------------------------------------------------
     def offsets(self, point: PathPoint, p) -> Float[Array, "3"]:
         """q = Q^T (p - r) = (q1, q2, q3) (9); q1 = 0 at the orthogonal projection (7)."""
-        return point.Q.T @ (p - point.r)
+        return matmul_small(point.Q.T, p - point.r)
 
     def coordinate_matrix(self, point: PathPoint, q) -> Float[Array, "3 3"]:
         """Pbar with xi' = Pbar p' (regular wherever 1 - k1 q2 - k2 q3 != 0)."""
@@ -102,7 +103,7 @@ class AbstractPathFrame(eqx.Module):
     def path_rates(self, point: PathPoint, q, dp):
         """(s', u') of the moving foot point for an end-effector velocity p':
         s' = (T, p') / (1 - k1 q2 - k2 q3), u' = s' / |r'(u)|."""
-        ds = jnp.dot(point.T, dp) / (1.0 - point.k1 * q[1] - point.k2 * q[2])
+        ds = dot_small(point.T, dp) / (1.0 - point.k1 * q[1] - point.k2 * q[2])
         return ds, ds / point.speed
 
     def carried(self, point: PathPoint, q) -> Float[Array, "3"]:

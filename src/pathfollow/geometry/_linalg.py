@@ -77,3 +77,17 @@ def matmul_small(a: Array, b: Array) -> Array:
     for j in range(1, k):
         out = out + col(j) * b[j]
     return out
+
+
+def dot_small(a: Array, b: Array) -> Array:
+    """sum_j a_j b_j over the last axis (a batch of short vectors), written out as `matmul_small`
+    for at most MATMUL_UNROLL terms: `jnp.dot` or `jnp.sum` of 3 terms is a reduction, a kernel
+    of its own on the CPU."""
+    a, b = jnp.asarray(a), jnp.asarray(b)
+    k = a.shape[-1]
+    if k > MATMUL_UNROLL or b.shape[-1] != k:
+        return jnp.sum(a * b, axis=-1)
+    out = a[..., 0] * b[..., 0]
+    for j in range(1, k):
+        out = out + a[..., j] * b[..., j]
+    return out

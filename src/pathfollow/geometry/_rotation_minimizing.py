@@ -20,6 +20,7 @@ from jaxtyping import Array, Float
 from ._arclength import _integrate
 from ._curve import AbstractCurve, _safe_norm
 from ._frames import AbstractPathFrame, PathPoint
+from ._linalg import dot_small
 
 #: |T_z| above which the default initial normal is world x instead of world z (about 8 deg from vertical).
 VERTICAL = 0.99
@@ -139,7 +140,7 @@ class RotationMinimizingFrame(AbstractPathFrame):
     def state_rate(self, point: PathPoint, state, du):
         """dN1/dt = -(N1, dT/du) T u', with dT/du = |r'| (k1 N1 + k2 N2); keeps N1 . T and |N1| constant."""
         dT_du = point.speed * (point.k1 * point.N1 + point.k2 * point.N2)
-        return -jnp.dot(state, dT_du) * point.T * du
+        return -dot_small(state, dT_du) * point.T * du
 
     def point(self, u, state=None) -> PathPoint:
         """The frame at u for the transported N1 = `state` (None: `init_state(u)`), re-orthonormalised
@@ -150,10 +151,10 @@ class RotationMinimizingFrame(AbstractPathFrame):
         r, d1, d2 = _position_and_derivatives(self.curve, u)
         speed = _safe_norm(d1)
         T = d1 / speed
-        n = state - jnp.dot(state, T) * T
+        n = state - dot_small(state, T) * T
         N1 = n / _safe_norm(n)
         N2 = jnp.cross(T, N1)
-        return PathPoint(r=r, T=T, N1=N1, N2=N2, k1=jnp.dot(N1, d2) / speed**2, k2=jnp.dot(N2, d2) / speed**2,
+        return PathPoint(r=r, T=T, N1=N1, N2=N2, k1=dot_small(N1, d2) / speed**2, k2=dot_small(N2, d2) / speed**2,
                          w=jnp.zeros_like(speed), speed=speed)
 
     def exists_at(self, point: PathPoint):

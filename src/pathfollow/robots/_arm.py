@@ -12,7 +12,7 @@ import jax.numpy as jnp
 from jaxtyping import Array, Float
 
 from .._kinds import GRAVITY  # noqa: F401  (re-exported: robots.GRAVITY)
-from ..geometry import solve_small
+from ..geometry import matmul_small, solve_small
 
 
 @dataclasses.dataclass(frozen=True)
@@ -126,7 +126,8 @@ class AbstractArm(eqx.Module):
         """How far theta is from a configuration where the position Jacobian J (3 x n) loses rank:
         sigma_min(J) / sigma_max(J), dimensionless, in [0, 1], 0 at a singularity (the inverse
         condition number; for n > 3 the task's). Arms with a known closed form override it."""
-        sigma2 = jnp.linalg.eigvalsh(self.jacobian(theta) @ self.jacobian(theta).T)
+        J = self.jacobian(theta)
+        sigma2 = jnp.linalg.eigvalsh(matmul_small(J, J.T))
         return jnp.sqrt(jnp.maximum(sigma2[0], 0.0) / sigma2[-1])
 
     def bias(self, theta, dtheta) -> Float[Array, " n"]:

@@ -177,27 +177,28 @@ class TreeArm(AbstractArm):
 
     def _frames(self, theta):
         """World rotation and origin of every body (n, 3, 3), (n, 3); world joint axes z and
-        anchors o (n, 3). One Python loop over the bodies at trace time."""
+        anchors o (n, 3). Each body's motion in its parent's frame, for all bodies at once, as one
+        4 x 6 block Y_i = [R_i p_i z_i o_i; 0 0 0 1 0 1] (rotation, origin, axis, anchor); then
+        one Python loop over the bodies at trace time, one 3 x 4 by 4 x 6 product each,
+        W_i = [R p]_parent Y_i: a kernel per body on the CPU (the four quantities of a body
+        computed apart were about five; bench/RESULTS-controller.md)."""
         theta = jnp.asarray(theta)
         rev = self._revolute()
-        a, c = self.joint_axis, self.joint_anchor
+        a, c, B = self.joint_axis, self.joint_anchor, self.body_rot
         angle = jnp.where(rev, theta, 0.0)
         K = _skew(a)
         s, co = jnp.sin(angle)[:, None, None], jnp.cos(angle)[:, None, None]
         R_loc = jnp.eye(3) + s * K + (1.0 - co) * _mm(K, K)  # Rodrigues; the identity where prismatic
         p_loc = jnp.where(rev[:, None], c - _mv(R_loc, c), a * theta[:, None])
-        R, p, z, o = [], [], [], []
+        columns = [_mm(B, R_loc), (self.body_pos + _mv(B, p_loc))[..., None], _mv(B, a)[..., None],
+                   (self.body_pos + _mv(B, c))[..., None]]
+        Y = jnp.concatenate([jnp.concatenate(columns, -1),
+                             jnp.broadcast_to(jnp.asarray([0.0, 0.0, 0.0, 1.0, 0.0, 1.0]), (self.n_joints, 1, 6))], -2)
+        W = []
         for i, par in enumerate(self.parents):
-            if par < 0:
-                R_pre, p_pre = self.body_rot[i], self.body_pos[i]
-            else:
-                R_pre = _mm(R[par], self.body_rot[i])
-                p_pre = p[par] + _mv(R[par], self.body_pos[i])
-            R.append(_mm(R_pre, R_loc[i]))
-            p.append(p_pre + _mv(R_pre, p_loc[i]))
-            z.append(_mv(R_pre, a[i]))
-            o.append(p_pre + _mv(R_pre, c[i]))
-        return jnp.stack(R), jnp.stack(p), jnp.stack(z), jnp.stack(o)
+            W.append(Y[i, :3] if par < 0 else _mm(W[par][:, :4], Y[i]))
+        W = jnp.stack(W)
+        return W[:, :, :3], W[:, :, 3], W[:, :, 4], W[:, :, 5]
 
     def _tool(self, R_last, p_last):
         R = _mm(R_last, self.tool_rot)
