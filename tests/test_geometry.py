@@ -324,3 +324,17 @@ def test_matmul_small_is_matmul(sa, sb):
     ours = jax.jvp(matmul_small, (a, b), (da, db))[1]
     np.testing.assert_allclose(ours, np.asarray(da) @ np.asarray(b) + np.asarray(a) @ np.asarray(db), rtol=1e-13,
                                atol=1e-13)
+
+
+@pytest.mark.parametrize("shape", [(3,), (1,), (8,), (9,), (4, 3), (2, 5, 6)])
+def test_dot_small_is_the_sum_of_products_over_the_last_axis(shape):
+    """geometry.dot_small (up to MATMUL_UNROLL terms written out, longer as a sum) against NumPy,
+    values and forward-mode derivative."""
+    from pathfollow.geometry import dot_small
+
+    rng = np.random.default_rng(sum(shape))
+    a, b, da, db = (jnp.asarray(rng.normal(size=shape)) for _ in range(4))
+    np.testing.assert_allclose(dot_small(a, b), np.einsum("...i,...i->...", a, b), rtol=1e-14, atol=1e-14)
+    ours = jax.jvp(dot_small, (a, b), (da, db))[1]
+    np.testing.assert_allclose(ours, np.einsum("...i,...i->...", da, b) + np.einsum("...i,...i->...", a, db),
+                               rtol=1e-13, atol=1e-13)
