@@ -24,15 +24,19 @@ def _skew(v):
     return jnp.stack([jnp.stack([o, -z, y], -1), jnp.stack([z, o, -x], -1), jnp.stack([-y, x, o], -1)], -2)
 
 
-#: contractions up to this length are written out as products and sums (`_mm`, `_mv`)
-UNROLL = 8
+#: contractions up to this length are written out as products and sums (`_mm`, `_mv`); longer
+#: ones (the spatial 6 x 6 algebra, n joints) are a product and a sum. Measured on panda-helix
+#: (bench/RESULTS-controller.md, "Levers"): writing out the 6- and 7-term ones as well (8) made
+#: the controller's step 5 % faster but the closed-loop solve's compile 1.2x and its warm run
+#: 1.9x slower (not isolated further: XLA's fusions of the long written-out sums)
+UNROLL = 3
 
 
 def _mm(a, b):
-    """a @ b over the last two axes. A short contraction (the arms': 3, 6, n) is written out as
-    products and sums: elementwise work that XLA fuses into its neighbours. A matrix-multiply
-    call or a reduction is a kernel of its own on the CPU, each with a fixed cost per call of
-    the controller's step (its reduction's region a buffer of its own: bench/RESULTS-controller.md)."""
+    """a @ b over the last two axes. A short contraction (<= UNROLL: the rotations' 3) is written
+    out as products and sums: elementwise work that XLA fuses into its neighbours, where a
+    matrix-multiply call or a reduction would be a kernel of its own on the CPU, each with a
+    fixed cost per call of the controller's step (bench/RESULTS-controller.md)."""
     k = a.shape[-1]
     if k > UNROLL:
         return jnp.sum(a[..., :, :, None] * b[..., None, :, :], axis=-2)
