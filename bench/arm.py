@@ -257,6 +257,17 @@ def say(*a):
     print(*a, file=sys.stderr, flush=True)
 
 
+def timed_runs(built, n=3):
+    """(the last result, the wall seconds of each of n `simulate` calls; the first traces and compiles)."""
+    kw = built.simulate_kwargs()
+    times = []
+    for _ in range(n):
+        start = time.perf_counter()
+        result = simulate(built.loop, built.state0, **kw)
+        times.append(time.perf_counter() - start)
+    return result, times
+
+
 def native_floor(built) -> dict:
     """The C closed loop: compiled, checked against the JAX vector field, timed; a warm single run
     and a warm 16-case sweep of panda-helix against its floor."""
@@ -264,12 +275,7 @@ def native_floor(built) -> dict:
 
     gcc = subprocess.run(["gcc", "-dumpfullversion"], capture_output=True, text=True).stdout.strip()
     say("single run of panda-helix (first call + 2 warm) ...")
-    kw = built.simulate_kwargs()
-    times = []
-    for _ in range(3):
-        start = time.perf_counter()
-        result = simulate(built.loop, built.state0, **kw)
-        times.append(time.perf_counter() - start)
+    result, times = timed_runs(built)
     assert result.status == "done", result.reason
     warm = min(times[1:])  # a shared machine: the least disturbed call
     steps = int(result.stats["num_steps"])
@@ -540,12 +546,7 @@ def other_arms() -> list[dict]:
         start = time.perf_counter()
         built = build(*load_scenario(name))
         build_s = time.perf_counter() - start
-        kw = built.simulate_kwargs()
-        times = []
-        for _ in range(3):
-            start = time.perf_counter()
-            result = simulate(built.loop, built.state0, **kw)
-            times.append(time.perf_counter() - start)
+        result, times = timed_runs(built)
         with tempfile.TemporaryDirectory() as tmp:
             tmp = Path(tmp)
             empty = pathfollow_command(tmp / "cache", tmp / "out0", name)
