@@ -184,8 +184,8 @@ class TreeArm(AbstractArm):
         anchors o (n, 3). Each body's motion in its parent's frame, for all bodies at once, as one
         4 x 6 block Y_i = [R_i p_i z_i o_i; 0 0 0 1 0 1] (rotation, origin, axis, anchor); then
         one Python loop over the bodies at trace time, one 3 x 4 by 4 x 6 product each,
-        W_i = [R p]_parent Y_i: a kernel per body on the CPU (the four quantities of a body
-        computed apart were about five; bench/RESULTS-controller.md)."""
+        W_i = [R p]_parent Y_i (the Panda's frames: 17 kernels on the CPU, against 35 with the
+        four quantities of a body computed apart; bench/RESULTS-controller.md)."""
         theta = jnp.asarray(theta)
         rev = self._revolute()
         a, c, B = self.joint_axis, self.joint_anchor, self.body_rot
