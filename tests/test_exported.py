@@ -51,6 +51,39 @@ def test_an_exported_solve_runs_as_the_traced_one_and_a_broken_file_is_a_miss(tm
     assert files[0].read_bytes() != b"not an export"
 
 
+def test_a_hit_traces_nothing_and_rebuilds_the_outputs_from_the_file(tmp_path, monkeypatch):
+    """A new process's cache (a fresh `ExportedSolveCache` on the folder) serves the solve without
+    tracing anything of the loop - its vector field and its signals raise if called - and rebuilds
+    the outputs (LoopState, Signals: equinox modules) from the structure stored in the file; a file
+    whose stored structure is cut short is a miss."""
+    import jax
+
+    from pathfollow.simulation import ClosedLoop
+    from pathfollow.simulation import _solve as S
+
+    built = build(*load_scenario("paper-linear", SHORT))
+    args = S.first_solve_arguments(built.loop, built.state0, **built.simulate_kwargs())
+    first = ExportedSolveCache(tmp_path).solve(*args)
+
+    def untraceable(*_, **__):
+        raise AssertionError("traced on a hit")
+
+    with monkeypatch.context() as m:
+        m.setattr(ClosedLoop, "signals", untraceable)
+        m.setattr(ClosedLoop, "__call__", untraceable)
+        cache = ExportedSolveCache(tmp_path)
+        hit = cache.solve(*args)
+    assert cache.counts == {"hit": 1, "exported": 0, "traced": 0}
+    assert jax.tree.structure(hit) == jax.tree.structure(first)
+    for a, b in zip(jax.tree.leaves(first), jax.tree.leaves(hit), strict=True):
+        np.testing.assert_array_equal(np.asarray(a), np.asarray(b))
+    (path,) = tmp_path.glob("solve-*.jaxexport")
+    path.write_bytes(path.read_bytes()[:60])  # the magic line, the length, part of the structure
+    again = ExportedSolveCache(tmp_path)
+    again.solve(*args)
+    assert again.counts == {"hit": 0, "exported": 1, "traced": 0}
+
+
 def test_a_sampled_run_from_its_exported_program_is_the_traced_one(tmp_path):
     """The sampled loop ([control] period) through the same cache: a miss exports, a hit reads
     the program; both give the traced run's numbers exactly."""

@@ -74,7 +74,9 @@ def test_the_second_process_of_every_bundled_scenario_neither_traces_nor_compile
         assert proc.returncode in (0, 3), proc.stderr
         outs.append(json.loads((out / "summary.json").read_text())["program_cache"])
     assert outs[0]["traced"] == 0 and outs[0]["exported"] >= 1, outs[0]
-    assert outs[1] == {"hit": outs[0]["exported"], "exported": 0, "traced": 0}
+    # a program met twice in one process (the frame's arc length at both ends of its range) is
+    # exported once and then a hit: the second process hits every call the first made
+    assert outs[1] == {"hit": outs[0]["exported"] + outs[0]["hit"], "exported": 0, "traced": 0}
     assert (tmp_path / "out0" / "trajectory.csv").read_text() == (tmp_path / "out1" / "trajectory.csv").read_text()
 
 
@@ -91,9 +93,10 @@ def test_a_set_of_a_number_hits_the_program_of_the_scenario(tmp_path):
                               capture_output=True, text=True, timeout=600, env=_env(tmp_path / "cache"))
         assert proc.returncode in (0, 3), proc.stderr
         summaries.append(json.loads((out / "summary.json").read_text()))
-    exported = summaries[0]["program_cache"]["exported"]  # the solve and the build's programs (the start check, ...)
-    assert exported >= 2
-    assert [s["program_cache"] for s in summaries[1:]] == [{"hit": exported, "exported": 0, "traced": 0}] * 2
+    first = summaries[0]["program_cache"]  # the solve and the build's programs (the start check, ...)
+    assert first["exported"] >= 2 and first["traced"] == 0
+    calls = first["exported"] + first["hit"]  # a program met twice in one process: exported, then a hit
+    assert [s["program_cache"] for s in summaries[1:]] == [{"hit": calls, "exported": 0, "traced": 0}] * 2
     assert len({json.dumps(s["final"]) for s in summaries}) == 3  # other numbers, other results
 
 

@@ -33,7 +33,9 @@ import contextlib
 import dataclasses
 import functools
 import hashlib
+import io
 import os
+import pickle
 import re
 import sys
 import tempfile
@@ -45,6 +47,11 @@ import equinox as eqx
 import numpy as np
 
 from ._jax import jax  # 64-bit floats first (pathfollow/_jax.py)
+
+try:  # the sentinel equinox's modules flatten into their treedefs, compared by identity
+    from equinox._module._flatten import MISSING as _EQX_MISSING
+except ImportError:  # another equinox: no such sentinel to keep
+    _EQX_MISSING = object()
 
 #: the libraries whose versions are part of the digest
 LIBRARIES = ("jax", "jaxlib", "diffrax", "equinox", "optimistix", "lineax")
@@ -129,13 +136,10 @@ class ProgramCache:
         self.counts = {"hit": 0, "exported": 0, "traced": 0}
         self._loaded: dict[Path, tuple] = {}
 
-    def call(self, fn, jitted, *args, out_tree=None, kwargs=None):
+    def call(self, fn, jitted, *args, kwargs=None):
         """`jitted(*args, **kwargs)` (the compiled form of `fn`, a module-level function), taken
         from the exported program of `fn` for the structure of the arguments where there is one
-        (and exported where there is none). `fn`'s outputs are dicts, lists and tuples of arrays
-        (what `jax.export` rebuilds by itself), or anything of the structure `out_tree` (a
-        treedef made without tracing `fn`; checked against the traced one before a file is
-        written)."""
+        (and exported where there is none)."""
         kwargs = kwargs or {}
         dyn, static = eqx.partition((args, kwargs), eqx.is_array)
         try:
@@ -144,32 +148,53 @@ class ProgramCache:
             self.counts["traced"] += 1
             return jitted(*args, **kwargs)
         leaves, treedef = jax.tree.flatten(dyn)
-        path = self.directory / f"{fn.__name__.strip('_')}-{key}.jaxexport"
-        rebuild = (lambda out: out) if out_tree is None else (lambda out: jax.tree.unflatten(out_tree, out))
-        exported = self._read(path)
-        if exported is not None and (out_tree is None or len(exported.out_avals) == out_tree.num_leaves):
+
+        def traced(*values):
+            a, k = eqx.combine(jax.tree.unflatten(treedef, values), static)
+            return fn(*a, **k)
+
+        program = self.program(self.directory / f"{fn.__name__.strip('_')}-{key}.jaxexport", traced, leaves)
+        if program is None:
+            self.counts["traced"] += 1
+            return jitted(*args, **kwargs)
+        return program(*leaves)
+
+    def program(self, path: Path, fn, leaves):
+        """A function running the exported program of `fn` (of arrays like `leaves`, its output
+        any pytree) with its outputs structured as fn's: read from `path` (a hit) or traced,
+        exported and written there; None where fn cannot be exported. The file holds the output
+        tree's structure beside the program, so that a hit traces nothing (`_pack`)."""
+        found = self._read(path)
+        if found is not None:
             self.counts["hit"] += 1
-            return rebuild(exported.call(*leaves))
-        traced = []
+        else:
+            found = self._export(path, fn, leaves)
+            if found is None:
+                return None
+            self.counts["exported"] += 1
+        exported, out_tree = found
+        return lambda *values: jax.tree.unflatten(out_tree, exported.call(*values))
+
+    def _export(self, path: Path, fn, leaves):
+        """(exported, its output tree) of `fn`, written to `path`; None where it cannot be exported."""
+        out_trees = []
 
         def flat(*values):
-            a, k = eqx.combine(jax.tree.unflatten(treedef, values), static)
-            out = fn(*a, **k)
-            traced.append(jax.tree.structure(out))
-            return out if out_tree is None else jax.tree.leaves(out)
+            out = fn(*values)
+            out_trees.append(jax.tree.structure(out))
+            return jax.tree.leaves(out)
 
         try:
             exported = export_allowing_lapack(jax.jit(flat), [jax.ShapeDtypeStruct(x.shape, x.dtype) for x in leaves])
-            data = exported.serialize()
-        except (ValueError, TypeError, NotImplementedError, ImportError):  # e.g. host callbacks
-            exported = None
-        if exported is None or (out_tree is not None and traced[-1] != out_tree):
-            self.counts["traced"] += 1
-            return jitted(*args, **kwargs)
+            data = _pack(out_trees[-1], exported.serialize())
+        except (ValueError, TypeError, NotImplementedError, ImportError, AttributeError, pickle.PicklingError):
+            return None  # host callbacks, an output tree that does not pickle (a local class)
         self._write(path, data)
-        self._remember(path, exported)
-        self.counts["exported"] += 1
-        return rebuild(exported.call(*leaves))
+        found = (exported, out_trees[-1])
+        with contextlib.suppress(OSError):
+            stat = path.stat()
+            self._loaded[path] = ((stat.st_size, stat.st_mtime_ns), found)
+        return found
 
     def _write(self, path: Path, data: bytes) -> None:
         """`data` into `path`, whole or not at all (an unwritable cache is no reason to fail)."""
@@ -186,24 +211,58 @@ class ProgramCache:
                     os.unlink(tmp)
 
     def _read(self, path: Path):
-        """The exported program at `path`, or None; deserialized once per process while the file
-        is unchanged (its size and modification time)."""
+        """(the exported program at `path`, its output tree), or None; read once per process
+        while the file is unchanged (its size and modification time)."""
         try:
             stat = path.stat()
             mark = (stat.st_size, stat.st_mtime_ns)
             if path in self._loaded and self._loaded[path][0] == mark:
                 return self._loaded[path][1]
-            exported = jax.export.deserialize(bytearray(path.read_bytes()))
+            found = _unpack(path.read_bytes())
         except Exception:  # missing, truncated, from elsewhere: any unreadable file is a miss  # noqa: BLE001
             return None
-        self._loaded[path] = (mark, exported)
-        return exported
+        self._loaded[path] = (mark, found)
+        return found
 
-    def _remember(self, path: Path, exported) -> None:
-        """`exported`, just written to `path`, for this process's next call."""
-        with contextlib.suppress(OSError):
-            stat = path.stat()
-            self._loaded[path] = ((stat.st_size, stat.st_mtime_ns), exported)
+
+_MAGIC = b"pathfollow-program-1\n"
+
+
+class _TreePickler(pickle.Pickler):
+    """Pickles a treedef; equinox's MISSING sentinel (compared by identity) by name."""
+
+    def persistent_id(self, obj):
+        return "equinox.MISSING" if obj is _EQX_MISSING else None
+
+
+class _TreeUnpickler(pickle.Unpickler):
+    def persistent_load(self, pid):
+        if pid != "equinox.MISSING":
+            raise pickle.UnpicklingError(f"unknown persistent id {pid!r}")
+        return _EQX_MISSING
+
+
+def _pack(out_tree, exported: bytes) -> bytes:
+    """One file: a magic line, the length of the pickled output tree, it, the serialized export.
+    The output tree (equinox modules' treedefs) is read back only by the source and libraries
+    that wrote it: both are in the file's name (`digest`)."""
+    buffer = io.BytesIO()
+    _TreePickler(buffer, protocol=pickle.HIGHEST_PROTOCOL).dump(out_tree)
+    tree = buffer.getvalue()
+    return _MAGIC + len(tree).to_bytes(8, "little") + tree + exported
+
+
+def _unpack(data: bytes):
+    """`_pack`'s (exported, out_tree); ValueError where the file is not one."""
+    if not data.startswith(_MAGIC):
+        raise ValueError("not a pathfollow program")
+    at = len(_MAGIC)
+    n = int.from_bytes(data[at:at + 8], "little")
+    out_tree = _TreeUnpickler(io.BytesIO(data[at + 8:at + 8 + n])).load()
+    exported = jax.export.deserialize(bytearray(data[at + 8 + n:]))
+    if len(exported.out_avals) != out_tree.num_leaves:
+        raise ValueError("the output tree does not fit the program")
+    return exported, out_tree
 
 
 def use(cache: ProgramCache | None) -> None:
@@ -217,13 +276,9 @@ def active() -> ProgramCache | None:
     return _active
 
 
-def cached_program(fn=None, *, like=None):
+def cached_program(fn):
     """`eqx.filter_jit(fn)`, whose program is taken from the active cache (`use`) where there is
-    one and the call is not inside a trace. `like(*args, **kwargs)`: an object of the structure
-    of fn's output, made without tracing fn (needed where it is not made of dicts, lists and
-    tuples)."""
-    if fn is None:
-        return functools.partial(cached_program, like=like)
+    one and the call is not inside a trace."""
     jitted = eqx.filter_jit(fn)
 
     @functools.wraps(fn)
@@ -231,7 +286,15 @@ def cached_program(fn=None, *, like=None):
         cache = _active
         if cache is None or any(isinstance(x, jax.core.Tracer) for x in jax.tree.leaves((args, kwargs))):
             return jitted(*args, **kwargs)
-        out_tree = None if like is None else jax.tree.structure(like(*args, **kwargs))
-        return cache.call(fn, jitted, *args, out_tree=out_tree, kwargs=kwargs)
+        return cache.call(fn, jitted, *args, kwargs=kwargs)
 
     return wrapper
+
+
+@cached_program
+def mapped(obj, method: str, *arrays):
+    """`jax.vmap(getattr(obj, method))(*arrays)`: a module's method over the leading axis of its
+    arguments in one compiled program - taken from the active cache, so that the host code of a
+    page or a figure (the arm's poses along a run, the frame along the path) does not trace it
+    again in a new process."""
+    return jax.vmap(getattr(obj, method))(*arrays)

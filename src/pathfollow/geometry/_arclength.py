@@ -4,9 +4,9 @@
 from __future__ import annotations
 
 import diffrax
-import equinox as eqx
 import jax.numpy as jnp
 
+from .._programs import cached_program
 from ._curve import AbstractCurve
 
 
@@ -18,7 +18,7 @@ def _du_ds(s, u, curve):
     return 1.0 / curve.frenet(u).speed
 
 
-@eqx.filter_jit
+@cached_program  # a new process finds it in the command's program cache: not traced again
 def _integrate(vector_field, curve, x0, x1, y0, tol):
     sol = diffrax.diffeqsolve(
         diffrax.ODETerm(vector_field),

@@ -63,6 +63,10 @@ class AbstractCurve(eqx.Module):
         """The path length L over `domain()` (one lap of a closed path); None: unbounded."""
         return None
 
+    def position_and_tangent(self, u):
+        """r(u) and r'(u), by one forward-mode pass."""
+        return jax.jvp(self.position, (u,), (jnp.ones_like(u),))
+
     def derivatives(self, u):
         """r(u), r'(u), r''(u), r'''(u) by nested forward-mode differentiation."""
         d1 = lambda v: jax.jvp(self.position, (v,), (jnp.ones_like(v),))[1]

@@ -16,11 +16,11 @@ from collections.abc import Callable
 from typing import ClassVar
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._programs import mapped
 from ._arclength import parameter_at_arc_length
 from ._curve import AbstractCurve
 from ._linalg import dot_small, matmul_small
@@ -78,7 +78,7 @@ class AbstractPathFrame(eqx.Module):
         u = jnp.asarray(u, dtype=float)
         if self.init_state(u[0]) is None:
             return None
-        return jax.jit(jax.vmap(self.init_state))(u)
+        return mapped(self, "init_state", u)
 
     def along(self, u) -> PathPoint:
         """The frame at each curve parameter of the 1-D array `u` (host code: a PathPoint of
@@ -86,8 +86,8 @@ class AbstractPathFrame(eqx.Module):
         u = jnp.asarray(np.asarray(u, dtype=float))
         states = self.states_along(u)
         if states is None:
-            return jax.jit(jax.vmap(self.point))(u)
-        return jax.jit(jax.vmap(self.point))(u, jnp.asarray(states))
+            return mapped(self, "point", u)
+        return mapped(self, "point", u, jnp.asarray(states))
 
     # -- path coordinates, rates and the tube ------------------------------------------------------
     def offsets(self, point: PathPoint, p) -> Float[Array, "3"]:

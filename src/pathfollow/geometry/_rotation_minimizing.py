@@ -17,6 +17,7 @@ import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Float
 
+from .._programs import mapped
 from ._arclength import _integrate
 from ._curve import AbstractCurve, _safe_norm
 from ._frames import AbstractPathFrame, PathPoint
@@ -117,8 +118,7 @@ class RotationMinimizingFrame(AbstractPathFrame):
         u_ref = float(self.u_ref)
         grid = np.unique(np.concatenate([np.linspace(min(u.min(), u_ref), max(u.max(), u_ref), points), [u_ref]]))
         padded = np.concatenate([grid, np.repeat(grid[-1:], points + 1 - len(grid))])  # one compiled shape
-        tangent = jax.jit(jax.vmap(lambda v: jax.jvp(self.curve.position, (v,), (jnp.ones_like(v),))))
-        r, dr = (np.asarray(a)[: len(grid)] for a in tangent(jnp.asarray(padded)))
+        r, dr = (np.asarray(a)[: len(grid)] for a in mapped(self.curve, "position_and_tangent", jnp.asarray(padded)))
         x, t = r, dr / np.linalg.norm(dr, axis=1, keepdims=True)
         n = np.empty_like(x)
         start = int(np.searchsorted(grid, u_ref))

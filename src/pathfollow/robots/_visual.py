@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .._programs import mapped
 from ._load import _mujoco, resolve_mesh
 from ._rtr import RTR
 from ._tree import TreeArm
@@ -167,7 +168,7 @@ def file_meshes(path, arm: TreeArm, locked: Mapping[str, float] | None = None,
         elif int(model.jnt_type[j]) in (mujoco.mjtJoint.mjJNT_HINGE, mujoco.mjtJoint.mjJNT_SLIDE):
             data.qpos[model.jnt_qposadr[j]] = locked.get(name, 0.0)
     mujoco.mj_kinematics(model, data)
-    R_body, p_body = (np.asarray(x) for x in arm.body_poses(arm.home))
+    R_body, p_body = (np.asarray(x)[0] for x in mapped(arm, "body_poses", np.asarray(arm.home, dtype=float)[None]))
     segment = {name: i for i, name in enumerate(arm.body_names)}  # a body with two joints: its last
     bodies = [mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, b) or "" for b in range(model.nbody)]
 

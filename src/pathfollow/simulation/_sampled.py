@@ -81,13 +81,6 @@ def _run_impl(loop: ClosedLoop, state0: LoopState, u_start, period, rows, subste
 _run = eqx.filter_jit(_run_impl)
 
 
-def _out_tree(loop: ClosedLoop, state0: LoopState):
-    """The structure of `_run_impl`'s outputs, from the loop's signals alone (tracing them is fast;
-    tracing the run is what an exported program avoids)."""
-    signals = jax.eval_shape(loop.signals, 0.0, state0)
-    return jax.tree.structure((state0, signals, 0, 0, 0, state0, signals))
-
-
 def _check(cond: bool, message: str):
     if not cond:
         raise ValueError(message)
@@ -154,7 +147,7 @@ def simulate_sampled(
     # the rows padded with the last sample (no periods in between): runs of other lengths share one compilation
     args = (loop, state0, u_start, jnp.asarray(period),
             jnp.asarray(np.pad(rows, (0, padded_length(len(rows)) - len(rows)), mode="edge")), substeps)
-    raw = _run(*args) if exported is None else exported.call(_run_impl, _run, *args, out_tree=_out_tree(loop, state0))
+    raw = _run(*args) if exported is None else exported.call(_run_impl, _run, *args)
     out_states, signals, stopped, which, k_stop, stop_state, stop_signals = jax.tree.map(np.asarray, raw)
     out_states, signals = (jax.tree.map(lambda x: x[: len(rows)], tree) for tree in (out_states, signals))
     k_stop = int(k_stop)

@@ -5,7 +5,6 @@ its invalid rows from the same booleans."""
 from __future__ import annotations
 
 import equinox as eqx
-import jax
 import jax.numpy as jnp
 import numpy as np
 from jaxtyping import Array, Bool, Float
@@ -122,20 +121,10 @@ def check_start(loop: ClosedLoop, *, s0=0.0, u0=0.0, offset=None, theta=None, dt
     )
 
 
-def _start_like(loop: ClosedLoop, **_) -> StartCheck:
-    """A `StartCheck` of check_start's output structure, made without tracing it."""
-    zero = jnp.zeros(())
-    n, m = loop.n, loop.controller.model.n_coordinates
-    state = jax.eval_shape(lambda: LoopState(
-        plant=loop.plant.init(jnp.zeros(m), jnp.zeros(n)), s=zero, u=zero, frame=loop.frame.init_state(zero),
-        controller=loop.controller.init_state()))
-    return StartCheck(state, *([zero] * 7), jnp.zeros(3), *([zero] * 8), jnp.zeros(m))
-
-
 # one compiled call (the projection's global search, the inverse kinematics): run eagerly, its
 # hundred small operations cost a new process about a second of compiling; from the active
 # program cache (pathfollow._programs) a new process does not trace it either
-_check_start = cached_program(check_start, like=_start_like)
+_check_start = cached_program(check_start)
 
 
 def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=None, theta=None, dtheta=None,

@@ -224,25 +224,23 @@ def _done(problem, z, state, scale):
 class _Programs:
     """The compiled programs of a tune: one run (`_evaluate`), one optimizer step, its test; taken
     from `exported` (found by their structure: every number, the parameters' values included, is
-    an input) where it is given. The outputs' structures are made without tracing: a `Run` of
-    placeholders, the optimizer's state as it came in."""
+    an input) where it is given."""
 
     _jitted = {f: eqx.filter_jit(f) for f in (_evaluate, _step, _done)}
 
     def __init__(self, exported: ExportedSolveCache | None):
         self.exported = exported
 
-    def _call(self, fn, *args, out_tree=None):
+    def _call(self, fn, *args):
         if self.exported is None:
             return self._jitted[fn](*args)
-        return self.exported.call(fn, self._jitted[fn], *args, out_tree=out_tree)
+        return self.exported.call(fn, self._jitted[fn], *args)
 
     def evaluate(self, problem, z, scale):
-        placeholder = Run(integrals=0, t=0, e=0, torque=0, valid=0, outcome=0)
-        return self._call(_evaluate, *problem, z, scale, out_tree=jax.tree.structure((0, (0, placeholder))))
+        return self._call(_evaluate, *problem, z, scale)
 
     def step(self, problem, z, state, scale):
-        return self._call(_step, problem, z, state, scale, out_tree=jax.tree.structure((z, state, state.aux)))
+        return self._call(_step, problem, z, state, scale)
 
     def done(self, problem, z, state, scale):
         return self._call(_done, problem, z, state, scale)

@@ -7,10 +7,10 @@ from __future__ import annotations
 import warnings
 from pathlib import Path
 
-import jax
 import jax.numpy as jnp
 import numpy as np
 
+from .._programs import mapped
 from ..geometry import TRANSPORT_POINTS, RotationMinimizingFrame
 from ..robots import RTR, DifferentialDrive, LinkMesh, TreeArm, file_meshes, rtr_meshes, stick_meshes, tool_meshes
 
@@ -82,7 +82,7 @@ def _padded(a: np.ndarray, size: int) -> np.ndarray:
 
 
 def _poses(arm, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    R, p = jax.jit(jax.vmap(arm.body_poses))(jnp.asarray(_padded(theta, MAX_SAMPLES)))
+    R, p = mapped(arm, "body_poses", jnp.asarray(_padded(theta, MAX_SAMPLES)))
     return np.asarray(R)[: len(theta)], np.asarray(p)[: len(theta)]
 
 
@@ -106,7 +106,7 @@ def _path_points(curve, u_visited: np.ndarray) -> np.ndarray:
     lo, hi = (float(domain[0]), float(domain[1])) if domain is not None else (float(np.min(u_visited)), float(np.max(u_visited)))
     if hi <= lo:
         hi = lo + 1e-9
-    return np.asarray(jax.jit(jax.vmap(curve.position))(jnp.linspace(lo, hi, PATH_POINTS)))
+    return np.asarray(mapped(curve, "position", jnp.linspace(lo, hi, PATH_POINTS)))
 
 
 def nice_step(span: float, lines: int = FLOOR_LINES) -> float:
