@@ -51,7 +51,7 @@ test-long: install
 	$(BIN)/python -m pytest -n 2 --dist loadfile -m long
 
 test-fast: install
-	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not slow"
+	$(BIN)/python -m pytest -n 2 --dist loadfile -m "not slow and not long"
 
 lint: install
 	$(BIN)/ruff check src tests bench examples

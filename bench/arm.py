@@ -57,7 +57,17 @@ BENCH = Path(__file__).resolve().parent
 sys.path.insert(0, str(BENCH))
 import native_tree  # noqa: E402
 import pinocchio_closed_loop as by_hand  # noqa: E402
-from run import flat_state_at, flat_vector_field, flat_y0, machine, rhs_count  # noqa: E402
+from run import (  # noqa: E402
+    check_vector_fields,
+    flat_state_at,
+    flat_vector_field,
+    flat_y0,
+    machine,
+    native_cost,
+    native_library,
+    native_params,
+    rhs_count,
+)
 
 N = 4096
 #: said in the header: BENCH_LOADED="..." (e.g. what else ran on the machine) is appended to "a shared machine"
@@ -203,6 +213,9 @@ def main():
     native = native_floor(built)
     native["user"] = user_anchor(native.pop("run"))
     others = other_arms()
+    say("the light commands and the paper's sweep as commands ...")
+    native["light"] = light_commands()
+    native["sweep"] = sweep_command()
     native["bench_wall"] = time.perf_counter() - started
     native["load"] = (load_before, os.getloadavg()[0])
 
@@ -244,7 +257,10 @@ def main():
               f"{per['two'] * 1e6:.1f} µs as two calls.", ""]
     lines += native_report(native, rhs_jax)
     lines += user_report(native)
+    lines += phases_report(native)
     lines += others_report(others, native)
+    lines += sweep_report(native)
+    lines += light_report(native)
     text = "\n".join(lines)
     (BENCH / "RESULTS-arms.md").write_text(text, encoding="utf-8")
     print(text)
@@ -429,11 +445,7 @@ def pathfollow_command(cache: Path, out: Path, scenario: str = SCENARIO) -> tupl
     import shutil
     import subprocess
 
-    env = {k: v for k, v in os.environ.items()
-           if not k.startswith(("JAX_", "XLA_", "PATHFOLLOW_")) and k != "EQX_ON_ERROR"}
-    env["PATHFOLLOW_CACHE_DIR"] = str(cache)
-    src = str(BENCH.parent / "src")  # this checkout's pathfollow, as `import pathfollow` above
-    env["PYTHONPATH"] = os.pathsep.join([src, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]])
+    env = _env(cache)
     script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
     head = [script] if script else [sys.executable, "-c", "import sys; from pathfollow.cli import app; sys.exit(app())"]
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
@@ -466,8 +478,111 @@ def user_anchor(run: dict) -> dict:
             cache = tmp / (f"cache{k}" if kind == "empty" else "cache0")
             (empty if kind == "empty" else warm).append(pathfollow_command(cache, tmp / f"out{k}"))
             pin_walls.append(by_hand.solve(loop, y0)["wall"])
-    return dict(diff=diff, nfev=first["nfev"], n_times=len(first["t"]), pin_walls=pin_walls[:3], pin_s=min(pin_walls[:3]), empty=empty,
+        say(f"where the time of `pathfollow run {SCENARIO}` goes: a new process with an empty cache, then warm ...")
+        phases = [process_phases(tmp / "cache-phases", tmp / f"phases{k}") for k in range(2)]
+    return dict(phases=phases,
+                diff=diff, nfev=first["nfev"], n_times=len(first["t"]), pin_walls=pin_walls[:3], pin_s=min(pin_walls[:3]), empty=empty,
                 warm=warm, empty_s=min(w for w, _ in empty), warm_s=min(w for w, _ in warm))
+
+
+def _env(cache: Path | None) -> dict:
+    """A new process's environment: none of this process's JAX/XLA/pathfollow settings, this
+    checkout's pathfollow first on the path, PATHFOLLOW_CACHE_DIR=cache (None: the variable unset)."""
+    env = {k: v for k, v in os.environ.items()
+           if not k.startswith(("JAX_", "XLA_", "PATHFOLLOW_")) and k != "EQX_ON_ERROR"}
+    if cache is not None:
+        env["PATHFOLLOW_CACHE_DIR"] = str(cache)
+    src = str(BENCH.parent / "src")
+    env["PYTHONPATH"] = os.pathsep.join([src, *[p for p in env.get("PYTHONPATH", "").split(os.pathsep) if p]])
+    return env
+
+
+def process_phases(cache: Path, out: Path, scenario: str = SCENARIO) -> dict:
+    """`pathfollow run SCENARIO` in a new process by bench/process_phases.py: where its time goes
+    (imports, build, simulate and JAX's trace / lower / compile / load within each, files)."""
+    import json
+    import subprocess
+
+    record = out.with_suffix(".json")
+    start = time.perf_counter()
+    done = subprocess.run([sys.executable, str(BENCH / "process_phases.py"), str(record), "run", scenario, "--out",
+                           str(out)], env=_env(cache), capture_output=True, text=True)
+    wall = time.perf_counter() - start
+    if done.returncode != 0 or not record.exists():
+        raise SystemExit(f"bench/arm.py: bench/process_phases.py failed ({done.returncode}): {done.stderr[-2000:]}")
+    return dict(json.loads(record.read_text()), wall_s=wall)
+
+
+#: the commands that need no JAX, and a bad-input error (issue 21: each <= 0.5 s)
+LIGHT_COMMANDS = (("`pathfollow --help`", ["--help"], 0), ("`pathfollow scenarios`", ["scenarios"], 0),
+                  ("a bad-input error (`run paper-linear --set controller.kp=fast`)",
+                   ["run", "paper-linear", "--set", "controller.kp=fast", "--out", "{tmp}/bad"], 2))
+
+
+def light_commands(repeats: int = 5) -> list[dict]:
+    """Wall time of each of LIGHT_COMMANDS in a new process (the console script), best of `repeats`,
+    its exit code checked."""
+    import shutil
+    import subprocess
+
+    script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
+    head = [script] if script else [sys.executable, "-m", "pathfollow"]
+    out = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for label, args, code in LIGHT_COMMANDS:
+            walls = []
+            for _ in range(repeats):
+                start = time.perf_counter()
+                done = subprocess.run([*head, *(a.format(tmp=tmp) for a in args)], env=_env(None), capture_output=True,
+                                      text=True)
+                walls.append(time.perf_counter() - start)
+                if done.returncode != code:
+                    raise SystemExit(f"bench/arm.py: {label} exited {done.returncode}, not {code}: {done.stderr[-500:]}")
+            out.append(dict(label=label, walls=walls, best=min(walls)))
+    return out
+
+
+#: issue 21's sweep of the paper's RTR as a user types it
+SWEEP_CASES = 1024
+SWEEP_GRID = f"controller.kp=0.02:0.1:{SWEEP_CASES}"
+
+
+def sweep_command() -> dict:
+    """`pathfollow sweep paper-linear --grid SWEEP_GRID` in a new process, first with an empty
+    cache, then with the one it filled (wall from here), against the C floor of the paper's closed
+    loop (bench/native/closed_loop.c) at the cases' own RHS counts (metrics.parquet's num_steps)."""
+    import shutil
+    import subprocess
+
+    import pyarrow.parquet as pq
+
+    script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
+    head = [script] if script else [sys.executable, "-m", "pathfollow"]
+    built = build(*load_scenario("paper-linear"))
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = Path(tmp)
+        lib, params = native_library(tmp), native_params(built)
+        result = simulate(built.loop, built.state0, **built.simulate_kwargs())
+        check = check_vector_fields(lib, params, built, result)["native"]
+        if not check < 1e-10:
+            raise SystemExit(f"bench/arm.py: the paper's C closed loop disagrees with the JAX vector field ({check:.1e})")
+        c_call = native_cost(lib, params, flat_y0(built))
+        walls = []
+        for k in range(2):
+            say(f"`pathfollow sweep paper-linear --grid {SWEEP_GRID}`, {'empty' if k == 0 else 'warm'} cache ...")
+            start = time.perf_counter()
+            done = subprocess.run([*head, "sweep", "paper-linear", "--grid", SWEEP_GRID, "--out", str(tmp / f"sweep{k}")],
+                                  env=_env(tmp / "cache"), capture_output=True, text=True)
+            walls.append(time.perf_counter() - start)
+            if done.returncode != 0:
+                raise SystemExit(f"bench/arm.py: the sweep command failed ({done.returncode}): {done.stderr[-2000:]}")
+        table = pq.read_table(tmp / "sweep1" / "metrics.parquet").to_pydict()
+    steps = np.asarray(table["num_steps"], dtype=float)
+    if not all(s == "done" for s in table["status"]) or len(steps) != SWEEP_CASES:
+        raise SystemExit(f"bench/arm.py: the sweep's cases did not all finish: {sorted(set(table['status']))}")
+    floor = float(np.sum(rhs_count(steps)) * c_call)
+    return dict(empty_s=walls[0], warm_s=walls[1], floor_s=floor, c_call=c_call, check=check, mean_steps=steps.mean(),
+                max_steps=steps.max())
 
 
 def user_report(f: dict) -> list[str]:
@@ -525,6 +640,98 @@ def user_report(f: dict) -> list[str]:
         "",
     ]
     return out
+
+
+def phases_report(f: dict) -> list[str]:
+    """Where a new process's `pathfollow run` spends its time (bench/process_phases.py), with the
+    bounds it sets on issue 21's two new-process targets."""
+    u = f["user"]
+    empty, warm = u["phases"]
+    pin_s = u["pin_s"]
+
+    def jax_part(r, phase, key):
+        return r["jax"][phase][key]
+
+    def run_part(r):  # the simulation less JAX's trace / lower / compile / load in it
+        return r["phases"]["simulate"] - sum(r["jax"]["simulate"].values())
+
+    rows = [("imports: the command's (typer, rich) and the modules it needs (JAX, diffrax, equinox, pathfollow)",
+             lambda r: r["imports_s"]),
+            ("build: the arm, the frame, the start's IK and check", lambda r: r["phases"]["build"]),
+            ("… of it JAX: trace + lower + XLA compile + load from the cache",
+             lambda r: sum(r["jax"]["build"].values())),
+            ("simulate", lambda r: r["phases"]["simulate"]),
+            ("… of it JAX tracing", lambda r: jax_part(r, "simulate", "trace")),
+            ("… of it lowering to MLIR (the exported programs' call included)", lambda r: jax_part(r, "simulate", "lower")),
+            ("… of it XLA compile", lambda r: jax_part(r, "simulate", "compile")),
+            ("… of it loading compiled programs from the persistent cache", lambda r: jax_part(r, "simulate", "load")),
+            ("… the rest: the solve running, the frame's preparation, the rows", run_part),
+            ("files: trajectory.csv, summary.json, scenario.toml, view.html", lambda r: r["phases"]["files"]),
+            ("other: the summary, the report", lambda r: r["phases"]["other"]),
+            ("in the process, in all", lambda r: r["total_s"]),
+            ("the process's wall from its parent (interpreter start and exit included)", lambda r: r["wall_s"])]
+    out = [
+        "## Where a new process's time goes, and what bounds the two new-process targets",
+        "",
+        f"`pathfollow run {SCENARIO}` run by bench/process_phases.py in a new process (the command itself, with timers "
+        "around `scenario.build`, `Built.simulate` and `io.write_run`, the modules it imports lazily imported before "
+        "it starts, and JAX's own "
+        "monitoring events summed per phase: tracing, lowering to MLIR, XLA compile, loading a compiled program from "
+        "the persistent cache), first with an empty cache folder, then with the folder it filled.",
+        "",
+        "| part | empty cache [s] | warm caches [s] |",
+        "|---|---:|---:|",
+    ]
+    out += [f"| {name} | {get(empty):.2f} | {get(warm):.2f} |" for name, get in rows]
+    compile_s = sum(r["compile"] for r in empty["jax"].values())
+    fixed = warm["imports_s"] + jax_part(warm, "simulate", "load") + run_part(warm)
+    out += [
+        "",
+        f"- **Warm caches** (target ≤ 1× the Pinocchio + SciPy solve, {pin_s:.2f} s): nothing is traced or compiled "
+        f"(JAX tracing {sum(jax_part(warm, p, 'trace') for p in warm['jax']):.2f} s in all). What is left of the "
+        f"{warm['wall_s']:.2f} s: the imports ({warm['imports_s']:.2f} s: "
+        f"JAX, diffrax, equinox), loading the compiled solve from the persistent cache "
+        f"({jax_part(warm, 'simulate', 'load'):.2f} s: XLA deserializing the executable), and the simulation's own run "
+        f"({run_part(warm):.2f} s, the solve itself {f['warm_s']:.2f} s warm in-process). These three alone are "
+        f"{fixed:.2f} s = {fixed / pin_s:.2f}× the anchor: the bound, with the build, the files and the rest at zero, "
+        "is set by the imports, the executable's size and the solve's speed (the single run's bound, above).",
+        f"- **Empty cache** (target ≤ 4× the anchor, {4 * pin_s:.1f} s): XLA compiles for {compile_s:.1f} s of the "
+        f"{empty['wall_s']:.1f} s (the solve's program {jax_part(empty, 'simulate', 'compile'):.1f} s of it; tracing "
+        f"{sum(jax_part(empty, p, 'trace') for p in empty['jax']):.1f} s, lowering "
+        f"{sum(jax_part(empty, p, 'lower') for p in empty['jax']):.1f} s): the compile alone is "
+        f"{compile_s / pin_s:.1f}× the anchor. Its bound is the compile time of the solve's program (the compile "
+        "target, below: it grows with the joints and the task).",
+        "",
+    ]
+    return out
+
+
+def light_report(f: dict) -> list[str]:
+    rows = f["light"]
+    out = ["## Commands that need no JAX, and a bad-input error", "",
+           "Each in a new process (the console script), best of 5; issue 21's target: ≤ 0.5 s.", "",
+           "| command | best [s] | all [s] | ≤ 0.5 s |", "|---|---:|---|---|"]
+    for r in rows:
+        out.append(f"| {r['label']} | {r['best']:.2f} | {', '.join(f'{w:.2f}' for w in r['walls'])} | "
+                   f"{'**met**' if r['best'] <= 0.5 else 'missed'} |")
+    return [*out, ""]
+
+
+def sweep_report(f: dict) -> list[str]:
+    w = f["sweep"]
+    ratio = w["warm_s"] / w["floor_s"]
+    return [
+        f"## The paper's RTR as the user runs it: `pathfollow sweep paper-linear --grid {SWEEP_GRID}`",
+        "",
+        f"The whole command in a new process ({SWEEP_CASES} cases, metrics.parquet written), first with an empty cache "
+        f"({w['empty_s']:.1f} s), then with the cache it filled: **{w['warm_s']:.2f} s**. The C floor at the cases' own "
+        f"RHS counts (bench/native/closed_loop.c, {w['c_call'] * 1e6:.3f} µs per RHS evaluation, agreeing with the "
+        f"JAX vector field to {w['check']:.1e}; mean {w['mean_steps']:.0f} steps, longest {w['max_steps']:.0f}): "
+        f"{w['floor_s']:.2f} s. Ours / floor = **{ratio:.1f}×** (issue 21's target ≤ 3×: "
+        f"{'**met**' if ratio <= 3 else 'missed'}). The in-process batch alone is in bench/RESULTS.md (run_sweep, "
+        "3.1–3.4× there); the rest is the command's process: imports, loading the compiled chunk, writing.",
+        "",
+    ]
 
 
 # ---------------------------------------------------------------- the other arms: compile time against joints

@@ -18,5 +18,41 @@ os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(Path(__file__).resolve().
 os.environ.setdefault("JAX_PERSISTENT_CACHE_MIN_COMPILE_TIME_SECS", "1")
 
 
-import pathfollow  # noqa: E402, F401  (its XLA settings, before any test starts JAX's backend)
+import pathfollow  # noqa: E402, F401, I001  (its XLA settings first, before any test starts JAX's backend)
 import pathfollow._jax  # noqa: E402, F401  (JAX with 64-bit floats)
+
+# -- where the suite's time goes: JAX's own monitoring events, summed over the xdist workers and said
+#    at the end of the session (issue 21: `make test`'s time is mostly XLA compiling)
+import collections  # noqa: E402
+import time  # noqa: E402
+
+import jax.monitoring  # noqa: E402
+import pytest  # noqa: E402
+
+_EVENTS = {"/jax/core/compile/jaxpr_trace_duration": "trace", "/jax/core/compile/jaxpr_to_mlir_module_duration": "lower",
+           "/jax/core/compile/backend_compile_duration": "backend", "/jax/compilation_cache/cache_retrieval_time_sec": "load"}
+_spent: dict[str, float] = collections.defaultdict(float)
+_started = time.perf_counter()
+jax.monitoring.register_event_duration_secs_listener(
+    lambda name, secs, **_: _spent.__setitem__(_EVENTS[name], _spent[_EVENTS[name]] + secs) if name in _EVENTS else None)
+
+
+def pytest_sessionfinish(session):
+    if hasattr(session.config, "workeroutput"):  # an xdist worker: its sums go to the controller
+        session.config.workeroutput["jax_seconds"] = {**_spent, "wall": time.perf_counter() - _started}
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    for key, secs in getattr(node, "workeroutput", {}).get("jax_seconds", {}).items():
+        _spent[key] += secs
+
+
+def pytest_terminal_summary(terminalreporter):
+    wall = _spent.get("wall") or time.perf_counter() - _started  # the workers' walls summed, or this process's
+    compile_s = max(_spent["backend"] - _spent["load"], 0.0)  # the backend event includes loading from the cache
+    terminalreporter.write_line(
+        f"JAX in this session: XLA compile {compile_s:.0f} s, tracing {_spent['trace']:.0f} s, lowering "
+        f"{_spent['lower']:.0f} s, loading compiled programs {_spent['load']:.0f} s - together "
+        f"{(compile_s + _spent['trace'] + _spent['lower'] + _spent['load']) / wall:.0%} of the pytest processes' "
+        f"{wall:.0f} s of wall time (commands a test runs as new processes not counted)")
