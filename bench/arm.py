@@ -497,16 +497,16 @@ def _env(cache: Path | None) -> dict:
     return env
 
 
-def process_phases(cache: Path, out: Path, scenario: str = SCENARIO) -> dict:
-    """`pathfollow run SCENARIO` in a new process by bench/process_phases.py: where its time goes
-    (imports, build, simulate and JAX's trace / lower / compile / load within each, files)."""
+def process_phases(cache: Path, out: Path, command: tuple = ("run", SCENARIO)) -> dict:
+    """`pathfollow COMMAND... --out OUT` in a new process by bench/process_phases.py: where its
+    time goes (imports, build, simulate and JAX's trace / lower / compile / load within each, files)."""
     import json
     import subprocess
 
     record = out.with_suffix(".json")
     start = time.perf_counter()
-    done = subprocess.run([sys.executable, str(BENCH / "process_phases.py"), str(record), "run", scenario, "--out",
-                           str(out)], env=_env(cache), capture_output=True, text=True)
+    done = subprocess.run([sys.executable, str(BENCH / "process_phases.py"), str(record), *command, "--out", str(out)],
+                          env=_env(cache), capture_output=True, text=True)
     wall = time.perf_counter() - start
     if done.returncode != 0 or not record.exists():
         raise SystemExit(f"bench/arm.py: bench/process_phases.py failed ({done.returncode}): {done.stderr[-2000:]}")
@@ -577,11 +577,13 @@ def sweep_command() -> dict:
             if done.returncode != 0:
                 raise SystemExit(f"bench/arm.py: the sweep command failed ({done.returncode}): {done.stderr[-2000:]}")
         table = pq.read_table(tmp / "sweep1" / "metrics.parquet").to_pydict()
+        say("the same sweep once more, warm, with where its time goes ...")
+        phases = process_phases(tmp / "cache", tmp / "sweep2", ("sweep", "paper-linear", "--grid", SWEEP_GRID))
     steps = np.asarray(table["num_steps"], dtype=float)
     if not all(s == "done" for s in table["status"]) or len(steps) != SWEEP_CASES:
         raise SystemExit(f"bench/arm.py: the sweep's cases did not all finish: {sorted(set(table['status']))}")
     floor = float(np.sum(rhs_count(steps)) * c_call)
-    return dict(empty_s=walls[0], warm_s=walls[1], floor_s=floor, c_call=c_call, check=check, mean_steps=steps.mean(),
+    return dict(phases=phases, empty_s=walls[0], warm_s=walls[1], floor_s=floor, c_call=c_call, check=check, mean_steps=steps.mean(),
                 max_steps=steps.max())
 
 
@@ -720,6 +722,9 @@ def light_report(f: dict) -> list[str]:
 def sweep_report(f: dict) -> list[str]:
     w = f["sweep"]
     ratio = w["warm_s"] / w["floor_s"]
+    p = w["phases"]
+    jax_s = {k: sum(part[k] for part in p["jax"].values()) for k in ("trace", "lower", "compile", "load")}
+    rest = p["total_s"] - p["imports_s"] - sum(jax_s.values())
     return [
         f"## The paper's RTR as the user runs it: `pathfollow sweep paper-linear --grid {SWEEP_GRID}`",
         "",
@@ -728,8 +733,15 @@ def sweep_report(f: dict) -> list[str]:
         f"RHS counts (bench/native/closed_loop.c, {w['c_call'] * 1e6:.3f} µs per RHS evaluation, agreeing with the "
         f"JAX vector field to {w['check']:.1e}; mean {w['mean_steps']:.0f} steps, longest {w['max_steps']:.0f}): "
         f"{w['floor_s']:.2f} s. Ours / floor = **{ratio:.1f}×** (issue 21's target ≤ 3×: "
-        f"{'**met**' if ratio <= 3 else 'missed'}). The in-process batch alone is in bench/RESULTS.md (run_sweep, "
-        "3.1–3.4× there); the rest is the command's process: imports, loading the compiled chunk, writing.",
+        f"{'**met**' if ratio <= 3 else 'missed'}). The in-process batch alone is in bench/RESULTS.md (`run_sweep`, "
+        "3.1–3.4× the floor there).",
+        "",
+        f"Where the warm command's time goes (a third run, by bench/process_phases.py: {p['wall_s']:.2f} s): the "
+        f"imports {p['imports_s']:.2f} s; JAX's tracing {jax_s['trace']:.2f} s, lowering {jax_s['lower']:.2f} s, XLA "
+        f"compile {jax_s['compile']:.2f} s and loading compiled programs {jax_s['load']:.2f} s; the rest "
+        f"{rest:.2f} s (the {SWEEP_CASES} cases running in chunks, the template's build, metrics.parquet). The "
+        f"imports and the program loads alone are {(p['imports_s'] + jax_s['load']) / w['floor_s']:.1f}× the floor: "
+        "with the batch at its in-process cost the command cannot reach 3× while those stay.",
         "",
     ]
 
