@@ -9,7 +9,7 @@
 # make test-long: the long tier (pytest -m long: 7-joint end-to-end runs, the paper's figures, MuJoCo on the
 #               Panda, Dask, the robustness study, TIAGo, the time-optimal weld seam, 64 far starts; ~16 minutes);
 #               .ci/run runs make test, then make test-long
-# make test-fast: the unit tests only (no whole closed-loop runs; under a minute on 2 cores)
+# make test-fast: the unit tests only (neither whole closed-loop runs nor the long tier)
 # make lint:    ruff over src, tests, bench and examples
 # make docs:    regenerate docs/reference/ (scenario keys, columns, outcomes, sweepable keys, public names) from the
 #               code (docs/generate.py; tests/test_design_contracts.py checks the committed files equal a fresh one)
