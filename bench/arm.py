@@ -686,6 +686,7 @@ def phases_report(f: dict) -> list[str]:
     ]
     out += [f"| {name} | {get(empty):.2f} | {get(warm):.2f} |" for name, get in rows]
     compile_s = sum(r["compile"] for r in empty["jax"].values())
+    trace_s = sum(r["trace"] for r in empty["jax"].values())
     fixed = warm["imports_s"] + jax_part(warm, "simulate", "load") + run_part(warm)
     out += [
         "",
@@ -697,12 +698,12 @@ def phases_report(f: dict) -> list[str]:
         f"({run_part(warm):.2f} s, the solve itself {f['warm_s']:.2f} s warm in-process). These three alone are "
         f"{fixed:.2f} s = {fixed / pin_s:.2f}× the anchor: the bound, with the build, the files and the rest at zero, "
         "is set by the imports, the executable's size and the solve's speed (the single run's bound, above).",
-        f"- **Empty cache** (target ≤ 4× the anchor, {4 * pin_s:.1f} s): XLA compiles for {compile_s:.1f} s of the "
-        f"{empty['wall_s']:.1f} s (the solve's program {jax_part(empty, 'simulate', 'compile'):.1f} s of it; tracing "
-        f"{sum(jax_part(empty, p, 'trace') for p in empty['jax']):.1f} s, lowering "
-        f"{sum(jax_part(empty, p, 'lower') for p in empty['jax']):.1f} s): the compile alone is "
-        f"{compile_s / pin_s:.1f}× the anchor. Its bound is the compile time of the solve's program (the compile "
-        "target, below: it grows with the joints and the task).",
+        f"- **Empty cache** (target ≤ 4× the anchor, {4 * pin_s:.1f} s): JAX traces for {trace_s:.1f} s and XLA "
+        f"compiles for {compile_s:.1f} s of the {empty['wall_s']:.1f} s (the solve's program: "
+        f"{jax_part(empty, 'simulate', 'trace'):.1f} s of tracing, {jax_part(empty, 'simulate', 'compile'):.1f} s of "
+        f"compiling; lowering {sum(jax_part(empty, p, 'lower') for p in empty['jax']):.1f} s in all): tracing and "
+        f"compiling alone are {(trace_s + compile_s) / pin_s:.1f}× the anchor. The bound is the trace and compile of "
+        "the solve's program (the compile target, below: both grow with the joints and the task).",
         "",
     ]
     return out
@@ -798,7 +799,11 @@ def others_report(others: list[dict], f: dict) -> list[str]:
         out.append(f"| {r['name']} | {r['what']} | {r['n']} | {r['steps']} ({r['status']}) | {build_s} | "
                    f"{r['first_s']:.1f} | {r['warm_s']:.2f} | {r['first_s'] - r['warm_s']:.1f} | {r['empty'][0]:.1f} | "
                    f"{r['warm'][0]:.1f} |")
-    out += ["", "Issue 21's compile target is ≤ 10 s for a 7-joint loop on 2 cores.", ""]
+    empty = f["user"]["phases"][0]["jax"]["simulate"]
+    out += ["", f"Issue 21's compile target is ≤ 10 s for a 7-joint loop on 2 cores. What the compile is, for "
+                f"{SCENARIO}'s solve in a new process (the breakdown above): JAX tracing {empty['trace']:.1f} s and XLA "
+                f"compiling {empty['compile']:.1f} s, each alone past the target; both grow with the program's size "
+                "(the joints, the 6-D task's orientation error and its 6×6 solves).", ""]
     return out
 
 
