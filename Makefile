@@ -1,6 +1,6 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
-# make test:    install if needed, then the test suite without its long tier (about 7 minutes of tests on 2 cores from a
+# make test:    install if needed, then the test suite without its long tier (10-15 minutes of tests on 2 cores from a
 #               fresh clone, plus ~1 minute to install; tests/conftest.py sets EQX_ON_ERROR=nan, XLA's CPU loop
 #               emitters as the command line does, and a compilation cache in .pytest_cache/jax);
 #               first `make browser`, for the browser tests of view.html (tests/test_view_browser.py)
