@@ -215,6 +215,7 @@ def main():
     others = other_arms()
     say("the light commands and the paper's sweep as commands ...")
     native["light"] = light_commands()
+    native["help_imports"] = help_imports()
     native["sweep"] = sweep_command()
     native["bench_wall"] = time.perf_counter() - started
     native["load"] = (load_before, os.getloadavg()[0])
@@ -542,6 +543,36 @@ def light_commands(repeats: int = 5) -> list[dict]:
     return out
 
 
+#: the modules whose import time `help_imports` reports (cumulative, as `python -X importtime` says)
+HELP_MODULES = ("typer", "rich.console", "pathfollow.scenario", "pathfollow.cli._main")
+
+
+def help_imports(repeats: int = 5) -> dict:
+    """Where `pathfollow --help`'s time goes: the interpreter's own start (`python -c pass`, best of
+    `repeats`) and, from `python -X importtime -m pathfollow --help` (the run with the least total),
+    the cumulative import time of each of HELP_MODULES [s]."""
+    import re
+    import subprocess
+
+    def bare():
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], env=_env(None), check=True)
+        return time.perf_counter() - start
+
+    runs = []
+    for _ in range(repeats):
+        done = subprocess.run([sys.executable, "-X", "importtime", "-m", "pathfollow", "--help"], env=_env(None),
+                              capture_output=True, text=True, check=True)
+        cumulative = {}
+        for line in done.stderr.splitlines():  # "import time: self [us] | cumulative | package"
+            m = re.match(r"import time:\s+\d+ \|\s+(\d+) \|(\s*)(\S+)$", line)
+            if m and m.group(3) in HELP_MODULES:
+                cumulative.setdefault(m.group(3), int(m.group(1)) * 1e-6)  # the first: where it was imported
+        runs.append(cumulative)
+    return dict(start_s=min(bare() for _ in range(repeats)),
+                modules=min(runs, key=lambda c: c.get("pathfollow.cli._main", float("inf"))))
+
+
 #: issue 21's sweep of the paper's RTR as a user types it
 SWEEP_CASES = 1024
 SWEEP_GRID = f"controller.kp=0.02:0.1:{SWEEP_CASES}"
@@ -717,6 +748,14 @@ def light_report(f: dict) -> list[str]:
     for r in rows:
         out.append(f"| {r['label']} | {r['best']:.2f} | {', '.join(f'{w:.2f}' for w in r['walls'])} | "
                    f"{'**met**' if r['best'] <= 0.5 else 'missed'} |")
+    h = f["help_imports"]
+    m = h["modules"]
+    out += ["", f"Where `--help`'s time goes: the interpreter's own start (`python -c pass`) {h['start_s']:.2f} s; "
+            f"then the imports (`python -X importtime -m pathfollow --help`, cumulative): the command line "
+            f"(`pathfollow.cli._main`) {m.get('pathfollow.cli._main', 0):.2f} s, of which (each with what it imports) typer "
+            f"{m.get('typer', 0):.2f} s, rich's console {m.get('rich.console', 0):.2f} s and pathfollow.scenario "
+            f"{m.get('pathfollow.scenario', 0):.2f} s (its pydantic schema: the --grid help lists the sweepable "
+            "keys, `scenario.KEY_HELP`). A command that imported no scenario would save that last part."]
     return [*out, ""]
 
 
