@@ -443,12 +443,10 @@ def pathfollow_command(cache: Path, out: Path, scenario: str = SCENARIO) -> tupl
     PATHFOLLOW_CACHE_DIR=cache and none of this process's JAX/XLA settings: (wall, CPU) seconds,
     measured from here (the process's start, imports, build, compile or cache load, solve, files)."""
     import resource
-    import shutil
     import subprocess
 
     env = _env(cache)
-    script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
-    head = [script] if script else [sys.executable, "-c", "import sys; from pathfollow.cli import app; sys.exit(app())"]
+    head = _console_script()
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     start = time.perf_counter()
     done = subprocess.run([*head, "run", scenario, "--out", str(out)], env=env, capture_output=True, text=True)
@@ -484,6 +482,15 @@ def user_anchor(run: dict) -> dict:
     return dict(phases=phases,
                 diff=diff, nfev=first["nfev"], n_times=len(first["t"]), pin_walls=pin_walls[:3], pin_s=min(pin_walls[:3]), empty=empty,
                 warm=warm, empty_s=min(w for w, _ in empty), warm_s=min(w for w, _ in warm))
+
+
+def _console_script() -> list[str]:
+    """How a user starts the command: this environment's `pathfollow` console script (else
+    `python -m pathfollow`)."""
+    import shutil
+
+    script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
+    return [script] if script else [sys.executable, "-m", "pathfollow"]
 
 
 def _env(cache: Path | None) -> dict:
@@ -523,11 +530,9 @@ LIGHT_COMMANDS = (("`pathfollow --help`", ["--help"], 0), ("`pathfollow scenario
 def light_commands(repeats: int = 5) -> list[dict]:
     """Wall time of each of LIGHT_COMMANDS in a new process (the console script), best of `repeats`,
     its exit code checked."""
-    import shutil
     import subprocess
 
-    script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
-    head = [script] if script else [sys.executable, "-m", "pathfollow"]
+    head = _console_script()
     out = []
     with tempfile.TemporaryDirectory() as tmp:
         for label, args, code in LIGHT_COMMANDS:
@@ -582,13 +587,11 @@ def sweep_command() -> dict:
     """`pathfollow sweep paper-linear --grid SWEEP_GRID` in a new process, first with an empty
     cache, then with the one it filled (wall from here), against the C floor of the paper's closed
     loop (bench/native/closed_loop.c) at the cases' own RHS counts (metrics.parquet's num_steps)."""
-    import shutil
     import subprocess
 
     import pyarrow.parquet as pq
 
-    script = shutil.which("pathfollow", path=str(Path(sys.executable).parent))
-    head = [script] if script else [sys.executable, "-m", "pathfollow"]
+    head = _console_script()
     built = build(*load_scenario("paper-linear"))
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
