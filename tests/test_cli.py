@@ -114,6 +114,7 @@ def test_pathfollow_sets_its_xla_cpu_flags_only_where_safe(monkeypatch):
 
     from pathfollow import _xla
 
+    assert _xla.jaxlib_version() == tuple(int(x) for x in metadata.version("jaxlib").split(".")[:2])
     env = {k: v for k, v in __import__("os").environ.items() if k != "XLA_FLAGS"}
     code = "import os, pathfollow; print(os.environ.get('XLA_FLAGS'))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env)
@@ -122,11 +123,11 @@ def test_pathfollow_sets_its_xla_cpu_flags_only_where_safe(monkeypatch):
     assert out.stdout.strip() == (every if checked else "None")
     fusion, scheduler = _xla.FLAGS
     monkeypatch.setenv("XLA_FLAGS", f"{fusion}=true --other")
-    monkeypatch.setattr(_xla.metadata, "version", lambda name: "{}.{}.1".format(*_xla.CHECKED[0]))
+    monkeypatch.setattr(_xla, "jaxlib_version", lambda: _xla.CHECKED[0])
     assert _xla.set_cpu_flags() == {fusion: False, scheduler: True}
     assert _xla.os.environ["XLA_FLAGS"] == f"{fusion}=true --other {scheduler}=false"
     monkeypatch.setenv("XLA_FLAGS", "--other")
-    monkeypatch.setattr(_xla.metadata, "version", lambda name: "0.99.0")
+    monkeypatch.setattr(_xla, "jaxlib_version", lambda: (0, 99))
     assert _xla.set_cpu_flags() == {fusion: False, scheduler: False} and _xla.os.environ["XLA_FLAGS"] == "--other"
-    monkeypatch.setattr(_xla.metadata, "version", lambda name: "{}.{}.1".format(*_xla.CHECKED[0]))
+    monkeypatch.setattr(_xla, "jaxlib_version", lambda: _xla.CHECKED[0])
     assert all(_xla.set_cpu_flags().values()) and _xla.os.environ["XLA_FLAGS"] == f"--other {every}"

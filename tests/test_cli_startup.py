@@ -19,6 +19,8 @@ HEAVY = ("jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "jaxtypi
 #: pathfollow's layers that compute, and the parts of the others that do
 NUMERIC = ("geometry", "robots", "plants", "control", "simulation", "io", "plots", "view", "paper", "studies", "tuning",
            "scenario._build", "sweep._run", "_jax")
+#: the scenario schema and its loader (pydantic models, 0.2 s): only where a scenario is read
+SCHEMA = ("scenario._schema", "scenario._load")
 #: JAX and the libraries on it: a module importing one at its top computes with JAX
 JAX_FAMILY = {"jax", "jaxlib", "equinox", "diffrax", "optimistix", "lineax", "jaxtyping"}
 
@@ -38,10 +40,10 @@ with open(report, "w") as f:
 """
 
 
-def _command(args, tmp_path, env=None):
+def _command(args, tmp_path, env=None, layers=NUMERIC):
     report = tmp_path / "report.json"
     res = subprocess.run([sys.executable, "-c", _COMMAND, json.dumps(args), str(report), json.dumps(HEAVY),
-                          json.dumps(NUMERIC)], capture_output=True, text=True, timeout=120, env=env)
+                          json.dumps(layers)], capture_output=True, text=True, timeout=120, env=env)
     assert report.exists(), res.stderr
     return json.loads(report.read_text()), res
 
@@ -56,7 +58,9 @@ def _subcommands():
                                   *([name, "--help"] for name in _subcommands())],
                          ids=lambda a: " ".join(a))
 def test_help_and_scenarios_import_no_jax(tmp_path, args):
-    report, res = _command(args, tmp_path)
+    """Neither JAX, nor the layers that compute, nor the scenario schema (the --grid help's key list,
+    scenario._numbers, is declared without it)."""
+    report, res = _command(args, tmp_path, layers=NUMERIC + SCHEMA)
     assert report["code"] in (0, None), res.stderr
     assert res.stdout.strip()
     assert report["heavy"] == [] and report["layers"] == [], f"pathfollow {' '.join(args)} imported {report}"
@@ -146,7 +150,7 @@ def test_every_module_that_computes_gets_64_bits_first():
         computing = {m for m, t in modules.items() if _top_imports(t)[0] & JAX_FAMILY}
         first = next((n for n in tree.body if isinstance(n, ast.Import | ast.ImportFrom)
                       and not (isinstance(n, ast.ImportFrom) and n.module in ("__future__", "typing"))), None)
-        if first is not None and first.level == 2 and [a.name for a in first.names] == ["_jax"]:
+        if isinstance(first, ast.ImportFrom) and first.level == 2 and [a.name for a in first.names] == ["_jax"]:
             continue  # the whole layer computes in 64 bits
         eager, todo = set(), [tree]
         while todo:

@@ -17,7 +17,9 @@ where they were checked, and never where XLA_FLAGS already names one (the user's
 from __future__ import annotations
 
 import os
-from importlib import metadata
+import re
+from importlib.util import find_spec
+from pathlib import Path
 
 #: flag -> value set
 FLAGS = {"--xla_cpu_use_fusion_emitters": "false", "--xla_cpu_enable_concurrency_optimized_scheduler": "false"}
@@ -25,13 +27,24 @@ FLAGS = {"--xla_cpu_use_fusion_emitters": "false", "--xla_cpu_enable_concurrency
 CHECKED = ((0, 10),)
 
 
+def jaxlib_version() -> tuple[int, int] | None:
+    """The installed jaxlib's (major, minor), None where it cannot be told: from the name of its
+    `jaxlib-X.Y.Z.dist-info` beside the package, found without importing jaxlib or
+    importlib.metadata (whose import alone is 45 ms of every command, `pathfollow --help` too)."""
+    spec = find_spec("jaxlib")
+    if spec is None or spec.origin is None:
+        return None
+    for info in Path(spec.origin).parent.parent.glob("jaxlib-*.dist-info"):
+        m = re.match(r"jaxlib-(\d+)\.(\d+)\.", info.name)
+        if m:
+            return int(m.group(1)), int(m.group(2))
+    return None
+
+
 def set_cpu_flags() -> dict[str, bool]:
     """Add FLAGS to XLA_FLAGS where it is safe; for each flag, whether its value is in effect."""
     flags = os.environ.get("XLA_FLAGS", "")
-    try:
-        version = tuple(int(x) for x in metadata.version("jaxlib").split(".")[:2])
-    except (metadata.PackageNotFoundError, ValueError):
-        version = None
+    version = jaxlib_version()
     effect, added = {}, []
     for flag, value in FLAGS.items():
         if flag in flags:  # the user's own setting

@@ -29,7 +29,7 @@ from rich.text import Text
 
 from .._errors import PathfollowError
 from .._exit import EXIT_BAD_INPUT, EXIT_INTERNAL
-from ..sweep import KEY_HELP
+from ..scenario import KEY_HELP
 from ._interrupt import Interrupted, interruptible
 from ._interrupt import check as check_interrupted
 from ._usage import OneLineUsageErrors

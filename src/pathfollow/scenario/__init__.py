@@ -1,10 +1,10 @@
 """Scenario files (TOML, docs/reference/scenario-keys.md): validated, then built into a closed loop."""
 
+import importlib
 from typing import TYPE_CHECKING
 
-from ._expressions import MAX_DEPTH, MAX_LENGTH, MAX_NODES, ExpressionError, Formula, parse_expression
+from ._bundled import BUNDLED, bundled_names
 from ._keys import KEY_DOCS, KeyDoc
-from ._load import BUNDLED, KIND_KEYS, ScenarioError, apply_overrides, bundled_names, load_scenario, to_toml
 from ._numbers import (
     CASE_LEAVES,
     KEY_HELP,
@@ -22,7 +22,6 @@ from ._numbers import (
     updated,
     with_numbers,
 )
-from ._schema import Scenario
 
 if TYPE_CHECKING:
     from ._build import (
@@ -39,17 +38,33 @@ if TYPE_CHECKING:
         start_arguments,
     )
     from ._controller import built_of, controller
+    from ._expressions import MAX_DEPTH, MAX_LENGTH, MAX_NODES, ExpressionError, Formula, parse_expression
+    from ._load import KIND_KEYS, ScenarioError, apply_overrides, load_scenario, to_toml
+    from ._schema import Scenario
+
+#: the names imported on first use, by the module that defines them: the schema and loader (pydantic, 0.2 s:
+#: not for `pathfollow --help` or `scenarios`, issue 21), the expressions' parser, and the objects of the loop
+#: (_build.py, _controller.py: JAX, with 64-bit floats first; a scenario is read and validated without JAX)
+_LAZY = {
+    **dict.fromkeys(("KIND_KEYS", "ScenarioError", "apply_overrides", "load_scenario", "to_toml"), "_load"),
+    "Scenario": "_schema",
+    **dict.fromkeys(("MAX_DEPTH", "MAX_LENGTH", "MAX_NODES", "ExpressionError", "Formula", "parse_expression"),
+                    "_expressions"),
+    **dict.fromkeys(("Built", "build", "build_loop", "make_arm", "make_curve", "make_frame", "make_reference",
+                     "path_u0", "plant_arm", "resolve", "start_arguments"), "_build"),
+    **dict.fromkeys(("built_of", "controller"), "_controller"),
+}
 
 
 def __getattr__(name: str):
-    # `build` and its kin (_build.py: the objects of the loop, JAX) on first use, JAX with 64-bit floats first:
-    # loading and validating a scenario needs no JAX (the command line's bad-input errors, issue 21)
-    if name in __all__:
+    module = _LAZY.get(name)
+    if module is None:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    if module in ("_build", "_controller"):
         from .. import _jax  # noqa: F401
-        from . import _build, _controller
-
-        return getattr(_controller if name in ("controller", "built_of") else _build, name)
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    value = getattr(importlib.import_module(f".{module}", __name__), name)
+    globals()[name] = value
+    return value
 
 
 __all__ = [

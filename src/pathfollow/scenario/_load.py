@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import tomllib
-from importlib import resources
 from pathlib import Path
 
 import tomli_w
@@ -12,9 +11,8 @@ from pydantic import ValidationError
 from .._errors import PathfollowError
 from .._kinds import ARMS, FRAMES, PLANTS
 from .._limits import MAX_JOINTS, MAX_PATH_POINTS, MAX_PERIODS, MAX_RK4_STEPS, InputFileError, read_limited
+from ._bundled import BUNDLED, bundled_names
 from ._schema import Scenario
-
-BUNDLED = resources.files("pathfollow.scenario") / "bundled"
 
 
 class ScenarioError(PathfollowError, ValueError):
@@ -54,10 +52,6 @@ def _kind_keys(key: str, value) -> tuple[str, ...]:
         keeps = set(registry[value].keys) if isinstance(value, str) and value in registry else set()
         extra = tuple(k for kind in registry for k in kind.keys if k not in keeps)
     return tuple(dict.fromkeys((*KIND_KEYS.get(key, ()), *extra)))
-
-
-def bundled_names() -> list[str]:
-    return sorted(p.name[: -len(".toml")] for p in BUNDLED.iterdir() if p.name.endswith(".toml"))
 
 
 def _read(source: str) -> tuple[dict, str, Path]:

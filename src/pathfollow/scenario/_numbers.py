@@ -18,9 +18,10 @@ from __future__ import annotations
 import dataclasses
 import re
 from collections.abc import Callable
+from typing import TYPE_CHECKING
 
-from ._load import apply_overrides, validated
-from ._schema import Scenario
+if TYPE_CHECKING:  # the schema (pydantic) only where a scenario is read: `pathfollow --help` lists KEY_HELP without it
+    from ._schema import Scenario
 
 #: a case of the built scenario while numbers are placed: "loop" (the closed loop), "arm" (the
 #: robot's own arm, from which the plant's arm is made), and every start, numerics and plant leaf
@@ -434,4 +435,6 @@ def case_items(scenario: Scenario, values: dict[str, float], compact: bool = Fal
 
 def with_numbers(scenario: Scenario, values: dict[str, float], label: str = "scenario") -> Scenario:
     """The resolved scenario with these sweepable keys' numbers, validated by the schema (ScenarioError)."""
+    from ._load import apply_overrides, validated
+
     return validated(apply_overrides(scenario.model_dump(mode="python"), case_items(scenario, values), label), label)
