@@ -34,6 +34,13 @@ The same loop as bench/native/panda_closed_loop.c (the native floor) and pathfol
 Every number is the scenario file's (read by `pathfollow.scenario.load_scenario`: TOML and defaults
 only; no JAX code of pathfollow's is called to build or evaluate this loop). State
 y = (theta[7], theta'[7], s, u). `check` compares theta(t) and e(t) with pathfollow's `simulate`.
+
+bench/controller_step.py's anchors of the controller's step use the same `Loop` for more arms and
+laws: the paper's RTR (`rtr_model`, built with Pinocchio's own API), where the task is square and
+(36) is the exact solve theta'_ref = A^-1 v; the helix (42) in its arc length (`Numbers.u_scale`);
+and the 6-D task (`Loop.orientation`): the rows J_omega theta' = omega_ref,
+omega_ref = R_e omega_d - ko log(R_e)^vee, R_e = R (Q R_t)^T, omega_d = s'_c (tau T + kappa B) - the
+orientation part of (36) as pathfollow's control/_orientation.py writes it.
 """
 
 from __future__ import annotations
@@ -78,6 +85,7 @@ class Numbers:
     output_dt: float
     rtol: float
     atol: float
+    u_scale: float = 1.0  # the curve parameter per radian of the helix: 1 in its angle, sqrt(a^2 + b^2) in arc length
 
 
 def _helix(path) -> tuple:
@@ -125,8 +133,32 @@ def panda_model():
     return model, model.createData(), tool
 
 
+def rtr_model(l2: float, l3: float, m2: float, m3: float, g: float):
+    """(model, data, tool frame id): the paper's RTR (section 5, Fig. 4) built with Pinocchio's own
+    API from its kinematic and inertial parameters - the numbers pathfollow's `robots.RTR` uses
+    (PAPER_RTR, or the scenario's [robot] l2 l3 m2 m3 g), shared; M, C, D are Pinocchio's, computed
+    independently of RTR's closed form (its physical variant, robots/models/rtr.xml's frames):
+    theta1 a rotation about the vertical z, theta2 a translation along it (link 2's body: a
+    homogeneous thin stick of mass m2 from the axis along x to the elbow at l2), theta3 a rotation
+    about -y at the elbow (link 3: a thin stick of mass m3 along x to the tool point at l3); a thin
+    stick's inertia about its centre is m l^2 / 12 across it, none along it; gravity g along -z."""
+    model = pin.Model()
+    model.name = "rtr"
+    model.gravity = pin.Motion(np.array([0.0, 0.0, -g]), np.zeros(3))
+    column = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "theta1")
+    lift = model.addJoint(column, pin.JointModelPZ(), pin.SE3.Identity(), "theta2")
+    elbow = model.addJoint(lift, pin.JointModelRevoluteUnaligned(np.array([0.0, -1.0, 0.0])),
+                           pin.SE3(np.eye(3), np.array([l2, 0.0, 0.0])), "theta3")
+    for joint, m, length in ((lift, m2, l2), (elbow, m3, l3)):
+        inertia = pin.Inertia(m, np.array([0.5 * length, 0.0, 0.0]), np.diag([0.0, 1.0, 1.0]) * m * length**2 / 12)
+        model.appendBodyToJoint(joint, inertia, pin.SE3.Identity())
+    tool = model.addFrame(pin.Frame("tool", elbow, pin.SE3(np.eye(3), np.array([l3, 0.0, 0.0])), pin.FrameType.OP_FRAME))
+    return model, model.createData(), tool
+
+
 class Loop:
-    """The closed loop's right-hand side `rhs(t, y)` and its start `y0()` for the given numbers."""
+    """The closed loop's right-hand side `rhs(t, y)` and its start `y0()` for the given numbers.
+    `orientation`: None (the 3-D position task) or (R_t, ko) of the 6-D task (`theta_dot_ref`)."""
 
     def __init__(self, n: Numbers):
         self.n = n
@@ -137,11 +169,14 @@ class Loop:
         self.nj = self.model.nv
         self.lower = np.tril_indices(self.nj, -1)
         self.nfev = 0
+        self.orientation = None
 
     # -- the path ---------------------------------------------------------------------------------
     def frame(self, u):
-        """r, T, N, B, kappa, tau, |r'| of the helix at u (complex u allowed)."""
+        """r, T, N, B, kappa, tau, |r'| of the helix at u (complex u allowed; u / u_scale its angle)."""
         cx, cy, cz, a, b = self.n.helix
+        scale = self.n.u_scale
+        u = u / scale if scale != 1.0 else u
         su, cu = np.sin(u), np.cos(u)
         r = np.array([cx + a * cu, cy + a * su, cz + b * u])
         d1 = np.array([-a * su, a * cu, b + 0 * u])
@@ -154,17 +189,22 @@ class Loop:
         cn = np.sqrt(cc)
         B = c / cn
         N = cross(B, T)
-        return r, T, N, B, cn / speed**3, (c @ d3) / cc, speed
+        return r, T, N, B, cn / speed**3, (c @ d3) / cc, (speed / scale if scale != 1.0 else speed)
 
     # -- the arm ----------------------------------------------------------------------------------
-    def kinematics(self, th, dth):
-        """(p, J, J') of the tool point: position, position Jacobian, its time derivative."""
+    def kinematics(self, th, dth, rows=3):
+        """(p, J, J') of the tool point: position, position Jacobian, its time derivative; rows = 6:
+        the angular rows J_omega (LOCAL_WORLD_ALIGNED: the angular velocity in base axes) below them."""
         m, d = self.model, self.data
         pin.computeJointJacobiansTimeVariation(m, d, th, dth)  # forward kinematics, J and dJ/dt of the joints
         pin.updateFramePlacement(m, d, self.tool)
-        J = pin.getFrameJacobian(m, d, self.tool, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
-        dJ = pin.getFrameJacobianTimeVariation(m, d, self.tool, pin.LOCAL_WORLD_ALIGNED)[:3].copy()
+        J = pin.getFrameJacobian(m, d, self.tool, pin.LOCAL_WORLD_ALIGNED)[:rows].copy()
+        dJ = pin.getFrameJacobianTimeVariation(m, d, self.tool, pin.LOCAL_WORLD_ALIGNED)[:rows].copy()
         return d.oMf[self.tool].translation.copy(), J, dJ
+
+    def rotation(self):
+        """R of the tool frame in the base frame, at the last `kinematics`' joints."""
+        return self.data.oMf[self.tool].rotation.copy()
 
     def fk(self, th):
         pin.framesForwardKinematics(self.model, self.data, th)
@@ -178,7 +218,8 @@ class Loop:
         """lambda^2 of the damped pseudo-inverse for G = A A^T (complex: its derivative in Im)."""
         n = self.n
         Gr = G.real
-        if 4.0 * np.linalg.det(Gr) / np.trace(Gr) ** 2 >= n.threshold**2:  # a lower bound of sigma_min^2: no damping
+        k = len(Gr) - 1  # sigma_min^2 >= det / (trace / k)^k (the other k eigenvalues at most the trace's share)
+        if k**k * np.linalg.det(Gr) / np.trace(Gr) ** k >= n.threshold**2:  # a lower bound of sigma_min^2: no damping
             return 0.0
         w, V = np.linalg.eigh(Gr)
         x = 1.0 - max(w[0], 0.0) / n.threshold**2
@@ -190,8 +231,12 @@ class Loop:
         lam = w[0] + 1j * (v @ G.imag @ v)  # the smallest eigenvalue's derivative: v^T G' v
         return n.max_damping**2 * (1.0 - lam / n.threshold**2) ** 2
 
-    def theta_dot_ref(self, t, th, s, u, p, J):
-        """(36), consistent form with the null space; analytic in all arguments (complex steps go through)."""
+    def theta_dot_ref(self, t, th, s, u, p, J, R=None):
+        """(36), consistent form with the null space; analytic in all arguments (complex steps go through).
+        With `orientation` (R_t, ko), J has the angular rows J_omega below the linear ones, R is the tool's
+        rotation, and the task gains the rows J_omega theta' = omega_ref = R_e omega_d - ko log(R_e)^vee,
+        R_e = R R_d^T, R_d = [T N B] R_t, omega_d = s'_c (tau T + kappa B) (the Frenet frame's Darboux
+        vector at the commanded path rate s'_c = v[0]). A square task (n joints, n rows): A^-1 v."""
         n = self.n
         r, T, N, B, kappa, tau, _ = self.frame(u)
         d = p - r
@@ -199,10 +244,17 @@ class Loop:
         e = np.array([s - n.rate * t, q2 - n.q2d, q3 - n.q3d])
         v = np.array([n.rate + 0 * t, 0 * t, 0 * t]) - n.kp * e
         a = 1.0 / (1.0 - kappa * q2)
-        A = np.array([a * T, N + tau * q3 * a * T, B - tau * q2 * a * T]) @ J
+        A = np.array([a * T, N + tau * q3 * a * T, B - tau * q2 * a * T]) @ J[:3]
+        if self.orientation is not None:
+            R_t, ko = self.orientation
+            R_e = R @ (np.stack([T, N, B], axis=1) @ R_t).T
+            omega_ref = R_e @ (v[0] * (tau * T + kappa * B)) - ko * so3_log(R_e)
+            A, v = np.concatenate([A, J[3:]]), np.concatenate([v, omega_ref])
+        if len(A) == self.nj:
+            return np.linalg.solve(A, v)
         G = A @ A.T
         z = -n.gain * (th - self.centre) / self.half**2
-        return z + A.T @ np.linalg.solve(G + self.damping(G) * np.eye(3), v - A @ z)
+        return z + A.T @ np.linalg.solve(G + self.damping(G) * np.eye(len(G)), v - A @ z)
 
     # -- the vector field -------------------------------------------------------------------------
     def rhs(self, t, y):
@@ -252,7 +304,7 @@ class Loop:
     def u_start(self):
         """The curve parameter at arc length s0 from u0 (the helix has constant speed)."""
         *_, a, b = self.n.helix
-        return self.n.u0 + self.n.s0 / math.hypot(a, b)
+        return self.n.u0 + self.n.s0 * self.n.u_scale / math.hypot(a, b)
 
     def y0(self):
         us = self.u_start()
@@ -274,6 +326,39 @@ class Loop:
 def cross(a, b):
     """a x b of two 3-vectors (np.cross costs ten times more on one pair)."""
     return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def skew(w):
+    """[w]x, with [w]x b = w x b."""
+    return np.array([[0 * w[0], -w[2], w[1]], [w[2], 0 * w[0], -w[0]], [-w[1], w[0], 0 * w[0]]])
+
+
+#: asin(x)/x as a series in y = x^2 (9 terms: exact in double for y < 1e-2, where it is used)
+ASINC = tuple(math.factorial(2 * k) / (4**k * math.factorial(k) ** 2 * (2 * k + 1)) for k in range(9))
+
+
+def so3_log(R):
+    """phi = log(R)^vee, |phi| <= pi, analytic in R near a rotation (a complex step goes through):
+    with c = (tr R - 1)/2 = cos a and v = vee(R) = sin(a) n, phi = a / sin(a) v for c >= 0 (asin(x)/x
+    of x^2 = v.v: its series below 1e-2, else atan(x / c) / x); for c < 0 the axis n from the largest
+    column of (R + R^T)/2 - c I = (1 - c) n n^T, turned to n.v >= 0, and a = atan(n.v / c) + pi.
+    The same branches as pathfollow's control/_orientation.py `so3_log`, written here in NumPy."""
+    v = 0.5 * np.array([R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]])
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    if c.real >= 0.0:
+        y = v @ v
+        if y.real < 1e-2:
+            f = 0 * y + ASINC[-1]
+            for coefficient in ASINC[-2::-1]:
+                f = f * y + coefficient
+            return f * v
+        x = np.sqrt(y)
+        return np.arctan(x / c) / x * v
+    S = 0.5 * (R + R.T) - c * np.eye(3)
+    col = S[:, int(np.argmax(np.diag(S).real))]
+    axis = col / np.sqrt(col @ col)
+    axis = -axis if (axis @ v).real < 0.0 else axis
+    return (np.arctan((axis @ v) / c) + math.pi) * axis
 
 
 def output_times(n: Numbers) -> np.ndarray:
