@@ -1,12 +1,14 @@
 """The controller's step as a robot's loop calls it (`pathfollow.controller`, docs/controller.md): its
 latency per call on one CPU core, for the RTR (paper-linear), the Panda with a 3-D task (panda-helix)
-and a 6-D task (weld-seam: the torch's orientation held), the UR5 (ur5-circle), against the same
-controller written by hand with Pinocchio's C++ from Python for the Panda and the UR5
-(bench/pinocchio_closed_loop.py's `Loop`: (36) with the complex-step theta''_ref, (37) by crba /
-Coriolis / gravity - the anchor a robotics user would write), and the share of a 1 ms period the
-step uses.
+and a 6-D task (panda-helix with task.orientation = path, and weld-seam: the torch's orientation
+held), the UR5 (ur5-circle), against the same controller written by hand with Pinocchio's C++ from
+Python for all but weld-seam (bench/pinocchio_closed_loop.py's `Loop`: (36) with the complex-step
+theta''_ref, (37) by crba / Coriolis / gravity - the anchor a robotics user would write; the RTR's
+Pinocchio model built with Pinocchio's API from the paper's numbers, `rtr_model`; the 6-D task's
+orientation rows of (36) by hand with Pinocchio's angular Jacobian), and the share of a 1 ms period
+the step uses.
 
-    .venv/bin/python bench/controller_step.py [--steps 100000] [--out bench/RESULTS-controller.md]
+    .venv/bin/python bench/controller_step.py [--steps 100000] [--only KEY ...] [--out bench/RESULTS-controller.md]
 
 Each scenario: its controller at a 1 ms period, driven by its JAX plant (the step, then the plant's
 held-torque step, the plant's time not counted) for 1e5 steps (100 s of control; fewer where a
@@ -26,6 +28,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import NamedTuple
 
 import numpy as np
 
@@ -35,8 +38,22 @@ os.environ.setdefault("EQX_ON_ERROR", "nan")
 HERE = Path(__file__).resolve().parent
 sys.path.insert(0, str(HERE))
 
-CASES = [("RTR", "paper-linear"), ("Panda, 3-D task", "panda-helix"), ("Panda, 6-D task", "weld-seam"),
-         ("UR5", "ur5-circle")]
+
+class Case(NamedTuple):
+    label: str  # the arm and its task, as the tables say
+    name: str  # the bundled scenario
+    overrides: tuple = ()  # --set items on it
+    shown: str = ""  # the tables' scenario column (default: name)
+
+
+#: the 6-D task on the Panda's helix: the tool's x along T and its z along -B (down: the helix's
+#: binormal points up, the hand's z at home down), so that the start - solved for the orientation
+#: too - is in reach; ko at its default, written out
+ORIENTED = ("task.orientation=path", "task.tool_rotation=[3.141592653589793, 0.0, 0.0]", "controller.ko=1.0")
+#: the timed scenarios by the key that --only names, in the tables' order
+CASES = {"paper-linear": Case("RTR", "paper-linear"), "panda-helix": Case("Panda, 3-D task", "panda-helix"),
+         "panda-helix-6d": Case("Panda, 6-D task", "panda-helix", ORIENTED, "panda-helix, task.orientation = path"),
+         "weld-seam": Case("Panda, 6-D task", "weld-seam"), "ur5-circle": Case("UR5", "ur5-circle")}
 PERIOD = 1e-3
 LEVERS = "## Levers"  # the heading of the section of RESULTS-controller.md this script keeps
 ANCHOR_STEPS = 5000  # samples the hand-written anchor is timed and compared on
@@ -52,16 +69,19 @@ def one_core() -> str:
         return "not pinned"
 
 
-def drive(name: str, steps: int, anchor=None):
+def drive(key: str, steps: int, anchor: bool = False):
     """(the step's latencies [s], the anchor's latencies [s] and its largest torque difference from
-    ours [N m] (None without an anchor), the controller). The anchor (`anchor_step`), where given, is
-    timed right after our step on each of the first ANCHOR_STEPS samples: the same measurement, at the
-    foot point our step put it at - interleaved, so that a loaded machine loads both alike."""
+    ours [N m] (None without an anchor), the controller) of CASES[key]. The anchor (`anchor_step`),
+    where asked for, is timed right after our step on each of the first ANCHOR_STEPS samples: the
+    same measurement, at the foot point our step put it at - interleaved, so that a loaded machine
+    loads both alike."""
     import jax
 
     import pathfollow
 
-    ctrl = pathfollow.controller(name, [f"control.period={PERIOD}", f"simulation.t_end={max(steps * PERIOD, 1.0)}"])
+    case = CASES[key]
+    ctrl = pathfollow.controller(case.name, [*case.overrides, f"control.period={PERIOD}",
+                                             f"simulation.t_end={max(steps * PERIOD, 1.0)}"])
     b = ctrl.built
     plant = b.loop.plant
     hold = jax.jit(lambda t, s, u: plant.step(t, s, u, PERIOD, 4))
@@ -69,7 +89,7 @@ def drive(name: str, steps: int, anchor=None):
     theta, dtheta = (np.asarray(x) for x in plant.measure(ps))
     state = ctrl.init(0.0, theta, dtheta)
     np.asarray(ctrl.step(state, 0.0, theta, dtheta)[0])  # the first call's buffers
-    step = None if anchor is None else anchor_step(name)
+    step = anchor_step(key) if anchor else None
     lat, alat, delta = np.empty(steps), np.empty(min(steps, ANCHOR_STEPS)), 0.0
     for k in range(steps):
         t = k * PERIOD
@@ -92,27 +112,39 @@ def drive(name: str, steps: int, anchor=None):
     return lat, (None if step is None else (alat, delta)), ctrl
 
 
-#: the arms the hand-written anchor models: scenario -> (URDF under example-robot-data, tool frame,
-#: the null space it writes out); the Panda's model is bench/pinocchio_closed_loop.py's (fingers locked,
-#: the tool point between them)
-ANCHORS = {"panda-helix": "panda", "ur5-circle": "ur5"}
+#: the cases the hand-written anchor models: key of CASES -> the arm - "rtr": the paper's RTR built
+#: with Pinocchio's API (bench/pinocchio_closed_loop.py's `rtr_model`, the paper's numbers), its task
+#: square (no null space); "panda": bench/pinocchio_closed_loop.py's model (fingers locked, the tool
+#: point between them), joint-limit null space; "ur5": its URDF's tool0, posture null space
+ANCHORS = {"paper-linear": "rtr", "panda-helix": "panda", "panda-helix-6d": "panda", "ur5-circle": "ur5"}
 AGREE = 1e-9  # [N m]: the anchor's torque against our step's, at every sample the anchor is timed on
 
 
-def anchor_loop(name: str):
+def anchor_loop(key: str):
     """bench/pinocchio_closed_loop.py's `Loop` (its frame, (36) with the complex step, Pinocchio for
-    the arm) for the scenario `name`, its numbers read from the scenario file (TOML and defaults:
-    no JAX code of pathfollow's); the UR5 from its URDF's tool0 with the posture null space
-    z = -gain (theta - home), written as the joint-limit objective with centre = home, half = 1."""
+    the arm) for CASES[key], its numbers read from the scenario file and its overrides (TOML and
+    defaults: no JAX code of pathfollow's); the UR5 from its URDF's tool0 with the posture null space
+    z = -gain (theta - home), written as the joint-limit objective with centre = home, half = 1; the
+    helix (42) of a [path] type = "helix" in its arc length; with [task] orientation = "path" the
+    6-D task's rows (R_t of tool_rotation, ko). Refuses (ValueError) what it does not model."""
     import pinocchio as pin
     import pinocchio_closed_loop as pcl
 
+    from pathfollow._kinds import PAPER_RTR
     from pathfollow.scenario import load_scenario
+    from pathfollow.scenario._build import RTR_KD
 
-    sc, _ = load_scenario(name, [])
-    c, ref = sc.controller, sc.reference
+    arm, case = ANCHORS[key], CASES[key]
+    sc, _ = load_scenario(case.name, list(case.overrides))
+    c, ref, rb, path, task = sc.controller, sc.reference, sc.robot, sc.path, sc.task
     loop = pcl.Loop.__new__(pcl.Loop)
-    if ANCHORS[name] == "panda":
+    kd, variant = c.kd, None
+    if arm == "rtr":
+        loop.model, loop.data, loop.tool = pcl.rtr_model(
+            *(float(PAPER_RTR[k] if getattr(rb, k) is None else getattr(rb, k)) for k in ("l2", "l3", "m2", "m3", "g")))
+        loop.centre, loop.half, nullspace = np.zeros(3), np.ones(3), (None, "none")  # square: (36) is A^-1 v
+        kd, variant = (RTR_KD if kd is None else kd), (None, "physical")  # the paper's K_d; M, C, D of the sticks
+    elif arm == "panda":
         loop.model, loop.data, loop.tool = pcl.panda_model()
         lo, hi = loop.model.lowerPositionLimit, loop.model.upperPositionLimit
         loop.centre, loop.half, nullspace = 0.5 * (lo + hi), 0.5 * (hi - lo), "joint-limits"
@@ -124,40 +156,56 @@ def anchor_loop(name: str):
         loop.data, loop.tool = loop.model.createData(), loop.model.getFrameId("tool0")
         loop.centre, loop.half, nullspace = np.asarray(UR5_HOME, dtype=float), np.ones(6), "posture"
     nj = loop.nj = loop.model.nv
-    wanted = [(c.formulation, "consistent"), (c.law, "computed"), (c.nullspace, nullspace), (ref.s_d, "linear"),
-              (sc.path.type, "parametric"), (sc.path.frame, "frenet"), (c.adapt, None), (c.model_variant, None)]
+    wanted = [(rb.model, arm), (rb.variant, variant), (c.model_variant, variant), (rb.tool_offset, None),
+              (rb.base, None), (c.formulation, "consistent"), (c.law, "computed"), (c.nullspace, nullspace),
+              (ref.s_d, "linear"), (path.type, ("helix", "parametric")), (path.frame, "frenet"),
+              (path.projection, "orthogonal"), (c.adapt, None), (kd is None, False)]
     for got, want in wanted:
-        if got != want:
-            raise ValueError(f"{name}: the hand-written anchor models {want!r} here, the scenario has {got!r}")
+        if not (got in want if isinstance(want, tuple) else got == want):
+            raise ValueError(f"{key}: the hand-written anchor models {want!r} here, the scenario has {got!r}")
+    if path.type == "helix":  # (42): r = (a cos(u/c), a sin(u/c), b u/c), u the arc length, c = sqrt(a^2 + b^2)
+        helix, u_scale = (0.0, 0.0, 0.0, float(path.radius), float(path.rise)), float(np.hypot(path.radius, path.rise))
+    else:
+        helix, u_scale = pcl._helix(path), 1.0
+    loop.orientation = None
+    if task.orientation == "path":  # R_t: its columns the tool's axes in (T, N, B); rpy as URDF's, Rz Ry Rx
+        R_t = np.asarray(task.tool_rotation, dtype=float)
+        loop.orientation = (R_t if R_t.shape == (3, 3) else pin.rpy.rpyToMatrix(*R_t), float(c.ko))
     loop.lower, loop.nfev = np.tril_indices(nj, -1), 0
     loop.n = pcl.Numbers(kp=np.broadcast_to(np.asarray(c.kp, dtype=float), 3).copy(),
-                         kd=np.broadcast_to(np.asarray(c.kd, dtype=float), nj).copy(), gain=float(c.nullspace_gain),
+                         kd=np.broadcast_to(np.asarray(kd, dtype=float), nj).copy(), gain=float(c.nullspace_gain),
                          rate=float(ref.rate), q2d=float(ref.q2d), q3d=float(ref.q3d),
                          threshold=float(c.damping_threshold), max_damping=float(c.damping),
-                         helix=pcl._helix(sc.path), s0=0.0, u0=0.0, offset=(0.0, 0.0), t_end=0.0, output_dt=0.0,
-                         rtol=0.0, atol=0.0)
+                         helix=helix, s0=0.0, u0=0.0, offset=(0.0, 0.0), t_end=0.0, output_dt=0.0,
+                         rtol=0.0, atol=0.0, u_scale=u_scale)
     return loop
 
 
-def anchor_step(name):
+def anchor_step(key: str):
     """The hand-written controller's step (Pinocchio + NumPy, `anchor_loop`): step(t, theta, theta',
     s, u) -> the torque of (37) at the measurement and the foot point (s, u)."""
     import pinocchio as pin
     import pinocchio_closed_loop as pcl
 
-    loop = anchor_loop(name)
+    loop = anchor_loop(key)
     n, H = loop.n, pcl.H
+    rows = 3 if loop.orientation is None else 6
 
     def step(t, th, dth, s, u):
-        """(36) and its derivative along the motion by one complex step, then (37) at the measurement."""
+        """(36) and its derivative along the motion by one complex step (the 6-D task's rotation along
+        R' = [J_omega theta']x R), then (37) at the measurement."""
         m, data = loop.model, loop.data
-        p, J, dJ = loop.kinematics(th, dth)
+        p, J, dJ = loop.kinematics(th, dth, rows)
         r, T, N, B, kappa, _, speed = loop.frame(u)
         Jdth = J @ dth
-        ds = (T @ Jdth) / (1.0 - kappa * (N @ (p - r)))
+        ds = (T @ Jdth[:3]) / (1.0 - kappa * (N @ (p - r)))
         du = ds / speed
-        z = loop.theta_dot_ref(t + 1j * H, th + 1j * H * dth, s + 1j * H * ds, u + 1j * H * du, p + 1j * H * Jdth,
-                               J + 1j * H * dJ)
+        R = None
+        if rows == 6:
+            R = loop.rotation()
+            R = R + 1j * H * (pcl.skew(Jdth[3:]) @ R)
+        z = loop.theta_dot_ref(t + 1j * H, th + 1j * H * dth, s + 1j * H * ds, u + 1j * H * du,
+                               p + 1j * H * Jdth[:3], J + 1j * H * dJ, R)
         ref, dref = z.real, z.imag / H
         M = pin.crba(m, data, th).copy()
         M[loop.lower] = M.T[loop.lower]
@@ -178,7 +226,8 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=100_000)
     parser.add_argument("--out", type=Path, default=HERE / "RESULTS-controller.md")
-    parser.add_argument("--only", action="append", default=None, help="scenario names (default: all four)")
+    parser.add_argument("--only", action="append", default=None, choices=list(CASES),
+                        help="a case's key, once per case (default: all)")
     args = parser.parse_args(argv)
     import jax
 
@@ -187,23 +236,23 @@ def main(argv=None) -> int:
     pinned = one_core()
     load0 = os.getloadavg()
     rows, anchors = [], []
-    for label, name in CASES:
-        if args.only and name not in args.only:
+    for key, case in CASES.items():
+        if args.only and key not in args.only:
             continue
-        lat, anchor, ctrl = drive(name, args.steps, anchor=name if name in ANCHORS else None)
-        s = stats(lat)
+        lat, anchor, ctrl = drive(key, args.steps, anchor=key in ANCHORS)
+        s, label, name = stats(lat), case.label, case.shown or case.name
         rows.append((label, name, s))
-        print(f"{label:16s} {name:13s} p50 {s['p50']:7.1f} us  p99 {s['p99']:7.1f} us  max {s['max']:8.1f} us  "
+        print(f"{label:16s} {key:14s} p50 {s['p50']:7.1f} us  p99 {s['p99']:7.1f} us  max {s['max']:8.1f} us  "
               f"> 1 ms: {s['over_1ms']} of {s['n']}", flush=True)
         if anchor is not None:
             alat, delta = anchor
             a, ours = stats(alat), stats(lat[:len(alat)])
             anchors.append((label, name, a, ours, delta))
-            print(f"{'  Pinocchio':16s} {name:13s} p50 {a['p50']:7.1f} us  p99 {a['p99']:7.1f} us  max {a['max']:8.1f} us"
+            print(f"{'  Pinocchio':16s} {key:14s} p50 {a['p50']:7.1f} us  p99 {a['p99']:7.1f} us  max {a['max']:8.1f} us"
                   f"  (ours on the same {a['n']} samples: p50 {ours['p50']:.1f} us; torque: max |delta| {delta:.1e} N m)",
                   flush=True)
             if not delta <= AGREE:
-                raise SystemExit(f"error: {name}: the Pinocchio anchor's torque differs from the step's by {delta:.1e} "
+                raise SystemExit(f"error: {key}: the Pinocchio anchor's torque differs from the step's by {delta:.1e} "
                                  f"N m (required <= {AGREE:g})")
     import pinocchio
 
@@ -221,7 +270,9 @@ def main(argv=None) -> int:
                      f"{s['n']} | {s['p99'] / 10:.1f} % |")
     if anchors:
         lines += ["", "The same controller written by hand with Pinocchio from Python (bench/pinocchio_closed_loop.py's "
-                  "(36) with the complex-step theta''_ref, (37) by crba / Coriolis / gravity), timed right after our "
+                  "(36) with the complex-step theta''_ref, (37) by crba / Coriolis / gravity; the RTR's Pinocchio model "
+                  "built with Pinocchio's API from the paper's numbers, so that M, C, D are Pinocchio's, not our closed "
+                  "form; the 6-D task's orientation rows of (36) by hand, on Pinocchio's angular Jacobian), timed right after our "
                   f"step on each of the first {ANCHOR_STEPS} samples (same measurement, same foot point), its torque "
                   f"required within {AGREE:g} N m of ours at every one:", "",
                   "| arm | scenario | Pinocchio p50 [µs] | p99 [µs] | max [µs] | ours p50 on the same samples [µs] | "
@@ -230,10 +281,10 @@ def main(argv=None) -> int:
         for label, name, a, ours, delta in anchors:
             lines.append(f"| {label} | {name} | {a['p50']:.1f} | {a['p99']:.1f} | {a['max']:.1f} | {ours['p50']:.1f} | "
                          f"{a['p50'] / ours['p50']:.2f} | {delta:.1e} |")
-        lines += ["", "Not anchored: the RTR (paper-linear: the paper's arm has no URDF; a Pinocchio model of it would be "
-                  "built from our own numbers) and the Panda's 6-D task (weld-seam: the orientation part of (36) by "
-                  "hand is not written yet)."]
-    panda = [r[2] for r in rows if r[1] in ("panda-helix", "weld-seam")]
+        lines += ["", "Not anchored: weld-seam (its path of lines and an arc with blends, its rotation-minimizing frame "
+                  "and its trapezoidal s_d are too much to write by hand); its 6-D law - the orientation rows of (36) - "
+                  "is anchored on the Panda's helix instead (panda-helix with task.orientation = path, above)."]
+    panda = [r[2] for r in rows if r[0].startswith("Panda")]
     if panda:
         worst = max(p["p99"] for p in panda)
         lines += ["", f"Target p99 <= 100 µs for the Panda: {'met' if worst <= 100 else 'NOT met'} "
