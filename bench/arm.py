@@ -215,7 +215,9 @@ def main():
     others = other_arms()
     say("the light commands and the paper's sweep as commands ...")
     native["light"] = light_commands()
-    native["help_imports"] = help_imports()
+    native["help_imports"] = command_imports(["--help"])
+    native["bad_input_imports"] = command_imports(BAD_INPUT)
+    native["suite"] = suite_records()
     native["sweep"] = sweep_command()
     native["bench_wall"] = time.perf_counter() - started
     native["load"] = (load_before, os.getloadavg()[0])
@@ -262,6 +264,7 @@ def main():
     lines += others_report(others, native)
     lines += sweep_report(native)
     lines += light_report(native)
+    lines += suite_report(native)
     text = "\n".join(lines)
     (BENCH / "RESULTS-arms.md").write_text(text, encoding="utf-8")
     print(text)
@@ -548,14 +551,17 @@ def light_commands(repeats: int = 5) -> list[dict]:
     return out
 
 
-#: the modules whose import time `help_imports` reports (cumulative, as `python -X importtime` says)
-HELP_MODULES = ("typer", "rich.console", "pathfollow.scenario", "pathfollow.cli._main")
+#: the modules whose import time `command_imports` reports (cumulative, as `python -X importtime` says)
+IMPORT_MODULES = ("typer", "rich.console", "pydantic", "pathfollow.scenario", "pathfollow.scenario._schema",
+                  "pathfollow.cli._main")
+#: the bad-input command of LIGHT_COMMANDS, whose imports are reported too
+BAD_INPUT = LIGHT_COMMANDS[2][1]
 
 
-def help_imports(repeats: int = 5) -> dict:
-    """Where `pathfollow --help`'s time goes: the interpreter's own start (`python -c pass`, best of
-    `repeats`) and, from `python -X importtime -m pathfollow --help` (the run with the least total),
-    the cumulative import time of each of HELP_MODULES [s]."""
+def command_imports(args: list[str], repeats: int = 5) -> dict:
+    """Where a light command's time goes: the interpreter's own start (`python -c pass`, best of
+    `repeats`) and, from `python -X importtime -m pathfollow ARGS` (the run whose imports took least),
+    the cumulative import time of each of IMPORT_MODULES that it imports [s], and of all its imports."""
     import re
     import subprocess
 
@@ -565,17 +571,19 @@ def help_imports(repeats: int = 5) -> dict:
         return time.perf_counter() - start
 
     runs = []
-    for _ in range(repeats):
-        done = subprocess.run([sys.executable, "-X", "importtime", "-m", "pathfollow", "--help"], env=_env(None),
-                              capture_output=True, text=True, check=True)
-        cumulative = {}
-        for line in done.stderr.splitlines():  # "import time: self [us] | cumulative | package"
-            m = re.match(r"import time:\s+\d+ \|\s+(\d+) \|(\s*)(\S+)$", line)
-            if m and m.group(3) in HELP_MODULES:
-                cumulative.setdefault(m.group(3), int(m.group(1)) * 1e-6)  # the first: where it was imported
-        runs.append(cumulative)
-    return dict(start_s=min(bare() for _ in range(repeats)),
-                modules=min(runs, key=lambda c: c.get("pathfollow.cli._main", float("inf"))))
+    with tempfile.TemporaryDirectory() as tmp:
+        for _ in range(repeats):
+            done = subprocess.run([sys.executable, "-X", "importtime", "-m", "pathfollow",
+                                   *(a.format(tmp=tmp) for a in args)], env=_env(None), capture_output=True, text=True)
+            cumulative, total = {}, 0.0
+            for line in done.stderr.splitlines():  # "import time: self [us] | cumulative | package"
+                m = re.match(r"import time:\s+\d+ \|\s+(\d+) \|( *)(\S+)$", line)
+                if m and m.group(3) in IMPORT_MODULES:
+                    cumulative.setdefault(m.group(3), int(m.group(1)) * 1e-6)  # the first: where it was imported
+                if m and m.group(2) == " ":  # a top-level import (one space after the bar)
+                    total += int(m.group(1)) * 1e-6
+            runs.append(dict(modules=cumulative, total_s=total))
+    return dict(start_s=min(bare() for _ in range(repeats)), **min(runs, key=lambda r: r["total_s"]))
 
 
 #: issue 21's sweep of the paper's RTR as a user types it
@@ -751,15 +759,60 @@ def light_report(f: dict) -> list[str]:
     for r in rows:
         out.append(f"| {r['label']} | {r['best']:.2f} | {', '.join(f'{w:.2f}' for w in r['walls'])} | "
                    f"{'**met**' if r['best'] <= 0.5 else 'missed'} |")
-    h = f["help_imports"]
-    m = h["modules"]
-    out += ["", f"Where `--help`'s time goes: the interpreter's own start (`python -c pass`) {h['start_s']:.2f} s; "
-            f"then the imports (`python -X importtime -m pathfollow --help`, cumulative): the command line "
-            f"(`pathfollow.cli._main`) {m.get('pathfollow.cli._main', 0):.2f} s, of which (each with what it imports) typer "
-            f"{m.get('typer', 0):.2f} s, rich's console {m.get('rich.console', 0):.2f} s and pathfollow.scenario "
-            f"{m.get('pathfollow.scenario', 0):.2f} s (its pydantic schema: the --grid help lists the sweepable "
-            "keys, `scenario.KEY_HELP`). A command that imported no scenario would save that last part."]
+    h, bad = f["help_imports"], f["bad_input_imports"]
+    m, mb = h["modules"], bad["modules"]
+    schema = mb.get("pathfollow.scenario._schema", 0)
+    out += ["", f"Where the time goes, by `python -X importtime -m pathfollow ...` (cumulative; the run whose imports "
+            f"took least of 5), after the interpreter's own start (`python -c pass`: {h['start_s']:.2f} s):",
+            "",
+            f"- `--help`: imports {h['total_s']:.2f} s in all: the command line (`pathfollow.cli._main`) "
+            f"{m.get('pathfollow.cli._main', 0):.2f} s, of which typer {m.get('typer', 0):.2f} s, rich's console "
+            f"{m.get('rich.console', 0):.2f} s and pathfollow.scenario {m.get('pathfollow.scenario', 0):.2f} s (the "
+            "sweepable keys the --grid help lists, without the schema: "
+            f"{'not imported' if 'pathfollow.scenario._schema' not in m else 'imported'}).",
+            f"- the bad-input error: imports {bad['total_s']:.2f} s in all, of which the scenario schema "
+            f"(`pathfollow.scenario._schema`, pydantic models built at import) {schema:.2f} s and pydantic itself "
+            f"{mb.get('pydantic', 0):.2f} s (imported first by "
+            f"{'typer, which coerces its parameters with pydantic since 0.29' if mb.get('pydantic', 0) else 'the schema'}"
+            "). What bounds it: a scenario is validated by its pydantic schema, so an error in one needs both."]
     return [*out, ""]
+
+
+def suite_records() -> dict:
+    """The last whole run of each test tier on this checkout, as tests/conftest.py records it in
+    pytest's cache (`make test`, `make test-long`): {} where none was run here."""
+    import json
+
+    out = {}
+    for tier in ("test", "test-long"):
+        path = BENCH.parent / ".pytest_cache" / "v" / "pathfollow" / "suite" / tier
+        if path.exists():
+            out[tier] = json.loads(path.read_text())
+    return out
+
+
+def suite_report(f: dict) -> list[str]:
+    """Issue 21's test-suite target: the last recorded run of each tier, with where its time went."""
+    out = ["## The test suite", "",
+           "Issue 21's target: `make test` ≤ 4 minutes on 2 cores from a cold compile cache (and `.ci/run` ≤ 8). The "
+           "last whole run of each tier on this checkout, as tests/conftest.py records it (not timed by this bench: "
+           "the suite takes longer than the bench itself):", ""]
+    records = f.get("suite") or {}
+    if not records:
+        return [*out, "No whole run of a tier is recorded on this checkout (run `make test` before `make bench`).", ""]
+    out += ["| tier | when | tests | wall [min] | XLA compile [s] | tracing [s] | lowering [s] | loads [s] | "
+            "JAX's share of the workers' time | ≤ 4 min |", "|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
+    for tier, r in records.items():
+        jax_s = r["compile_s"] + r["trace_s"] + r["lower_s"] + r["load_s"]
+        counts = ", ".join(f"{r[k]} {k}" for k in ("passed", "failed", "error", "skipped") if r.get(k))
+        target = ("**met**" if r["session_s"] <= 240 else "missed") if tier == "test" else "-"
+        out.append(f"| `make {tier}` | {r['date']} | {counts} | {r['session_s'] / 60:.1f} | {r['compile_s']:.0f} | "
+                   f"{r['trace_s']:.0f} | {r['lower_s']:.0f} | {r['load_s']:.0f} | "
+                   f"{jax_s / r['processes_wall_s']:.0%} | {target} |")
+    out += ["", "What bounds it: the share above is JAX tracing and XLA compiling the suite's distinct programs (a "
+            "cold cache compiles each once); the tests' own numerics are the rest. Fewer or smaller distinct programs "
+            "are the lever, not fewer checks.", ""]
+    return out
 
 
 def sweep_report(f: dict) -> list[str]:

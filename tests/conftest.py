@@ -51,8 +51,32 @@ def pytest_testnodedown(node, error):
 def pytest_terminal_summary(terminalreporter):
     wall = _spent.get("wall") or time.perf_counter() - _started  # the workers' walls summed, or this process's
     compile_s = max(_spent["backend"] - _spent["load"], 0.0)  # the backend event includes loading from the cache
+    _record(terminalreporter, wall, compile_s)
     terminalreporter.write_line(
         f"JAX in this session: XLA compile {compile_s:.0f} s, tracing {_spent['trace']:.0f} s, lowering "
         f"{_spent['lower']:.0f} s, loading compiled programs {_spent['load']:.0f} s - together "
         f"{(compile_s + _spent['trace'] + _spent['lower'] + _spent['load']) / wall:.0%} of the pytest processes' "
         f"{wall:.0f} s of wall time (commands a test runs as new processes not counted)")
+
+
+#: pytest's cache key of a whole tier's last record (bench/arm.py reports it in bench/RESULTS-arms.md)
+SUITE_KEY = "pathfollow/suite/{tier}"
+#: the tiers recorded: `make test`'s and `make test-long`'s marker expressions (other runs are not a tier)
+TIERS = {"not long": "test", "long": "test-long"}
+
+
+def _record(terminalreporter, wall: float, compile_s: float) -> None:
+    """A whole tier's run (no file, -k or test named: the Makefile's command), into pytest's cache:
+    its date, wall time (from this file's import in the controlling process), outcome counts and JAX's
+    seconds, for `make bench`."""
+    config = terminalreporter.config
+    tier = TIERS.get(config.getoption("markexpr", ""))
+    cache = getattr(config, "cache", None)
+    if tier is None or cache is None or config.getoption("keyword", "") or config.getoption("collectonly", False) \
+            or config.args_source != pytest.Config.ArgsSource.TESTPATHS:
+        return
+    stats = {k: len(v) for k, v in terminalreporter.stats.items() if k in ("passed", "failed", "error", "skipped")}
+    cache.set(SUITE_KEY.format(tier=tier), dict(
+        date=time.strftime("%Y-%m-%d %H:%M %Z"), session_s=time.perf_counter() - _started,
+        workers=config.getoption("numprocesses", None) or 0, processes_wall_s=wall, compile_s=compile_s,
+        trace_s=_spent["trace"], lower_s=_spent["lower"], load_s=_spent["load"], **stats))
