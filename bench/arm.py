@@ -2,6 +2,7 @@
 and panda-helix's whole closed loop against a native floor in C.
 
     .venv/bin/python bench/arm.py            # writes bench/RESULTS-arms.md
+    .venv/bin/python bench/arm.py --suite-from /tmp/clone   # the test tiers' last runs read from that checkout
 
 Measured in one process: M (CRBA), the bias C(theta, theta') theta' + D (RNEA), the position
 Jacobian J, the whole set M + bias + J, C itself, and the whole closed-loop right-hand side of
@@ -101,7 +102,14 @@ def best_of(f, repeats=20):
     return min(times)
 
 
-def main():
+def main(argv=None):
+    import argparse
+
+    parser = argparse.ArgumentParser(description="The 7-joint benchmark; writes bench/RESULTS-arms.md.")
+    parser.add_argument("--suite-from", type=Path, default=BENCH.parent, metavar="DIR",
+                        help="the checkout whose last `make test` / `make test-long` runs are reported (default: this "
+                             "one; a fresh clone's first run is issue 21's cold-cache measure)")
+    args = parser.parse_args(argv)
     arm = panda()
     rng = np.random.default_rng(0)
     lo, hi = (np.asarray(x) for x in arm.joint_limits())
@@ -217,7 +225,8 @@ def main():
     native["light"] = light_commands()
     native["help_imports"] = command_imports(["--help"])
     native["bad_input_imports"] = command_imports(BAD_INPUT)
-    native["suite"] = suite_records()
+    native["suite"] = suite_records(args.suite_from)
+    native["suite_from"] = "this checkout" if args.suite_from.resolve() == BENCH.parent else f"`{args.suite_from}`"
     native["sweep"] = sweep_command()
     native["bench_wall"] = time.perf_counter() - started
     native["load"] = (load_before, os.getloadavg()[0])
@@ -778,14 +787,14 @@ def light_report(f: dict) -> list[str]:
     return [*out, ""]
 
 
-def suite_records() -> dict:
-    """The last whole run of each test tier on this checkout, as tests/conftest.py records it in
-    pytest's cache (`make test`, `make test-long`): {} where none was run here."""
+def suite_records(checkout: Path) -> dict:
+    """The last whole run of each test tier in `checkout`, as tests/conftest.py records it in
+    pytest's cache (`make test`, `make test-long`): {} where none was run there."""
     import json
 
     out = {}
     for tier in ("test", "test-long"):
-        path = BENCH.parent / ".pytest_cache" / "v" / "pathfollow" / "suite" / tier
+        path = checkout / ".pytest_cache" / "v" / "pathfollow" / "suite" / tier
         if path.exists():
             out[tier] = json.loads(path.read_text())
     return out
@@ -795,11 +804,12 @@ def suite_report(f: dict) -> list[str]:
     """Issue 21's test-suite target: the last recorded run of each tier, with where its time went."""
     out = ["## The test suite", "",
            "Issue 21's target: `make test` ≤ 4 minutes on 2 cores from a cold compile cache (and `.ci/run` ≤ 8). The "
-           "last whole run of each tier on this checkout, as tests/conftest.py records it (not timed by this bench: "
-           "the suite takes longer than the bench itself):", ""]
+           f"last whole run of each tier in {f.get('suite_from', 'this checkout')}, as tests/conftest.py records it "
+           "(not timed by this bench: the suite takes longer than the bench itself; a fresh clone's first `.ci/run` is "
+           "the cold-cache measure):", ""]
     records = f.get("suite") or {}
     if not records:
-        return [*out, "No whole run of a tier is recorded on this checkout (run `make test` before `make bench`).", ""]
+        return [*out, "No whole run of a tier is recorded there (run `make test` before `make bench`).", ""]
     out += ["| tier | when | tests | wall [min] | XLA compile [s] | tracing [s] | lowering [s] | loads [s] | "
             "JAX's share of the workers' time | ≤ 4 min |", "|---|---|---|---:|---:|---:|---:|---:|---:|---|"]
     for tier, r in records.items():
