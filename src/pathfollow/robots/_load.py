@@ -35,10 +35,10 @@ from pathlib import Path
 
 import defusedxml
 import defusedxml.ElementTree as SafeET
-import jax.numpy as jnp
 import numpy as np
 
 from .._errors import PathfollowError
+from .._jax import device_array
 from .._limits import MAX_JOINTS, MAX_LOCKED, regular_file
 from ._arm import ArmSource
 from ._tree import TreeArm
@@ -564,7 +564,7 @@ def from_mjmodel(
     if int(model.opt.disableflags) & int(mujoco.mjtDisableBit.mjDSBL_GRAVITY):
         gravity = np.zeros(3)
 
-    f64 = lambda x: jnp.asarray(np.asarray(x, dtype=float))
+    f64 = lambda x: device_array(x, float)  # noqa: E731
     return TreeArm(
         joint_names=tuple(s["name"] for s in segs),
         joint_types=tuple("revolute" if s["revolute"] else "prismatic" for s in segs),

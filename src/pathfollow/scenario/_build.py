@@ -14,7 +14,9 @@ import equinox as eqx
 import jax.numpy as jnp
 import numpy as np
 
+from .._jax import device_array
 from .._limits import MAX_PATH_POINTS, InputFileError, read_limited
+from .._programs import mapped
 from ..control import (
     SECONDARY,
     AbstractDynamicController,
@@ -129,7 +131,7 @@ class Built:
 def _num(x) -> jnp.ndarray:
     """Numbers enter the modules as arrays, so that scenarios differing only in numbers share
     one compiled solve (Python floats would be compile-time constants)."""
-    return jnp.asarray(float(x))
+    return device_array(float(x))
 
 
 def _keyed(err: Exception, section: str, keys, fallback: str) -> tuple[str, str]:
@@ -388,7 +390,7 @@ def make_orientation(task, ctl, model: AbstractArm) -> AbstractOrientationTask:
     R = np.asarray(task.tool_rotation, dtype=float)
     try:
         R = R if R.shape == (3, 3) else np.asarray(tool_rotation_from_rpy(*R))
-        orientation = PathOrientation(tool_rotation=jnp.asarray(R), ko=_num(ctl.ko))
+        orientation = PathOrientation(tool_rotation=device_array(R), ko=_num(ctl.ko))
     except ValueError as err:
         raise ScenarioError(None, "[task] tool_rotation", str(err)) from None
     try:
@@ -418,10 +420,10 @@ def plant_arm(arm: AbstractArm, mass_scale=None, payload_mass=None, payload_com=
     the scale of joints 2, 3) and a payload on the tool, where given (traceable: a sweep varies
     them)."""
     if mass_scale is not None:
-        arm = arm.with_mass_scale(jnp.asarray(mass_scale, dtype=float))
+        arm = arm.with_mass_scale(device_array(mass_scale, float))
     if payload_mass is not None:
-        com = jnp.zeros(3) if payload_com is None else jnp.asarray(payload_com, dtype=float)
-        arm = arm.with_payload(jnp.asarray(payload_mass, dtype=float), com)
+        com = jnp.zeros(3) if payload_com is None else device_array(payload_com, float)
+        arm = arm.with_payload(device_array(payload_mass, float), com)
     return arm
 
 
@@ -456,9 +458,9 @@ def make_plant(plant, arm: AbstractArm, robot=None, control=None) -> AbstractPla
             raise ScenarioError(None, "[plant] torque_limit", f'"model": joint{"s" if several else ""} '
                                 f"{', '.join(unlimited)} (of {n}) {'have' if several else 'has'} no effort limit (a "
                                 'URDF\'s effort="0", or none given, means none); give one number per joint')
-        limit = jnp.asarray(effort, dtype=float)
+        limit = device_array(effort, float)
     elif plant.torque_limit is not None:
-        limit = jnp.asarray(per_joint(plant.torque_limit, n, "[plant] torque_limit"), dtype=float)
+        limit = device_array(per_joint(plant.torque_limit, n, "[plant] torque_limit"), float)
     keys = kind_keys(plant, PLANTS, "engine")
     if "damping" in keys:
         keys["damping"] = make_damping(plant, arm)
@@ -487,8 +489,8 @@ def make_damping(plant, arm: AbstractArm):
         if damping is None:
             raise ScenarioError(None, "[plant] damping", f'"model": {type(arm).__name__} has no joint damping from a '
                                                          "file; give one number per joint")
-        return jnp.asarray(damping, dtype=float)
-    return jnp.asarray(per_joint(plant.damping, arm.n_joints, "[plant] damping"), dtype=float)
+        return device_array(damping, float)
+    return device_array(per_joint(plant.damping, arm.n_joints, "[plant] damping"), float)
 
 
 def per_joint(values: list[float], n: int, key: str, what: str = "joint") -> list[float]:
@@ -554,13 +556,14 @@ def _assemble(scenario: Scenario) -> tuple[Scenario, ClosedLoop, AbstractArm]:
     ctl = scenario.controller
     frame = make_frame(scenario.path, sim)
     reference = make_reference(scenario.reference, scenario.initial.s0, frame.curve)
-    for t in (0.0, sim.t_end):
-        xi, dxi = reference.xi_d_and_rate(t)
-        if not (np.all(np.isfinite(np.asarray(xi))) and np.all(np.isfinite(np.asarray(dxi)))):
+    ends = (0.0, float(sim.t_end))
+    xi, dxi = mapped(reference, "xi_d_and_rate", device_array(ends))  # one cached program for both ends
+    for t, x, dx in zip(ends, np.asarray(xi), np.asarray(dxi), strict=True):
+        if not (np.all(np.isfinite(x)) and np.all(np.isfinite(dx))):
             raise ScenarioError(None, "[reference] s_d", f"s_d or its rate is not finite at t = {t:g} s")
     model = arm if ctl.model_variant in (None, rb.variant) else make_arm(rb, ctl.model_variant)
     orientation = make_orientation(scenario.task, ctl, model)
-    kinematic = KinematicController(frame=frame, orientation=orientation, reference=reference, kp=jnp.asarray(ctl.kp),
+    kinematic = KinematicController(frame=frame, orientation=orientation, reference=reference, kp=device_array(ctl.kp),
                                     formulation=ctl.formulation, near_path=ctl.near_path, q2_switch=_num(ctl.q2_switch),
                                     foot=make_foot_of(scenario.path),
                                     **make_redundancy(ctl, arm.n_joints, base=rb.base is not None))
@@ -575,7 +578,7 @@ def _assemble(scenario: Scenario) -> tuple[Scenario, ClosedLoop, AbstractArm]:
 def make_controller(ctl, model: AbstractArm, kinematic, sim) -> AbstractDynamicController:
     """[controller] law: the computed-torque law (37) or the adaptive law over the parameters in
     `adapt` (default: all of the model's) with Gamma = `gamma`."""
-    common = dict(model=model, kinematic=kinematic, kd=jnp.asarray(ctl.kd, dtype=float),
+    common = dict(model=model, kinematic=kinematic, kd=device_array(ctl.kd, float),
                   singular_margin=_num(sim.singular_margin), limit_margin=_num(sim.limit_margin))
     if ctl.law == "computed":
         return DynamicController(**common)
@@ -592,7 +595,7 @@ def make_controller(ctl, model: AbstractArm, kinematic, sim) -> AbstractDynamicC
     if len(set(wanted)) != len(wanted):
         raise ScenarioError(None, "[controller] adapt", "names a parameter twice")
     gamma = per_joint(ctl.gamma, len(wanted), "[controller] gamma", what="adapted parameter")
-    return AdaptiveController(**common, gamma=jnp.asarray(gamma, dtype=float),
+    return AdaptiveController(**common, gamma=device_array(gamma, float),
                               adapted=[names.index(a) for a in wanted])
 
 

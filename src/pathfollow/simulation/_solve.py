@@ -16,6 +16,7 @@ import numpy as np
 import optimistix as optx
 from jax.flatten_util import ravel_pytree
 
+from .._jax import device_array
 from .._programs import cached_program
 from ..geometry import frame_range
 from ._closed_loop import ClosedLoop
@@ -239,7 +240,7 @@ def padded_times(ts) -> jnp.ndarray:
     """The output grid padded with its last time to `padded_length`: runs whose grids differ in
     length (another t_end or output_dt) then share one compiled solve; `_phase` drops the padding."""
     ts = np.asarray(ts, dtype=float)
-    return jnp.asarray(np.concatenate([ts, np.full(padded_length(len(ts)) - len(ts), ts[-1])]))
+    return device_array(np.concatenate([ts, np.full(padded_length(len(ts)) - len(ts), ts[-1])]))
 
 
 def padded_length(n: int) -> int:
@@ -328,7 +329,7 @@ def simulate_continuous(
     `ExportedSolveCache` to take the compiled solve from (and add it to), for a new process that
     should not trace it again."""
     current, state0, ts, numerics = _setup(loop, state0, t_end, output_dt, solver, stepsize_controller, root_finder)
-    u_start = jnp.asarray(state0.u)
+    u_start = device_array(state0.u)
     meter = _progress(progress)
     phases, t_switch, t0, state = [], None, 0.0, state0
     while True:
@@ -350,14 +351,14 @@ def _setup(loop, state0, t_end, output_dt, solver, stepsize_controller, root_fin
     points added)."""
     solver, stepsize_controller, root_finder = _numerics(solver, stepsize_controller, root_finder)
     stepsize_controller = with_step_points(stepsize_controller, [loop])
-    ts = jnp.asarray(output_times(t_end, output_dt))
-    state0 = jax.tree.map(lambda x: jnp.asarray(x, dtype=float), state0)
+    ts = device_array(output_times(t_end, output_dt))
+    state0 = jax.tree.map(lambda x: device_array(x, float), state0)
     return prepared(loop, state0, ts), state0, ts, (solver, stepsize_controller, root_finder)
 
 
 def _arguments(loop, state, u_start, t0, t_end, ts, numerics, max_steps, meter) -> tuple:
     """The arguments of the compiled solve `_solve` for one phase of a run from (t0, state)."""
-    return (loop, state, u_start, jnp.asarray(t0), jnp.asarray(float(t_end)), padded_times(ts), *numerics, max_steps,
+    return (loop, state, u_start, device_array(t0), device_array(float(t_end)), padded_times(ts), *numerics, max_steps,
             meter)
 
 
@@ -366,7 +367,7 @@ def first_solve_arguments(loop: ClosedLoop, state0: LoopState, t_end: float, out
     """The arguments `simulate` hands its first compiled solve (`_solve`), without a progress
     meter: for timing the solve alone (bench/run.py) or naming it (`ExportedSolveCache`'s tests)."""
     current, state0, ts, numerics = _setup(loop, state0, t_end, output_dt, solver, stepsize_controller, root_finder)
-    return _arguments(current, state0, jnp.asarray(state0.u), 0.0, t_end, ts, numerics, max_steps,
+    return _arguments(current, state0, device_array(state0.u), 0.0, t_end, ts, numerics, max_steps,
                       diffrax.NoProgressMeter())
 
 
@@ -421,11 +422,11 @@ def simulate_batch(
         raise ValueError("simulate_batch runs loops without mode switches (formulation 'consistent', or the "
                          "paper's with near_path = 'stop'); use simulate for the paper's hand-over")
     stepsize_controller = with_step_points(stepsize_controller, loops)
-    ts = jnp.asarray(output_times(t_end, output_dt))
-    states0 = [jax.tree.map(lambda x: jnp.asarray(x, dtype=float), s) for s in states0]
+    ts = device_array(output_times(t_end, output_dt))
+    states0 = [jax.tree.map(lambda x: device_array(x, float), s) for s in states0]
     loops = [prepared(l, s, ts) for l, s in zip(loops, states0)]
     u_starts = jnp.stack([jnp.asarray(s.u) for s in states0])
-    raw = _solve_batch(stack(loops), stack(states0), u_starts, jnp.asarray(0.0), jnp.asarray(float(t_end)),
+    raw = _solve_batch(stack(loops), stack(states0), u_starts, device_array(0.0), device_array(float(t_end)),
                        padded_times(ts), solver, stepsize_controller, root_finder, max_steps, diffrax.NoProgressMeter())
     text = describe_solver(solver, stepsize_controller)
     results = []

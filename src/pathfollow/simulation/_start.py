@@ -10,6 +10,7 @@ import numpy as np
 from jaxtyping import Array, Bool, Float
 
 from .._errors import PathfollowError
+from .._jax import device_array
 from .._programs import cached_program
 from ..control import FreeOrientation
 from ..geometry import arc_length, parameter_at_arc_length, project
@@ -143,7 +144,7 @@ def initial_state(loop: ClosedLoop, *, s0: float = 0.0, u0: float = 0.0, offset=
         raise InitialStateError("initial.dtheta", f"needs {n} joint velocities (the arm has {n} joints), got {np.size(dtheta)}")
     if seed is not None and np.shape(seed) != (m,):
         raise InitialStateError("initial.seed", f"needs {m} joint values ({what}), got {np.size(seed)}")
-    arr = lambda x: None if x is None else jnp.asarray(x, dtype=float)  # noqa: E731  (numbers traced, not static)
+    arr = lambda x: None if x is None else device_array(x, float)  # noqa: E731  (numbers traced, not static)
     c = _check_start(loop, s0=arr(s0), u0=arr(u0), offset=arr(offset), theta=arr(theta), dtheta=arr(dtheta),
                      elbow=elbow, seed=arr(seed), search_window=arr(search_window))
     f = lambda x: float(np.asarray(x))  # noqa: E731
