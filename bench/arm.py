@@ -819,6 +819,10 @@ def suite_report(f: dict) -> list[str]:
         out.append(f"| `make {tier}` | {r['date']} | {counts} | {r['session_s'] / 60:.1f} | {r['compile_s']:.0f} | "
                    f"{r['trace_s']:.0f} | {r['lower_s']:.0f} | {r['load_s']:.0f} | "
                    f"{jax_s / r['processes_wall_s']:.0%} | {target} |")
+    if set(records) == {"test", "test-long"}:
+        both = sum(r["session_s"] for r in records.values())
+        out += ["", f"`.ci/run` runs both tiers: {both / 60:.1f} minutes of tests together, its install apart (target ≤ 8: "
+                f"{'**met**' if both <= 480 else 'missed'})."]
     out += ["", "What bounds it: the share above is JAX tracing and XLA compiling the suite's distinct programs (a "
             "cold cache compiles each once); the tests' own numerics are the rest. Fewer or smaller distinct programs "
             "are the lever, not fewer checks.", ""]

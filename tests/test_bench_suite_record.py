@@ -50,5 +50,6 @@ def test_a_whole_tier_is_recorded_and_reported(tmp_path):
     assert set(records) == {"test", "test-long"}
     report = "\n".join(arm.suite_report({"suite": records, "suite_from": "the temporary checkout"}))
     assert "| `make test` |" in report and "2 passed" in report and "**met**" in report  # seconds, not 4 minutes
+    assert "`.ci/run` runs both tiers" in report
     records["test"]["session_s"] = 241.0
     assert "missed" in "\n".join(arm.suite_report({"suite": records}))
