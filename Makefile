@@ -1,13 +1,13 @@
 # make install: .venv with the package and its test extras (fast when already done)
 # make demo:    install if needed, then regenerate the paper's Figures 5-12 and report into out/paper
-# make test:    install if needed, then the test suite without its long tier (10-15 minutes of tests on 2 cores from a
+# make test:    install if needed, then the test suite without its long tier (10-18 minutes of tests on 2 cores from a
 #               fresh clone, plus ~1 minute to install; tests/conftest.py sets EQX_ON_ERROR=nan, XLA's CPU loop
 #               emitters as the command line does, and a compilation cache in .pytest_cache/jax);
 #               first `make browser`, for the browser tests of view.html (tests/test_view_browser.py)
 # make browser: Debian's chromium and nodejs where none is installed (apt-get, as root); the browser tests and
 #               the view's script test skip, saying so, where they cannot be installed
 # make test-long: the long tier (pytest -m long: 7-joint end-to-end runs, the paper's figures, MuJoCo on the
-#               Panda, Dask, the robustness study, TIAGo, the time-optimal weld seam, 64 far starts; ~16 minutes);
+#               Panda, Dask, the robustness study, TIAGo, the time-optimal weld seam, 64 far starts; 22-33 minutes);
 #               .ci/run runs make test, then make test-long
 # make test-fast: the unit tests only (neither whole closed-loop runs nor the long tier)
 # make lint:    ruff over src, tests, bench and examples

@@ -861,7 +861,7 @@ def sweep_report(f: dict) -> list[str]:
 #: (scenario, what it is) measured beside panda-helix: how the compile grows from 3 to 7 joints, and
 #: the 6-D task
 OTHERS = (("paper-linear", "the paper's RTR, 3 joints, 3-D task"), ("ur5-circle", "UR5 (URDF), 6 joints, 3-D task"),
-          ("weld-seam", "Panda, 7 joints, 6-D task (tool orientation), time-optimal s_d"))
+          ("weld-seam", "Panda, 7 joints, 6-D task (tool orientation), trapezoidal s_d"))
 
 
 def other_arms() -> list[dict]:
