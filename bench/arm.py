@@ -777,8 +777,8 @@ def light_report(f: dict) -> list[str]:
             f"- `--help`: imports {h['total_s']:.2f} s in all: the command line (`pathfollow.cli._main`) "
             f"{m.get('pathfollow.cli._main', 0):.2f} s, of which typer {m.get('typer', 0):.2f} s, rich's console "
             f"{m.get('rich.console', 0):.2f} s and pathfollow.scenario {m.get('pathfollow.scenario', 0):.2f} s (the "
-            "sweepable keys the --grid help lists, without the schema: "
-            f"{'not imported' if 'pathfollow.scenario._schema' not in m else 'imported'}).",
+            "sweepable keys the --grid help lists; the scenario schema "
+            f"{'not imported' if 'pathfollow.scenario._schema' not in m else 'imported too'}).",
             f"- the bad-input error: imports {bad['total_s']:.2f} s in all, of which the scenario schema "
             f"(`pathfollow.scenario._schema`, pydantic models built at import) {schema:.2f} s and pydantic itself "
             f"{mb.get('pydantic', 0):.2f} s (imported first by "
@@ -792,12 +792,8 @@ def suite_records(checkout: Path) -> dict:
     pytest's cache (`make test`, `make test-long`): {} where none was run there."""
     import json
 
-    out = {}
-    for tier in ("test", "test-long"):
-        path = checkout / ".pytest_cache" / "v" / "pathfollow" / "suite" / tier
-        if path.exists():
-            out[tier] = json.loads(path.read_text())
-    return out
+    folder = checkout / ".pytest_cache" / "v" / "pathfollow" / "suite"  # pytest's cache, key conftest's SUITE_KEY
+    return {path.name: json.loads(path.read_text()) for path in sorted(folder.glob("*"))}
 
 
 def suite_report(f: dict) -> list[str]:
